@@ -1,0 +1,316 @@
+"""The one parameter schema shared by config files, ``--set``, JSON outputs and ROS parameters.
+
+Parameters have flat, dotted names (``load_n``, ``defect.width_mm``, ``solver.step_s``,
+``effects.unbalance.enabled``). A YAML file may write them flat or nested; both mean the same.
+:class:`SimConfig` holds a complete, validated set; every change makes a new validated object, so a
+rejected change never leaves a half-applied configuration behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .geometry import PRESETS, get_bearing
+
+
+class ConfigError(ValueError):
+    """An invalid parameter: the message names the field and the allowed values."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: type, default, bounds, unit and description.
+
+    ``runtime`` marks parameters that a running simulator (and the ROS node) accepts without restart.
+    """
+
+    name: str
+    type: type
+    default: Any
+    description: str
+    unit: str = ""
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] | None = None
+    runtime: bool = False
+    min_exclusive: bool = False
+
+    def check(self, value: Any) -> Any:
+        """Coerce ``value`` to this parameter's type and check it; raise :class:`ConfigError`."""
+        name = self.name
+        if self.type is bool:
+            if isinstance(value, str):
+                low = value.strip().lower()
+                if low in ("true", "1", "yes", "on"):
+                    return True
+                if low in ("false", "0", "no", "off"):
+                    return False
+                raise ConfigError(f"{name}: {value!r} is not a boolean (true/false)")
+            if isinstance(value, (bool, int)) and value in (0, 1):
+                return bool(value)
+            raise ConfigError(f"{name}: {value!r} is not a boolean (true/false)")
+        if self.type is str:
+            value = str(value)
+            if self.choices is not None:
+                canon = {c.replace(" ", "").upper(): c for c in self.choices}
+                key = value.replace(" ", "").upper()
+                if key not in canon:
+                    raise ConfigError(f"{name}: unknown value {value!r}; allowed: {', '.join(self.choices)}")
+                value = canon[key]
+            return value
+        # numbers
+        if isinstance(value, bool):
+            raise ConfigError(f"{name}: expected a number, got {value!r}")
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{name}: expected a number{self._unit()}, got {value!r}") from None
+        if not math.isfinite(number):
+            raise ConfigError(f"{name}: {value!r} is not a finite number; allowed {self.range_text()}")
+        if self.type is int:
+            if number != int(number):
+                raise ConfigError(f"{name}: expected an integer, got {value!r}")
+            number = int(number)
+        low_bad = self.min is not None and (number <= self.min if self.min_exclusive else number < self.min)
+        high_bad = self.max is not None and number > self.max
+        if low_bad or high_bad:
+            raise ConfigError(f"{name}: {value!r} is out of range; allowed {self.range_text()}")
+        return number
+
+    def _unit(self) -> str:
+        return f" in {self.unit}" if self.unit else ""
+
+    def range_text(self) -> str:
+        if self.choices is not None:
+            return "one of " + ", ".join(self.choices)
+        lo = "-inf" if self.min is None else f"{self.min:g}"
+        hi = "inf" if self.max is None else f"{self.max:g}"
+        left = "(" if self.min_exclusive or self.min is None else "["
+        return f"{left}{lo}, {hi}]{(' ' + self.unit) if self.unit else ''}"
+
+
+def _p(*args, **kwargs) -> ParamSpec:
+    return ParamSpec(*args, **kwargs)
+
+
+GREASES = ("LGHP2", "LGMT2", "LGEV2")
+
+BASE_PARAMS: tuple[ParamSpec, ...] = (
+    _p("bearing", str, "6204", "Bearing preset", choices=tuple(sorted(PRESETS))),
+    _p("load_n", float, 42.6, "Radial load applied downward on the housing", "N", 0.0, 5000.0, runtime=True),
+    _p("speed_rpm", float, 1800.0, "Shaft (inner-ring) speed", "r/min", 0.0, 20000.0, runtime=True,
+       min_exclusive=True),
+    _p("grease", str, "LGHP2", "Grease (sets the ball-raceway damping through the grease model)",
+       choices=GREASES, runtime=True),
+    _p("temperature_c", float, 40.0, "Bearing operating temperature (grease viscosity)", "degC", -30.0, 150.0,
+       runtime=True),
+    _p("damping_ns_per_m", float, 0.0,
+       "Ball-raceway viscous damping coefficient c_b; 0 = from the grease model", "N s/m", 0.0, 5000.0,
+       runtime=True),
+    _p("sample_rate_hz", float, 20000.0, "Output sampling rate of the accelerometer", "Hz", 1000.0, 200000.0),
+    _p("noise_stddev", float, 0.0, "White sensor noise standard deviation", "m/s^2", 0.0, 1000.0, runtime=True),
+    _p("seed", int, 0, "Random seed of the sensor noise and stochastic effects", "", 0, 2**31 - 1),
+    _p("clearance_um", float, 5.0,
+       "Radial clearance: gap between ball and raceways at each ball with concentric rings "
+       "(R_o - R_i - d; half the diametral clearance)", "um", 0.0, 100.0),
+    _p("defect.enabled", bool, True, "Localised outer-race defect present"),
+    _p("defect.width_mm", float, 0.2, "Defect width in the rolling direction", "mm", 0.0, 20.0,
+       min_exclusive=True),
+    _p("defect.length_mm", float, 14.0, "Defect length across the raceway (axial)", "mm", 0.0, 50.0,
+       min_exclusive=True),
+    _p("defect.depth_mm", float, 1.0, "Defect depth (a limit on the ball's drop)", "mm", 0.0, 10.0,
+       min_exclusive=True),
+    _p("defect.angle_deg", float, 90.0, "Angular position of the defect centre, from +x towards +y (90 = top)",
+       "deg", 0.0, 360.0),
+    _p("structure.inner_mass_kg", float, 0.5, "Mass of inner ring + shaft share M_in", "kg", 0.0, 1000.0,
+       min_exclusive=True),
+    _p("structure.outer_mass_kg", float, 1.0, "Mass of outer ring + housing M_out", "kg", 0.0, 1000.0,
+       min_exclusive=True),
+    _p("structure.shaft_stiffness_n_per_m", float, 2.0e7, "Shaft stiffness K_s at the bearing (x and y)",
+       "N/m", 0.0, 1e12, min_exclusive=True),
+    _p("structure.shaft_loss_factor", float, 0.02, "Shaft material loss factor (c_s = eta sqrt(K_s M_in))",
+       "", 0.0, 2.0),
+    _p("structure.housing_stiffness_n_per_m", float, 0.0, "Optional vertical support stiffness of the housing",
+       "N/m", 0.0, 1e12),
+    _p("structure.housing_damping_ns_per_m", float, 0.0, "Optional vertical support damping of the housing",
+       "N s/m", 0.0, 1e9),
+    _p("material.youngs_modulus_pa", float, 208e9, "Young's modulus of balls and rings", "Pa", 1e9, 1e12),
+    _p("material.poisson_ratio", float, 0.3, "Poisson's ratio of balls and rings", "", 0.0, 0.5),
+    _p("material.density_kg_per_m3", float, 7850.0, "Density of the balls", "kg/m^3", 100.0, 30000.0),
+    _p("solver.step_s", float, 2.0e-6,
+       "Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s)))",
+       "s", 1e-8, 1e-4),
+    _p("solver.damping_mode", str, "always",
+       "Ball-raceway damping acts always (grease film) or only while in contact", choices=("always", "contact")),
+    _p("solver.settle_s", float, 0.05, "Simulated time discarded after start to let the start transient die out",
+       "s", 0.0, 10.0),
+)
+
+
+def _all_specs() -> dict[str, ParamSpec]:
+    from .effects import effect_param_specs  # effects add their own parameters
+
+    specs = {s.name: s for s in BASE_PARAMS}
+    for spec in effect_param_specs():
+        specs[spec.name] = spec
+    return specs
+
+
+_SPECS: dict[str, ParamSpec] | None = None
+
+
+def param_specs() -> dict[str, ParamSpec]:
+    """All parameters by name, base model then effects."""
+    global _SPECS
+    if _SPECS is None:
+        _SPECS = _all_specs()
+    return _SPECS
+
+
+def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested mappings into dotted names: ``{'defect': {'width_mm': 1}} -> {'defect.width_mm': 1}``."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping) and name not in param_specs():
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Inverse of :func:`flatten`."""
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        node = out
+        parts = name.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return out
+
+
+class SimConfig(Mapping):
+    """A complete, validated set of parameters (immutable mapping of dotted name -> value)."""
+
+    def __init__(self, values: Mapping[str, Any] | None = None):
+        specs = param_specs()
+        merged = {name: spec.default for name, spec in specs.items()}
+        for name, value in (values or {}).items():
+            if name not in specs:
+                raise ConfigError(f"{name}: unknown parameter{_suggest(name, specs)}")
+            if value is None and name == "damping_ns_per_m":
+                value = 0.0
+            merged[name] = specs[name].check(value)
+        _check_cross_fields(merged)
+        self._values = merged
+
+    def __getitem__(self, name: str) -> Any:
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def replace(self, changes: Mapping[str, Any] | None = None, **kwargs: Any) -> "SimConfig":
+        """A new validated config with ``changes`` applied; ``self`` is untouched on error."""
+        merged = dict(self._values)
+        merged.update(changes or {})
+        merged.update(kwargs)
+        return SimConfig(merged)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self._values)
+
+    def to_nested(self) -> dict[str, Any]:
+        return nest(self._values)
+
+    def to_json(self) -> str:
+        return json.dumps(self._values, sort_keys=True)
+
+    def changed_from_default(self) -> dict[str, Any]:
+        specs = param_specs()
+        return {k: v for k, v in self._values.items() if v != specs[k].default}
+
+    def __repr__(self) -> str:
+        return f"SimConfig({self.changed_from_default()!r})"
+
+
+def _suggest(name: str, specs: Mapping[str, ParamSpec]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(specs), n=3)
+    return f" (did you mean {', '.join(close)}?)" if close else ""
+
+
+def _check_cross_fields(v: dict[str, Any]) -> None:
+    geom = get_bearing(v["bearing"])
+    d_mm = geom.ball_diameter_m * 1e3
+    if v["defect.width_mm"] >= d_mm:
+        raise ConfigError(
+            f"defect.width_mm: {v['defect.width_mm']:g} mm is not narrower than the ball "
+            f"({d_mm:.3f} mm); allowed (0, {d_mm:.3f}) mm for bearing {geom.name}"
+        )
+    if v["defect.length_mm"] > geom.width_m * 1e3:
+        raise ConfigError(
+            f"defect.length_mm: {v['defect.length_mm']:g} mm is longer than the raceway is wide "
+            f"({geom.width_m * 1e3:g} mm for bearing {geom.name}); allowed (0, {geom.width_m * 1e3:g}] mm"
+        )
+    if v["solver.step_s"] > 1.0 / v["sample_rate_hz"]:
+        raise ConfigError(
+            f"solver.step_s: {v['solver.step_s']:g} s is longer than one output sample "
+            f"(1/{v['sample_rate_hz']:g} Hz)"
+        )
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse one ``--set key=value``; the value is read as YAML (numbers, true/false, strings)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected key=value")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if key not in param_specs():
+        raise ConfigError(f"{key}: unknown parameter{_suggest(key, param_specs())}")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else raw
+    except yaml.YAMLError:
+        value = raw
+    return key, value
+
+
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> SimConfig:
+    """Read a YAML config (flat or nested names, or a ROS ``node: ros__parameters:`` file) and apply
+    ``key=value`` overrides; returns a validated :class:`SimConfig`."""
+    values: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"--config: no such file {str(path)!r}")
+        with path.open() as fh:
+            data = yaml.safe_load(fh) or {}
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"--config {path}: expected a mapping of parameter names")
+        values = flatten(_strip_ros_wrapper(data))
+    for text in overrides:
+        key, value = parse_assignment(text)
+        values[key] = value
+    return SimConfig(values)
+
+
+def _strip_ros_wrapper(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Accept a ROS 2 parameter file (``node_name: {ros__parameters: {...}}``): take the model's keys."""
+    for value in data.values():
+        if isinstance(value, Mapping) and "ros__parameters" in value:
+            params = flatten(value["ros__parameters"])
+            return {k: v for k, v in params.items() if k in param_specs()}
+    return data
