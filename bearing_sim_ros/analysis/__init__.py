@@ -1,0 +1,1 @@
+"""Condition-monitoring analysis (ROS-free): envelope, kurtogram, fault bands, damping, streaming."""
