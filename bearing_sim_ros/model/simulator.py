@@ -1,0 +1,375 @@
+"""The streaming bearing simulator: state, run-time changes, anti-alias decimation.
+
+>>> sim = BearingSimulator(SimConfig())          # the paper's 6204 at 1800 r/min, 42.6 N, LGHP 2
+>>> accel = sim.advance(20000)                    # next second of housing acceleration (m/s^2)
+>>> sim.update({"speed_rpm": 1200.0})             # takes effect at the next sample, state continuous
+
+Output is the housing's (outer ring's) vertical acceleration in m/s^2, gravity not included, as a real
+acquisition chain gives it: the model is integrated with fixed-step RK4 at ``sample_rate_hz * M`` and the
+acceleration passes a linear-phase Kaiser FIR low-pass (cut-off 0.4 * sample_rate_hz) before keeping every
+M-th value. The filter delays the output by ``(taps - 1) / 2`` internal steps (``output_delay_s``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import firwin
+
+from . import kernel as K
+from .config import ConfigError, SimConfig, param_specs
+from .defect import OuterRaceDefect
+from .geometry import BearingGeometry, FaultFrequencies, fault_frequencies, get_bearing
+from .grease import ball_raceway_damping
+from .hertz import raceway_contacts, series_stiffness
+from .statics import static_approach
+
+GRAVITY = 9.80665
+FIR_TAPS_PER_PHASE = 32
+
+
+class SimulationDiverged(RuntimeError):
+    """The integration left the physical range (NaN, inf, or a ball outside its raceways)."""
+
+
+@dataclass(frozen=True)
+class DerivedModel:
+    """Quantities derived from a configuration (SI units)."""
+
+    geometry: BearingGeometry
+    k_inner: float
+    k_outer: float
+    k_series: float
+    inner_race_radius: float
+    outer_race_radius: float
+    ball_radius: float
+    ball_mass: float
+    clearance: float
+    shaft_damping: float
+    ball_damping: float
+    radial_load: float
+    defect: OuterRaceDefect
+    max_drop: float
+    b_coefficient: float
+
+
+@dataclass
+class Trace:
+    """States kept during :meth:`BearingSimulator.advance` with ``trace=True`` (sampled every stride)."""
+
+    t: np.ndarray               # s, time of each trace sample
+    inner_xy: np.ndarray        # (n, 2) m, inner-ring centre
+    outer_xy: np.ndarray        # (n, 2) m, outer-ring centre
+    inner_force: np.ndarray     # (n, Z) N, ball-inner raceway normal force per ball
+    outer_force: np.ndarray     # (n, Z) N, ball-outer raceway normal force per ball
+
+
+def derive(config: SimConfig) -> DerivedModel:
+    """Compute contact constants, radii, masses and damping from a configuration."""
+    geom = get_bearing(config["bearing"])
+    e_mod = config["material.youngs_modulus_pa"]
+    nu = config["material.poisson_ratio"]
+    inner, outer = raceway_contacts(geom, e_mod, nu)
+    r_b = 0.5 * geom.ball_diameter_m
+    clearance = (config["effects.clearance.clearance_um"] if config["effects.clearance.enabled"]
+                 else config["clearance_um"]) * 1e-6
+    r_i = 0.5 * geom.pitch_diameter_m - r_b - 0.5 * clearance
+    r_o = 0.5 * geom.pitch_diameter_m + r_b + 0.5 * clearance
+    m_b = config["material.density_kg_per_m3"] * math.pi / 6.0 * geom.ball_diameter_m**3
+    m_in = config["structure.inner_mass_kg"]
+    m_out = config["structure.outer_mass_kg"]
+    k_s = config["structure.shaft_stiffness_n_per_m"]
+    radial_load = config["load_n"] + m_out * GRAVITY
+    c_b = config["damping_ns_per_m"] or ball_raceway_damping(
+        config["grease"], config["speed_rpm"], radial_load, config["temperature_c"],
+        reference_load_n=42.6 + m_out * GRAVITY)
+    if config["effects.damping.enabled"]:
+        c_b *= config["effects.damping.factor"]
+    defect = OuterRaceDefect(math.radians(config["defect.angle_deg"]), config["defect.width_mm"] * 1e-3,
+                             config["defect.length_mm"] * 1e-3, config["defect.depth_mm"] * 1e-3)
+    return DerivedModel(
+        geometry=geom, k_inner=inner.stiffness, k_outer=outer.stiffness,
+        k_series=series_stiffness(inner.stiffness, outer.stiffness),
+        inner_race_radius=r_i, outer_race_radius=r_o, ball_radius=r_b, ball_mass=m_b, clearance=clearance,
+        shaft_damping=config["structure.shaft_loss_factor"] * math.sqrt(k_s * m_in), ball_damping=c_b,
+        radial_load=radial_load, defect=defect, max_drop=defect.max_drop(r_b, r_o),
+        # b = b_coef * Q^(1/3) and Q = K delta^1.5, so b = b_coef * K^(1/3) * sqrt(delta).
+        b_coefficient=outer.b_coefficient * outer.stiffness ** (1.0 / 3.0),
+    )
+
+
+def steps_per_sample(config: SimConfig) -> int:
+    """Internal RK4 steps per output sample: the smallest M with 1 / (fs M) <= solver.step_s."""
+    return max(1, math.ceil(1.0 / (config["sample_rate_hz"] * config["solver.step_s"]) - 1e-9))
+
+
+class BearingSimulator:
+    """Stateful simulator of the defective bearing; see the module docstring."""
+
+    RUNTIME_PARAMS = frozenset(name for name, spec in param_specs().items() if spec.runtime)
+
+    def __init__(self, config: SimConfig | Mapping[str, Any] | None = None):
+        if not isinstance(config, SimConfig):
+            config = SimConfig(config or {})
+        self.config = config
+        self.derived = derive(config)
+        geom = self.derived.geometry
+        self.n_balls = geom.n_balls
+        self.sample_rate_hz = float(config["sample_rate_hz"])
+        self.steps_per_sample = steps_per_sample(config)
+        self.step_s = 1.0 / (self.sample_rate_hz * self.steps_per_sample)
+        self._p = np.zeros(K.N_PARAMS)
+        self._fill_params(config, self.derived)
+        self._check_step_stability()
+        n_taps = FIR_TAPS_PER_PHASE * self.steps_per_sample + 1
+        fs_internal = self.sample_rate_hz * self.steps_per_sample
+        self._fir = firwin(n_taps, 0.4 * self.sample_rate_hz, window=("kaiser", 8.0), fs=fs_internal)
+        self.output_delay_s = 0.5 * (n_taps - 1) / fs_internal
+        self._fir_buf = np.zeros(2 * n_taps)
+        self._istate = np.zeros(K.N_ISTATE, dtype=np.int64)
+        self._phase = np.zeros(2)
+        self._th_base = 2.0 * math.pi * np.arange(self.n_balls) / self.n_balls
+        self._last_rev = np.full(self.n_balls, -(2**62), dtype=np.int64)
+        self._rng = np.random.default_rng(config["seed"])
+        K.seed_kernel_rng(int(config["seed"]))
+        self.samples_emitted = 0
+        self.steps_taken = 0
+        self._y = self._static_equilibrium()
+        settle = int(round(config["solver.settle_s"] * self.sample_rate_hz))
+        # Also fill the FIR history, so that the first output sample is fully filtered.
+        settle = max(settle, FIR_TAPS_PER_PHASE)
+        if settle:
+            self._run(settle, trace_stride=0)
+
+    # ------------------------------------------------------------------ parameters
+    def _fill_params(self, config: SimConfig, d: DerivedModel) -> None:
+        p = self._p
+        geom = d.geometry
+        w_s = config["speed_rpm"] * 2.0 * math.pi / 60.0
+        p[K.P_KI] = d.k_inner
+        p[K.P_KO] = d.k_outer
+        p[K.P_RI] = d.inner_race_radius
+        p[K.P_RO] = d.outer_race_radius
+        p[K.P_RB] = d.ball_radius
+        p[K.P_MB] = d.ball_mass
+        p[K.P_MIN] = config["structure.inner_mass_kg"]
+        p[K.P_MOUT] = config["structure.outer_mass_kg"]
+        p[K.P_KS] = config["structure.shaft_stiffness_n_per_m"]
+        p[K.P_CS] = d.shaft_damping
+        p[K.P_CB] = d.ball_damping
+        p[K.P_FL] = config["load_n"]
+        p[K.P_G] = GRAVITY
+        p[K.P_KH] = config["structure.housing_stiffness_n_per_m"]
+        p[K.P_CH] = config["structure.housing_damping_ns_per_m"]
+        p[K.P_DAMP_ALWAYS] = 1.0 if config["solver.damping_mode"] == "always" else 0.0
+        p[K.P_DEF_ON] = 1.0 if config["defect.enabled"] else 0.0
+        p[K.P_DEF_COS] = math.cos(d.defect.angle_rad)
+        p[K.P_DEF_SIN] = math.sin(d.defect.angle_rad)
+        p[K.P_DEF_HALF] = 0.5 * d.defect.width_m
+        p[K.P_DEF_DEPTH] = d.defect.depth_m
+        p[K.P_BCOEF] = d.b_coefficient
+        # Balls further than (half-width + a generous contact half-length) from the defect skip its maths.
+        reach = 0.5 * d.defect.width_m + 5.0 * d.b_coefficient * math.sqrt(20e-6)
+        p[K.P_DEF_COSLIM] = math.cos(min(reach / d.outer_race_radius, math.pi))
+        p[K.P_UNB] = config["effects.unbalance.mass_eccentricity_kg_m"] if config["effects.unbalance.enabled"] else 0.0
+        if config["effects.waviness.enabled"]:
+            p[K.P_WAV_AMP] = config["effects.waviness.amplitude_um"] * 1e-6
+            p[K.P_WAV_ORDER] = config["effects.waviness.order"]
+        else:
+            p[K.P_WAV_AMP] = 0.0
+            p[K.P_WAV_ORDER] = 0.0
+        res_on = config["effects.housing_resonance.enabled"]
+        p[K.P_RES_ON] = 1.0 if res_on else 0.0
+        p[K.P_RES_W] = 2.0 * math.pi * config["effects.housing_resonance.natural_frequency_hz"]
+        p[K.P_RES_Z] = config["effects.housing_resonance.damping_ratio"]
+        p[K.P_WS] = w_s
+        p[K.P_WC] = 0.5 * w_s * (1.0 - geom.gamma)
+        slip = config["effects.slip.jitter_percent"] if config["effects.slip.enabled"] else 0.0
+        p[K.P_SLIP_STD] = slip / 100.0 * 2.0 * math.pi / geom.n_balls
+        p[K.P_SLIP_ANGLE] = d.defect.angle_rad + math.pi
+        self._gain = config["effects.transmission.gain"] if config["effects.transmission.enabled"] else 1.0
+        extra = config["effects.transmission.noise_stddev"] if config["effects.transmission.enabled"] else 0.0
+        self._noise = math.hypot(config["noise_stddev"], extra)
+
+    def _check_step_stability(self) -> None:
+        """Refuse a step beyond RK4's stability limit for the fastest mode (a ball between its raceways)."""
+        d = self.derived
+        q_ref = max(5.0 * d.radial_load, 50.0)  # impact loads run to a few times the static load
+        k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
+        w_ball = math.sqrt(k_lin / d.ball_mass)
+        decay = 2.0 * d.ball_damping / d.ball_mass
+        # RK4 is stable for |lambda h| below about 2.6 near the imaginary axis and 2.78 on the real axis.
+        lam = math.hypot(w_ball, decay)
+        limit = 2.5 / lam
+        if self.step_s > limit:
+            raise ConfigError(
+                f"solver.step_s: the step {self.step_s:.3g} s is too large for stability of the ball mode "
+                f"({w_ball / 2 / math.pi:.0f} Hz, damping rate {decay:.3g} 1/s); allowed up to {limit:.3g} s")
+
+    # ------------------------------------------------------------------ state
+    def _static_equilibrium(self) -> np.ndarray:
+        """Positions at static equilibrium of the undamped, defect-free bearing (velocities: zero)."""
+        d = self.derived
+        nb = self.n_balls
+        nq = 5 + nb
+        angles = self._th_base.copy()
+        w_c = self._p[K.P_WC]
+        # Starting guess from the rigid-ring load distribution.
+        approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
+        m_in = self._p[K.P_MIN]
+        y_i = -(d.radial_load + m_in * GRAVITY) / self._p[K.P_KS] if self._p[K.P_KH] == 0 else 0.0
+        q0 = np.zeros(nq)
+        q0[1] = y_i
+        q0[3] = y_i - approach
+        q0[4:4 + nb] = d.outer_race_radius - d.ball_radius
+        p_static = self._p.copy()
+        p_static[K.P_CB] = 0.0
+        p_static[K.P_DEF_ON] = 0.0
+        cth, sth = np.cos(angles), np.sin(angles)
+        y = np.zeros(2 * nq)
+        dy = np.zeros(2 * nq)
+        forces = np.zeros((2, nb))
+        masses = np.concatenate([[m_in, m_in, self._p[K.P_MOUT], self._p[K.P_MOUT]], np.full(nb, d.ball_mass)])
+
+        def residual(q_free: np.ndarray) -> np.ndarray:
+            y[:nq - 1] = q_free
+            y[nq - 1] = q_free[3]
+            y[nq:] = 0.0
+            # Balls roll: their tangential velocity enters the deformation rates only through damping (off).
+            K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, np.zeros((12, nb)))
+            return dy[nq:2 * nq - 1] * masses  # forces (N)
+
+        scale = 1e-6
+        sol = least_squares(lambda z: residual(z * scale), q0[:nq - 1] / scale, xtol=1e-14, ftol=1e-14,
+                            gtol=1e-14, method="lm")
+        q = sol.x * scale
+        y[:] = 0.0
+        y[:nq - 1] = q
+        y[nq - 1] = q[3]
+        del w_c
+        return y.copy()
+
+    # ------------------------------------------------------------------ stepping
+    def _run(self, n_out: int, trace_stride: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        out = np.empty(n_out)
+        if trace_stride > 0:
+            n_rec = n_out * (self.steps_per_sample // trace_stride) + 1
+            rec_q = np.zeros((n_rec, 4))
+            rec_f = np.zeros((n_rec, 2 * self.n_balls))
+        else:
+            rec_q = np.zeros((1, 4))
+            rec_f = np.zeros((1, 2 * self.n_balls))
+        self._istate[K.I_REC_N] = 0
+        status = K.integrate(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
+                             self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
+                             self._istate, out, trace_stride, rec_q, rec_f)
+        self.steps_taken += n_out * self.steps_per_sample
+        self._check_state(status)
+        if trace_stride > 0:
+            n = int(self._istate[K.I_REC_N])
+            return out, (rec_q[:n], rec_f[:n])
+        return out, None
+
+    def _check_state(self, status: int) -> None:
+        nb = self.n_balls
+        rho = self._y[4:4 + nb]
+        centre = 0.5 * self.derived.geometry.pitch_diameter_m
+        bad = status != K.STATUS_OK or not np.all(np.isfinite(self._y))
+        bad = bad or bool(np.any(np.abs(rho - centre) > self.derived.ball_radius))
+        if bad:
+            raise SimulationDiverged(
+                f"the integration diverged at t = {self.time_s:.6f} s (step {self.step_s:.3g} s); "
+                "reduce solver.step_s or check the load and damping values")
+
+    def advance(self, n_samples: int, trace: bool = False, trace_stride: int | None = None):
+        """The next ``n_samples`` of housing vertical acceleration (m/s^2, float64).
+
+        With ``trace=True`` returns ``(accel, Trace)``: ring centres and ball contact forces every
+        ``trace_stride`` internal steps (default: once per output sample; must divide the steps per sample).
+        """
+        n_samples = int(n_samples)
+        if n_samples < 0:
+            raise ValueError("advance: n_samples must be >= 0")
+        t0 = self.time_s
+        stride = 0
+        if trace:
+            stride = self.steps_per_sample if trace_stride is None else int(trace_stride)
+            if stride <= 0 or self.steps_per_sample % stride:
+                raise ValueError(f"trace_stride must divide the {self.steps_per_sample} steps per sample")
+        raw, rec = self._run(n_samples, stride)
+        accel = raw * self._gain
+        if self._noise > 0.0:
+            accel = accel + self._rng.normal(0.0, self._noise, n_samples)
+        self.samples_emitted += n_samples
+        if not trace:
+            return accel
+        rec_q, rec_f = rec
+        nb = self.n_balls
+        t = t0 + np.arange(rec_q.shape[0]) * stride * self.step_s
+        return accel, Trace(t, rec_q[:, 0:2].copy(), rec_q[:, 2:4].copy(), rec_f[:, :nb].copy(),
+                            rec_f[:, nb:].copy())
+
+    # ------------------------------------------------------------------ run-time changes
+    def update(self, changes: Mapping[str, Any]) -> None:
+        """Apply run-time parameter changes at the next sample, state and angles continuous.
+
+        All changes are validated first; on any error nothing changes (:class:`ConfigError`)."""
+        changes = dict(changes)
+        not_runtime = sorted(k for k in changes if k in param_specs() and k not in self.RUNTIME_PARAMS)
+        if not_runtime:
+            raise ConfigError(f"{not_runtime[0]}: cannot change while running (restart the simulator); "
+                              f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}")
+        new_config = self.config.replace(changes)
+        new_derived = derive(new_config)
+        saved = self._p.copy()
+        old = (self.config, self.derived)
+        try:
+            self.config, self.derived = new_config, new_derived
+            self._fill_params(new_config, new_derived)
+            self._check_step_stability()
+        except Exception:
+            self._p[:] = saved
+            self.config, self.derived = old
+            self._fill_params(*old)
+            raise
+
+    # ------------------------------------------------------------------ information
+    @property
+    def time_s(self) -> float:
+        """Simulated time of the next output sample, counted from the end of settling (s)."""
+        return self.samples_emitted / self.sample_rate_hz
+
+    def fault_frequencies(self) -> FaultFrequencies:
+        return fault_frequencies(self.derived.geometry, self.config["speed_rpm"] / 60.0)
+
+    @property
+    def ball_raceway_damping(self) -> float:
+        """The c_b in use (N s/m)."""
+        return float(self._p[K.P_CB])
+
+    def ring_positions(self) -> dict[str, float]:
+        """Current ring-centre positions (m)."""
+        y = self._y
+        return {"inner_x": y[0], "inner_y": y[1], "outer_x": y[2], "outer_y": y[3]}
+
+    def diagnostics(self) -> dict[str, Any]:
+        """A summary of the model state, for logs and ROS diagnostics."""
+        ff = self.fault_frequencies()
+        return {
+            "bearing": self.derived.geometry.name,
+            "speed_rpm": self.config["speed_rpm"],
+            "load_n": self.config["load_n"],
+            "grease": self.config["grease"],
+            "ball_raceway_damping_ns_per_m": round(self.ball_raceway_damping, 3),
+            "bpfo_hz": round(ff.bpfo, 4),
+            "step_s": self.step_s,
+            "simulated_time_s": round(self.time_s, 6),
+            "samples_emitted": self.samples_emitted,
+            "outer_ring_y_um": round(self._y[3] * 1e6, 4),
+            "inner_ring_y_um": round(self._y[1] * 1e6, 4),
+        }
