@@ -203,9 +203,10 @@ class BearingSimulator:
         k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
         w_ball = math.sqrt(k_lin / d.ball_mass)
         decay = 2.0 * d.ball_damping / d.ball_mass
-        # RK4 is stable for |lambda h| below about 2.6 near the imaginary axis and 2.78 on the real axis.
-        lam = math.hypot(w_ball, decay)
-        limit = 2.5 / lam
+        # RK4 is stable for |lambda h| up to about 2.8 on the imaginary axis and 2.78 on the real one.
+        # The ball's radial mode is underdamped when loaded (|lambda| ~ w_ball); an unloaded ball sits in
+        # the grease film alone, a real eigenvalue near -decay.
+        limit = min(2.5 / w_ball, 2.5 / decay)
         if self.step_s > limit:
             raise ConfigError(
                 f"solver.step_s: the step {self.step_s:.3g} s is too large for stability of the ball mode "

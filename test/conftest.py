@@ -1,0 +1,24 @@
+"""Shared test fixtures: the data directory and a fast numba cache."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def data_dir() -> Path:
+    """Where the real CWRU / MFPT recordings are: $BEARING_DATA_DIR or ../shared/data."""
+    env = os.environ.get("BEARING_DATA_DIR")
+    return Path(env) if env else REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    path = data_dir()
+    if not path.is_dir():
+        pytest.skip(f"real bearing data not found at {path} (set BEARING_DATA_DIR)")
+    return path
