@@ -160,3 +160,18 @@ def params_yaml(node_name: str, specs: Iterable[ParamSpec]) -> str:
         lines.append(f"    # {description_text(spec)}")
         lines.append(f"    {spec.name}: {text}")
     return "\n".join(lines) + "\n"
+
+
+def write_config_files(directory: str = "config") -> None:
+    """Regenerate ``config/sensor.yaml`` and ``config/monitor.yaml`` from the schema."""
+    from pathlib import Path
+
+    from . import monitor, sensor
+
+    header = ("# Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node "
+              "parameters).\n# Regenerate: python -c \"from bearing_sim_ros.nodes.params import "
+              "write_config_files; write_config_files()\"\n")
+    out = Path(directory)
+    (out / "sensor.yaml").write_text(header + params_yaml(
+        "bearing_sensor", list(param_specs().values()) + list(sensor.NODE_PARAMS)))
+    (out / "monitor.yaml").write_text(header + params_yaml("bearing_monitor", monitor.NODE_PARAMS))

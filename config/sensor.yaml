@@ -1,0 +1,110 @@
+# Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node parameters).
+# Regenerate: python -c "from bearing_sim_ros.nodes.params import write_config_files; write_config_files()"
+bearing_sensor:
+  ros__parameters:
+    # Bearing preset; allowed one of 6203, 6204, 6205, mfpt; fixed while running (restart the node to change)
+    bearing: "6204"
+    # Radial load applied downward on the housing [N]; allowed [0, 5000] N
+    load_n: 42.6
+    # Shaft (inner-ring) speed [r/min]; allowed (0, 20000] r/min
+    speed_rpm: 1800.0
+    # Grease (sets the ball-raceway damping through the grease model); allowed one of LGHP2, LGMT2, LGEV2
+    grease: "LGHP2"
+    # Bearing operating temperature (grease viscosity) [degC]; allowed [-30, 150] degC
+    temperature_c: 40.0
+    # Ball-raceway viscous damping coefficient c_b; 0 = from the grease model [N s/m]; allowed [0, 5000] N s/m
+    damping_ns_per_m: 0.0
+    # Output sampling rate of the accelerometer [Hz]; allowed [1000, 200000] Hz; fixed while running (restart the node to change)
+    sample_rate_hz: 20000.0
+    # White sensor noise standard deviation [m/s^2]; allowed [0, 1000] m/s^2
+    noise_stddev: 0.0
+    # Random seed of the sensor noise and stochastic effects; allowed [0, 2.14748e+09]; fixed while running (restart the node to change)
+    seed: 0
+    # Radial clearance: gap between ball and raceways at each ball with concentric rings (R_o - R_i - d; half the diametral clearance) [um]; allowed [0, 100] um; fixed while running (restart the node to change)
+    clearance_um: 5.0
+    # Localised outer-race defect present; fixed while running (restart the node to change)
+    defect.enabled: true
+    # Defect width in the rolling direction [mm]; allowed (0, 20] mm; fixed while running (restart the node to change)
+    defect.width_mm: 0.2
+    # Defect length across the raceway (axial) [mm]; allowed (0, 50] mm; fixed while running (restart the node to change)
+    defect.length_mm: 14.0
+    # Defect depth (a limit on the ball's drop) [mm]; allowed (0, 10] mm; fixed while running (restart the node to change)
+    defect.depth_mm: 1.0
+    # Angular position of the defect centre, from +x towards +y (90 = top) [deg]; allowed [0, 360] deg; fixed while running (restart the node to change)
+    defect.angle_deg: 90.0
+    # Mass of inner ring + shaft share M_in [kg]; allowed (0, 1000] kg; fixed while running (restart the node to change)
+    structure.inner_mass_kg: 0.5
+    # Mass of outer ring + housing M_out [kg]; allowed (0, 1000] kg; fixed while running (restart the node to change)
+    structure.outer_mass_kg: 1.0
+    # Shaft stiffness K_s at the bearing (x and y) [N/m]; allowed (0, 1e+12] N/m; fixed while running (restart the node to change)
+    structure.shaft_stiffness_n_per_m: 20000000.0
+    # Shaft material loss factor (c_s = eta sqrt(K_s M_in)); allowed [0, 2]; fixed while running (restart the node to change)
+    structure.shaft_loss_factor: 0.02
+    # Optional vertical support stiffness of the housing [N/m]; allowed [0, 1e+12] N/m; fixed while running (restart the node to change)
+    structure.housing_stiffness_n_per_m: 0.0
+    # Optional vertical support damping of the housing [N s/m]; allowed [0, 1e+09] N s/m; fixed while running (restart the node to change)
+    structure.housing_damping_ns_per_m: 0.0
+    # Young's modulus of balls and rings [Pa]; allowed [1e+09, 1e+12] Pa; fixed while running (restart the node to change)
+    material.youngs_modulus_pa: 208000000000.0
+    # Poisson's ratio of balls and rings; allowed [0, 0.5]; fixed while running (restart the node to change)
+    material.poisson_ratio: 0.3
+    # Density of the balls [kg/m^3]; allowed [100, 30000] kg/m^3; fixed while running (restart the node to change)
+    material.density_kg_per_m3: 7850.0
+    # Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s))) [s]; allowed [1e-08, 0.0001] s; fixed while running (restart the node to change)
+    solver.step_s: 6.25e-06
+    # Ball-raceway damping acts always (grease film) or only while in contact; allowed one of always, contact; fixed while running (restart the node to change)
+    solver.damping_mode: "always"
+    # Simulated time discarded after start to let the start transient die out [s]; allowed [0, 10] s; fixed while running (restart the node to change)
+    solver.settle_s: 0.05
+    # Housing / sensor resonance: switched on; fixed while running (restart the node to change)
+    effects.housing_resonance.enabled: false
+    # Housing / sensor resonance: Natural frequency [Hz]; allowed [500, 9000] Hz; fixed while running (restart the node to change)
+    effects.housing_resonance.natural_frequency_hz: 3000.0
+    # Housing / sensor resonance: Damping ratio; allowed [0.005, 0.2]; fixed while running (restart the node to change)
+    effects.housing_resonance.damping_ratio: 0.03
+    # Rolling-element slip: switched on; fixed while running (restart the node to change)
+    effects.slip.enabled: false
+    # Rolling-element slip: Standard deviation of the random ball-position offset, in % of the angular ball spacing 2 pi / Z [% of ball spacing]; allowed [0.2, 5] % of ball spacing; fixed while running (restart the node to change)
+    effects.slip.jitter_percent: 1.0
+    # Shaft unbalance: switched on; fixed while running (restart the node to change)
+    effects.unbalance.enabled: false
+    # Shaft unbalance: Unbalance m e [kg m]; allowed [1e-06, 0.01] kg m; fixed while running (restart the node to change)
+    effects.unbalance.mass_eccentricity_kg_m: 0.0001
+    # Radial clearance different from nominal: switched on; fixed while running (restart the node to change)
+    effects.clearance.enabled: false
+    # Radial clearance different from nominal: Radial clearance (gap each side) [um]; allowed [0.5, 30] um; fixed while running (restart the node to change)
+    effects.clearance.clearance_um: 5.0
+    # Ball-raceway damping different from the grease model: switched on; fixed while running (restart the node to change)
+    effects.damping.enabled: false
+    # Ball-raceway damping different from the grease model: Multiplier on the grease-model c_b; allowed [0.2, 5]; fixed while running (restart the node to change)
+    effects.damping.factor: 1.0
+    # Raceway waviness: switched on; fixed while running (restart the node to change)
+    effects.waviness.enabled: false
+    # Raceway waviness: Number of lobes n [lobes]; allowed [2, 30] lobes; fixed while running (restart the node to change)
+    effects.waviness.order: 10
+    # Raceway waviness: Amplitude A [um]; allowed [0.02, 2] um; fixed while running (restart the node to change)
+    effects.waviness.amplitude_um: 0.3
+    # Transmission-path gain and sensor noise: switched on; fixed while running (restart the node to change)
+    effects.transmission.enabled: false
+    # Transmission-path gain and sensor noise: Transmission gain; allowed [0.1, 10]; fixed while running (restart the node to change)
+    effects.transmission.gain: 1.0
+    # Transmission-path gain and sensor noise: Added white noise [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
+    effects.transmission.noise_stddev: 0.0
+    # Accelerometer samples per accel/batch message; allowed [2, 100000]
+    samples_per_message: 1000
+    # Frame of the accelerometer (z = measuring axis, up); fixed while running (restart the node to change)
+    frame_id: "bearing_accel"
+    # hardware_id of the /diagnostics status; fixed while running (restart the node to change)
+    hardware_id: "bearing_sim"
+    # Also publish one sensor_msgs/Imu per sample on imu (low rates only)
+    publish_imu: false
+    # Pace the stream at wall-clock speed (false = as fast as possible); fixed while running (restart the node to change)
+    realtime: true
+    # A batch published later than this after its last sample's time counts as late [s]; allowed [0, 60] s
+    late_tolerance_s: 0.02
+    # Start streaming only once accel/batch has this many subscribers (so a recorder gets sample 0); 0 = start at once; allowed [0, 1000]; fixed while running (restart the node to change)
+    wait_for_subscribers: 0
+    # Start anyway after waiting this long for subscribers [s]; allowed [0, 3600] s; fixed while running (restart the node to change)
+    wait_timeout_s: 30.0
+    # Period of the /diagnostics status [s]; allowed [0.05, 60] s; fixed while running (restart the node to change)
+    diagnostics_period_s: 1.0
