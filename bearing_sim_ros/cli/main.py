@@ -11,6 +11,7 @@ from .errors import UserError
 
 SUBCOMMANDS = (
     "simulate",        # bearing_sim_ros.cli.simulate
+    "params",
     "frequencies",
     "analyze",
     "calibrate_damping",

@@ -1,0 +1,57 @@
+# bearing_sim_ros model defaults (bearing-sim params --yaml); names as for --set and ROS parameters
+bearing: '6204'
+load_n: 42.6
+speed_rpm: 1800.0
+grease: LGHP2
+temperature_c: 40.0
+damping_ns_per_m: 0.0
+sample_rate_hz: 20000.0
+noise_stddev: 0.0
+seed: 0
+clearance_um: 5.0
+defect:
+  enabled: true
+  width_mm: 0.2
+  length_mm: 14.0
+  depth_mm: 1.0
+  angle_deg: 90.0
+structure:
+  inner_mass_kg: 0.5
+  outer_mass_kg: 1.0
+  shaft_stiffness_n_per_m: 20000000.0
+  shaft_loss_factor: 0.02
+  housing_stiffness_n_per_m: 0.0
+  housing_damping_ns_per_m: 0.0
+material:
+  youngs_modulus_pa: 208000000000.0
+  poisson_ratio: 0.3
+  density_kg_per_m3: 7850.0
+solver:
+  step_s: 6.25e-06
+  damping_mode: always
+  settle_s: 0.05
+effects:
+  housing_resonance:
+    enabled: false
+    natural_frequency_hz: 3000.0
+    damping_ratio: 0.03
+  slip:
+    enabled: false
+    jitter_percent: 1.0
+  unbalance:
+    enabled: false
+    mass_eccentricity_kg_m: 0.0001
+  clearance:
+    enabled: false
+    clearance_um: 5.0
+  damping:
+    enabled: false
+    factor: 1.0
+  waviness:
+    enabled: false
+    order: 10
+    amplitude_um: 0.3
+  transmission:
+    enabled: false
+    gain: 1.0
+    noise_stddev: 0.0
