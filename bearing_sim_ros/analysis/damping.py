@@ -1,0 +1,369 @@
+"""Damping ratio of the structural resonance excited by defect impacts.
+
+Two estimators, both fed with the impacts found by :func:`find_impacts`:
+
+* :func:`log_decrement_damping` - the paper's method: logarithmic decrement ``L`` over the
+  ring-down after each impact, ``zeta = L / sqrt(4 pi^2 + L^2)``. The band-passed signal is
+  interpolated (band-limited, x ``upsample``) before picking the ring-down peaks, so that it
+  works at ~3.4 samples per cycle.
+* :func:`fit_damped_sinusoid` - robust: all ring-downs are fitted jointly by
+  ``y_i(t) = exp(-sigma t) (a_i cos(w t) + b_i sin(w t))`` (common ``sigma``, ``w``; own
+  amplitude and phase per event, eliminated by variable projection) with
+  ``scipy.optimize.least_squares``, seeded by a multi-segment matrix pencil. Because the tail of
+  the previous ring-down has the same ``sigma`` and ``w``, overlapping ring-downs stay inside
+  the model. The uncertainty is a delete-group jackknife over events (robust to coloured
+  noise and model error), or the Jacobian (Gauss-Newton) standard error with few events.
+
+``zeta = sigma / sqrt(sigma^2 + w^2)`` where ``w`` is the damped angular frequency; the
+returned ``ringing_hz = w / (2 pi)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+from scipy import signal as ss
+
+from bearing_sim_ros.analysis.envelope import analytic_band, bandpass, check_band
+
+__all__ = [
+    "DampingEstimate",
+    "find_impacts",
+    "matrix_pencil",
+    "log_decrement_damping",
+    "fit_damped_sinusoid",
+    "estimate_damping",
+    "zeta_from_log_decrement",
+]
+
+
+@dataclass
+class DampingEstimate:
+    """Damping estimate.
+
+    zeta : damping ratio (dimensionless).
+    zeta_std : standard error of ``zeta`` (1 sigma).
+    ringing_hz : damped ringing frequency (Hz).
+    n_events : number of ring-downs used.
+    method : ``'log_decrement'`` or ``'damped_sinusoid_fit'``.
+    per_event : per-ring-down zeta values where the method has them (else empty).
+    """
+
+    zeta: float
+    zeta_std: float
+    ringing_hz: float
+    n_events: int
+    method: str
+    per_event: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def to_dict(self) -> dict:
+        return {"zeta": float(self.zeta), "zeta_std": float(self.zeta_std), "ringing_hz": float(self.ringing_hz),
+                "n_events": int(self.n_events), "method": self.method}
+
+
+def zeta_from_log_decrement(L: np.ndarray | float) -> np.ndarray | float:
+    """Damping ratio from the logarithmic decrement per cycle: ``L / sqrt(4 pi^2 + L^2)``."""
+    return L / np.sqrt(4.0 * np.pi**2 + np.square(L))
+
+
+def find_impacts(
+    x: np.ndarray,
+    fs: float,
+    band_hz: tuple[float, float] | None = None,
+    period_s: float | None = None,
+    threshold: float = 3.5,
+    max_events: int | None = None,
+) -> np.ndarray:
+    """Sample indices of the envelope peaks of the impacts in ``x`` (shape (n,)) at ``fs`` Hz.
+
+    The envelope of the band-passed signal (``band_hz``, Hz; None = whole band) is searched for
+    peaks higher than ``threshold`` x its median (3.5 x median is a 1e-3 exceedance level for
+    Gaussian noise; if that finds fewer than 30 % of the impacts expected from ``period_s``, as
+    with lightly damped overlapping ring-downs, half the 99th percentile is used) and spaced at least ``0.6 * period_s`` apart (``period_s``: expected fault
+    period, e.g. 1/BPFO; default 1 ms). Returns int array, increasing, at most ``max_events``
+    (the tallest ones).
+    """
+    env = np.abs(analytic_band(x, fs, band_hz))
+    dist = max(1, int(0.6 * (period_s if period_s else 1e-3) * fs))
+    med = float(np.median(env))
+    pk, props = ss.find_peaks(env, height=threshold * med, distance=dist)
+    if period_s and pk.size < 0.3 * env.size / (period_s * fs):
+        # heavily overlapping ring-downs keep the envelope up: the median is no noise level then
+        pk, props = ss.find_peaks(env, height=0.5 * float(np.quantile(env, 0.99)), distance=dist)
+    if max_events is not None and pk.size > max_events:
+        keep = np.sort(np.argsort(props["peak_heights"])[::-1][:max_events])
+        pk = pk[keep]
+    return pk.astype(int)
+
+
+def matrix_pencil(segments: list[np.ndarray], order: int = 2, pencil: int | None = None) -> np.ndarray:
+    """Poles (complex, per sample) shared by several real segments: multi-segment matrix pencil.
+
+    Each segment ``y`` (shape (n_i,)) gives a Hankel matrix with ``pencil + 1`` columns
+    (default ``min(n_i) // 3``); the matrices are stacked, the ``order`` dominant right singular
+    vectors kept and the shift-invariance solved. Returns ``order`` poles ``z`` with
+    ``y[k] ~ sum c z**k``; ``s = fs * log(z)`` gives decay and frequency.
+    """
+    segs = [np.asarray(s, dtype=float) for s in segments if len(s) >= 2 * order + 2]
+    if not segs:
+        raise ValueError("matrix_pencil: segments too short")
+    nmin = min(s.size for s in segs)
+    L = pencil if pencil is not None else max(order, nmin // 3)
+    L = min(L, nmin - 2)
+    rows = [np.lib.stride_tricks.sliding_window_view(s, L + 1) for s in segs]
+    # right singular vectors of the stacked Hankel matrix = eigenvectors of its Gram matrix
+    C = sum(r.T @ r for r in rows)
+    _, vecs = np.linalg.eigh(C)
+    V = vecs[:, ::-1][:, :order]  # (L+1, order), dominant first
+    phi = np.linalg.lstsq(V[:-1], V[1:], rcond=None)[0]
+    return np.linalg.eigvals(phi)
+
+
+def _dominant_pole(z: np.ndarray, fs: float, band_hz: tuple[float, float] | None) -> tuple[float, float]:
+    s = fs * np.log(z.astype(complex))
+    sig, w = -s.real, np.abs(s.imag)
+    ok = (w > 0) & (sig > 0)
+    if band_hz is not None:
+        f = w / (2 * np.pi)
+        inb = ok & (f >= band_hz[0]) & (f <= band_hz[1])
+        ok = inb if inb.any() else ok
+    if not ok.any():
+        ok = w > 0
+    j = np.flatnonzero(ok)[np.argmax(w[ok] * 0 + 1.0 / (1.0 + sig[ok] / np.maximum(w[ok], 1e-9)))]
+    return float(max(sig[j], 1e-6 * w[j])), float(w[j])
+
+
+def _stack(y: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segments y[a:b] stacked into (n_seg, L_max) with a 0/1 mask of the same shape."""
+    lens = ends - starts
+    L = int(lens.max())
+    Y = np.zeros((starts.size, L))
+    M = np.zeros((starts.size, L))
+    for i, (a, b) in enumerate(zip(starts, ends)):
+        Y[i, : b - a] = y[a:b]
+        M[i, : b - a] = 1.0
+    return Y, M
+
+
+def _varpro_residual(theta: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Residual of the joint fit with per-segment amplitudes projected out (closed-form 2x2 LS)."""
+    sig, w = theta
+    e = np.exp(-sig * t)
+    b1, b2 = e * np.cos(w * t), e * np.sin(w * t)
+    g11, g12, g22 = M @ (b1 * b1), M @ (b1 * b2), M @ (b2 * b2)
+    r1, r2 = Y @ b1, Y @ b2  # Y is already zero outside the mask
+    det = g11 * g22 - g12 * g12
+    det = np.where(np.abs(det) > 1e-300, det, 1e-300)
+    a = (g22 * r1 - g12 * r2) / det
+    b = (g11 * r2 - g12 * r1) / det
+    return ((Y - a[:, None] * b1 - b[:, None] * b2) * M).ravel()
+
+
+def _fit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float):
+    scale = np.array([max(theta0[0], 1.0), max(theta0[1], 1.0)])
+    lo = np.array([1e-9, 1e-3])
+    hi = np.array([np.inf, np.pi * fs])
+    th = np.clip(theta0, lo * 1.0001, hi * 0.9999)
+    return optimize.least_squares(_varpro_residual, th, args=(Y, M, t), x_scale=scale, bounds=(lo, hi),
+                                  method="trf", xtol=1e-10, ftol=1e-10)
+
+
+def _zeta(sig: float, w: float) -> float:
+    return float(sig / np.hypot(sig, w))
+
+
+def _windows(idx: np.ndarray, n: int, skip: int, guard: int, max_len: int, min_len: int,
+             env: np.ndarray | None = None, floor: float = 0.0, rel: float = 0.15):
+    """Fit windows after each impact: from peak + skip to the first of next impact - guard,
+    peak + skip + max_len, and (with ``env``) the envelope falling below max(floor, rel*peak)."""
+    starts, ends = [], []
+    for k, p in enumerate(idx):
+        a = p + skip
+        b = min(a + max_len, n, (idx[k + 1] - guard) if k + 1 < idx.size else n)
+        if env is not None and b > a:
+            lim = min(max(floor, rel * env[p]), 0.3 * env[p])  # overlap keeps the 'floor' high
+            below = np.flatnonzero(env[a:b] < lim)
+            if below.size:
+                b = a + int(below[0])
+        if b - a >= min_len:
+            starts.append(a)
+            ends.append(b)
+    return np.array(starts, dtype=int), np.array(ends, dtype=int)
+
+
+def fit_damped_sinusoid(
+    x: np.ndarray,
+    fs: float,
+    impacts: np.ndarray,
+    band_hz: tuple[float, float] | None = None,
+    skip_s: float | None = None,
+    max_window_s: float | None = None,
+    n_groups: int = 10,
+) -> DampingEstimate:
+    """Joint damped-sinusoid least-squares fit of the ring-downs after ``impacts``.
+
+    Parameters
+    ----------
+    x : signal, shape (n,); fs : sampling rate (Hz).
+    impacts : sample indices of the impacts (envelope peaks, :func:`find_impacts`).
+    band_hz : band-pass (Hz) applied first (zero-phase Butterworth), or None.
+    skip_s : time skipped after each impact peak (default: 3 filter time constants + 1 sample).
+    max_window_s : longest ring-down used (default 3 time constants ``3 / sigma`` of the seed);
+        it is also capped at the median (over events) of where the envelope falls below
+        max(2 x noise, 15 % of its peak) (at most 30 % of the peak), and ends before the next impact.
+    n_groups : groups of the delete-group jackknife for ``zeta_std`` (with fewer than 6 events
+        the Jacobian standard error is reported).
+    """
+    x = np.asarray(x, dtype=float)
+    idx = np.unique(np.asarray(impacts, dtype=int))
+    if band_hz is not None:
+        band = check_band(band_hz, fs)
+        y = bandpass(x, fs, band)
+        tau_f = 1.0 / (1.2 * max(band[1] - band[0], 1.0))
+    else:
+        band, y, tau_f = None, x - x.mean(), 0.0
+    skip = int(np.ceil((3.0 * tau_f if skip_s is None else skip_s) * fs)) + 1
+    guard = int(np.ceil(3.0 * tau_f * fs))
+    spacing = int(np.median(np.diff(idx))) if idx.size > 1 else x.size
+    min_len = 8
+    env = np.abs(analytic_band(y, fs))
+    floor = 2.0 * float(np.quantile(env, 0.10)) / 0.459  # 2 x Rayleigh sigma of the quietest part
+    starts, ends = _windows(idx, y.size, skip, guard, spacing, min_len, env, floor)
+    if starts.size == 0:
+        raise ValueError("fit_damped_sinusoid: no ring-down long enough to fit")
+    segs = [y[a:b] for a, b in zip(starts, ends)]
+    z = matrix_pencil(segs, order=2)
+    sig0, w0 = _dominant_pole(z, fs, band)
+    # window: about 3 time constants of the seed, within the event spacing
+    max_len = int(min(spacing, (3.0 / sig0 if max_window_s is None else max_window_s) * fs))
+    max_len = max(max_len, min_len)
+    # common window length: the median of where each envelope falls below the floor (a per-event
+    # data-dependent cut would bias the decay estimate)
+    s_env, e_env = _windows(idx, y.size, skip, guard, max_len, min_len, env, floor)
+    if s_env.size:
+        max_len = max(min_len, int(np.median(e_env - s_env)))
+    starts, ends = _windows(idx, y.size, skip, guard, max_len, min_len)
+    Y, M = _stack(y, starts, ends)
+    t = np.arange(Y.shape[1]) / fs
+    res = _fit(np.array([sig0, w0]), Y, M, t, fs)
+    sig, w = res.x
+    zeta = _zeta(sig, w)
+    n_ev = Y.shape[0]
+    # Jacobian (Gauss-Newton) standard error
+    m = int(M.sum())
+    dof = max(m - 2 - 2 * n_ev, 1)
+    s2 = float(res.fun @ res.fun) / dof
+    try:
+        cov = s2 * np.linalg.inv(res.jac.T @ res.jac)
+        g = np.array([w * w, -sig * w]) / np.hypot(sig, w) ** 3  # d zeta / d (sig, w)
+        zstd_jac = float(np.sqrt(max(g @ cov @ g, 0.0)))
+    except np.linalg.LinAlgError:
+        zstd_jac = float("nan")
+    zstd = zstd_jac
+    if n_ev >= 6:
+        G = min(n_groups, n_ev)
+        groups = np.arange(n_ev) % G
+        zs = []
+        for gi in range(G):
+            keep = groups != gi
+            r = _fit(res.x, Y[keep], M[keep], t, fs)
+            zs.append(_zeta(*r.x))
+        zs = np.asarray(zs)
+        zstd = float(np.sqrt((G - 1) / G * np.sum((zs - zs.mean()) ** 2)))
+    return DampingEstimate(zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev,
+                           method="damped_sinusoid_fit")
+
+
+def log_decrement_damping(
+    x: np.ndarray,
+    fs: float,
+    impacts: np.ndarray,
+    band_hz: tuple[float, float] | None = None,
+    upsample: int = 8,
+    max_cycles: int = 12,
+    min_cycles: int = 3,
+    noise_factor: float = 3.0,
+) -> DampingEstimate:
+    """The paper's log-decrement estimate over the ring-down after each impact.
+
+    For each impact the band-passed signal is interpolated ``upsample`` times (polyphase,
+    band-limited), its positive peaks after the envelope maximum are picked (one per cycle),
+    kept while they stay above ``noise_factor`` x the noise level (from the 10th percentile of
+    the envelope; at least down to 30 % of the first peak, since with overlapping lightly
+    damped ring-downs the envelope never shows the noise) and before
+    the next impact (at most ``max_cycles``), and ``L`` is the least-squares slope of
+    ``-ln(peak)`` versus cycle number. ``zeta = L / sqrt(4 pi^2 + L^2)`` per event; the
+    estimate is the median over events with ``zeta_std = 1.2533 * 1.4826 * MAD / sqrt(n)``.
+    """
+    x = np.asarray(x, dtype=float)
+    idx = np.unique(np.asarray(impacts, dtype=int))
+    y = bandpass(x, fs, check_band(band_hz, fs)) if band_hz is not None else x - x.mean()
+    up = int(max(1, upsample))
+    yu = ss.resample_poly(y, up, 1) if up > 1 else y
+    fsu = fs * up
+    # noise level from the lower tail of the envelope (Rayleigh: 10th percentile = 0.459 sigma),
+    # which stays low even when lightly damped ring-downs overlap
+    noise = noise_factor * float(np.quantile(np.abs(analytic_band(y, fs)), 0.10)) / 0.459
+    fr, pxx = ss.welch(y, fs, nperseg=min(y.size, 1024))
+    f_ring = float(fr[1:][np.argmax(pxx[1:])])
+    dist = max(1, int(0.7 * fsu / f_ring))
+    zetas, periods = [], []
+    for k, p in enumerate(idx):
+        end = idx[k + 1] if k + 1 < idx.size else y.size
+        a, b = p * up, min(end * up, yu.size)
+        if b - a < 4 * up:
+            continue
+        seg = yu[a:b]
+        # one peak per cycle: maxima at least 0.7 ringing periods apart (ringing = PSD peak)
+        pk, _ = ss.find_peaks(seg, distance=dist)
+        if pk.size < min_cycles + 1:
+            continue
+        amps = seg[pk]
+        if amps[0] <= 0:
+            continue
+        good = amps > min(noise, 0.3 * amps[0])
+        stop = np.flatnonzero(~good)
+        n_use = min(int(stop[0]) if stop.size else amps.size, max_cycles + 1)
+        if n_use < min_cycles + 1:
+            continue
+        cyc = np.arange(n_use)
+        slope = np.polyfit(cyc, -np.log(amps[:n_use]), 1)[0]
+        if slope <= 0:
+            continue
+        zetas.append(float(zeta_from_log_decrement(slope)))
+        periods.append(float(np.mean(np.diff(pk[:n_use]))) / fsu)
+    zetas = np.asarray(zetas)
+    if zetas.size == 0:
+        return DampingEstimate(float("nan"), float("nan"), float("nan"), 0, "log_decrement")
+    med = float(np.median(zetas))
+    mad = float(np.median(np.abs(zetas - med))) * 1.4826
+    se = 1.2533 * mad / np.sqrt(zetas.size) if zetas.size > 1 else float("nan")
+    return DampingEstimate(zeta=med, zeta_std=float(se), ringing_hz=float(1.0 / np.median(periods)),
+                           n_events=int(zetas.size), method="log_decrement", per_event=zetas)
+
+
+def estimate_damping(
+    x: np.ndarray,
+    fs: float,
+    band_hz: tuple[float, float] | None = None,
+    period_s: float | None = None,
+    method: str = "fit",
+    impacts: np.ndarray | None = None,
+    max_events: int | None = None,
+) -> DampingEstimate:
+    """Find the impacts (unless given) and estimate the damping ratio.
+
+    ``method='fit'`` uses :func:`fit_damped_sinusoid`, ``'log_decrement'`` the paper's method.
+    ``period_s`` is the expected fault period (1 / line frequency) for the impact spacing.
+    """
+    if impacts is None:
+        impacts = find_impacts(x, fs, band_hz, period_s, max_events=max_events)
+    if len(impacts) < 2:
+        raise ValueError("estimate_damping: fewer than 2 impacts found")
+    if method == "fit":
+        return fit_damped_sinusoid(x, fs, impacts, band_hz)
+    if method in ("log_decrement", "logdec"):
+        return log_decrement_damping(x, fs, impacts, band_hz)
+    raise ValueError(f"estimate_damping: unknown method {method!r} (use 'fit' or 'log_decrement')")

@@ -1,0 +1,232 @@
+"""One-shot analysis of a window (:func:`analyze_window`) and its streaming form
+(:class:`StreamingMonitor`) for the ROS monitor node.
+
+Pipeline: band (given, or fast kurtogram restricted to bands that can hold the fault
+harmonics) -> squared envelope spectrum -> fault-band metrics -> decision -> (if a fault is
+found) damping ratio of the ring-downs from a joint damped-sinusoid fit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping
+from bearing_sim_ros.analysis.envelope import check_band, squared_envelope_spectrum
+from bearing_sim_ros.analysis.faults import diagnose, fault_band_metrics
+from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
+from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
+
+__all__ = ["MonitorResult", "StreamingMonitor", "analyze_window", "auto_band_limits", "select_band"]
+
+_FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
+
+
+@dataclass
+class MonitorResult:
+    """Result of one analysed window (see :class:`StreamingMonitor`)."""
+
+    window_end_index: int            # absolute index of the last sample in the window
+    frequencies_hz: np.ndarray       # envelope-spectrum frequency axis (uniform, starting at 0)
+    envelope_spectrum: np.ndarray    # squared-envelope spectrum amplitude, same length
+    band_hz: tuple[float, float]
+    fault_frequencies: FaultFrequencies
+    metrics: dict                    # per fault name: 'harmonics', 'band_power', 'snr_db', ...
+    decision: str                    # 'outer_race', 'inner_race', 'ball', 'cage' or 'none'
+    confidence: float                # 0..1
+    damping: DampingEstimate | None
+    scores: dict | None = None       # per-fault decision scores (dB above detection threshold)
+    kurtogram: Kurtogram | None = None
+
+
+def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3, n_sidebands: int = 2) -> tuple[float, float]:
+    """``(min_bandwidth_hz, fmin_hz)`` for the kurtogram band choice.
+
+    The highest envelope frequency analysed is ``f_env = N * max(BPFO, BPFI, 2 BSF) +
+    n_sidebands * shaft``; the demodulation band must be at least ``2 f_env`` wide to pass the
+    sidebands at ``+- f_env`` around its centre and must start above ``f_env`` so that the
+    direct low-frequency vibration does not enter the envelope. Both are capped so that some
+    band of the tree always qualifies.
+    """
+    f_env = n_harmonics * max(ff.bpfo, ff.bpfi, 2 * ff.bsf) + n_sidebands * ff.shaft_hz
+    return min(2.0 * f_env, fs / 8.0), min(f_env, fs / 8.0)
+
+
+def select_band(x: np.ndarray, fs: float, ff: FaultFrequencies, n_harmonics: int = 3,
+                nlevel: int | None = None) -> Kurtogram:
+    """Fast kurtogram of ``x`` with the band restricted by :func:`auto_band_limits`."""
+    bw, fmin = auto_band_limits(ff, fs, n_harmonics)
+    if nlevel is None:
+        nlevel = min(6, max_kurtogram_level(np.asarray(x).size))
+    return fast_kurtogram(x, fs, nlevel, min_bandwidth_hz=bw, fmin_hz=fmin)
+
+
+def analyze_window(
+    x: np.ndarray,
+    fs: float,
+    geometry: BearingGeometry,
+    shaft_hz: float,
+    band_hz: tuple[float, float] | None = None,
+    n_harmonics: int = 3,
+    *,
+    tolerance: float = 0.02,
+    prewhiten: bool = False,
+    damping: bool = True,
+    damping_max_events: int | None = 40,
+    window_end_index: int | None = None,
+    kurtogram: Kurtogram | None = None,
+) -> MonitorResult:
+    """Analyse one window ``x`` (shape (n,), m/s^2) sampled at ``fs`` Hz.
+
+    ``band_hz=None`` chooses the band by :func:`select_band` (or takes ``kurtogram.band_hz``
+    when a cached kurtogram is given). ``damping=False`` skips the damping fit. The envelope
+    spectrum is returned up to ``max(500 Hz, (N + 2) * max(BPFI, 2 BSF))``.
+    """
+    x = np.asarray(x, dtype=float)
+    if shaft_hz is None or not shaft_hz > 0:
+        raise ValueError("analyze_window: shaft speed must be > 0 Hz")
+    ff = fault_frequencies(geometry, float(shaft_hz))
+    if band_hz is None:
+        if kurtogram is None:
+            kurtogram = select_band(x, fs, ff, n_harmonics)
+        band = kurtogram.band_hz
+    else:
+        band = check_band(band_hz, fs)
+    fmax = min(0.5 * fs, max(500.0, (n_harmonics + 2) * max(ff.bpfi, 2 * ff.bsf, ff.bpfo)))
+    f, ses = squared_envelope_spectrum(x, fs, band, prewhiten=prewhiten, fmax=fmax)
+    metrics = fault_band_metrics(f, ses, ff, n_harmonics=n_harmonics, tolerance=tolerance)
+    decision, conf, scores = diagnose(metrics, ff, f, ses, tolerance=tolerance)
+    damp = None
+    if damping and decision != "none":
+        f1 = metrics[_FAULT_OF[decision]]["harmonics"][0]["frequency_hz"]
+        try:
+            damp = estimate_damping(x, fs, band, period_s=1.0 / f1, max_events=damping_max_events)
+        except (ValueError, np.linalg.LinAlgError):
+            damp = None
+    return MonitorResult(
+        window_end_index=int(x.size - 1 if window_end_index is None else window_end_index),
+        frequencies_hz=f, envelope_spectrum=ses, band_hz=(float(band[0]), float(band[1])),
+        fault_frequencies=ff, metrics=metrics, decision=decision, confidence=conf, damping=damp,
+        scores=scores, kurtogram=kurtogram,
+    )
+
+
+class StreamingMonitor:
+    """Sliding-window bearing monitor.
+
+    Samples are pushed with their absolute index; the monitor keeps the last ``window_s``
+    seconds. A gap (first_index beyond the next expected index) or a restart (index going
+    backwards) resets the window. ``analyze`` runs :func:`analyze_window` on the current window;
+    with an automatic band the kurtogram choice is cached and recomputed every
+    ``kurtogram_every`` analyses, after a reset, or when window, speed or band change.
+    """
+
+    kurtogram_every = 5
+
+    def __init__(self, sample_rate_hz: float, geometry: BearingGeometry, window_s: float = 1.0,
+                 band_hz: tuple[float, float] | None = None, n_harmonics: int = 3):
+        if not sample_rate_hz > 0:
+            raise ValueError("StreamingMonitor: sample_rate_hz must be > 0")
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.geometry = geometry
+        self.n_harmonics = int(n_harmonics)
+        self._shaft_hz: float | None = None
+        self._band: tuple[float, float] | None = None
+        self._buf = np.zeros(0)
+        self._count = 0  # valid samples in the buffer (at its end)
+        self._next_index: int | None = None
+        self._kg: Kurtogram | None = None
+        self._kg_age = 0
+        self.set_window(window_s)
+        self.set_band(band_hz)
+
+    # -- configuration -------------------------------------------------------------------------
+    def set_shaft_speed(self, shaft_hz: float) -> None:
+        """Shaft speed in Hz (r/min / 60); must be > 0."""
+        if not (shaft_hz is not None and np.isfinite(shaft_hz) and shaft_hz > 0):
+            raise ValueError(f"StreamingMonitor: shaft speed must be > 0 Hz, got {shaft_hz}")
+        if self._shaft_hz is None or abs(shaft_hz - self._shaft_hz) > 0.02 * self._shaft_hz:
+            self._kg = None
+        self._shaft_hz = float(shaft_hz)
+
+    def set_window(self, window_s: float) -> None:
+        """Window length in seconds; the most recent samples that fit are kept."""
+        n = int(round(float(window_s) * self.sample_rate_hz))
+        if n < 256:
+            raise ValueError(f"StreamingMonitor: window of {window_s} s holds fewer than 256 samples")
+        keep = min(self._count, n)
+        new = np.zeros(n)
+        if keep:
+            new[n - keep:] = self._buf[self._buf.size - keep:]
+        self._buf, self._count = new, keep
+        self._kg = None
+
+    def set_band(self, band_hz: tuple[float, float] | None) -> None:
+        """Demodulation band in Hz, or None for the kurtogram choice."""
+        self._band = None if band_hz is None else check_band(band_hz, self.sample_rate_hz)
+        self._kg = None
+
+    # -- data ----------------------------------------------------------------------------------
+    def push(self, samples: np.ndarray, first_index: int) -> int:
+        """Append ``samples`` whose first sample has absolute index ``first_index``.
+
+        Returns the number of missing samples detected (0 if contiguous). After a gap or a
+        restart (``first_index`` below the next expected index) the window is reset and starts
+        with these samples; samples overlapping what was already received are not counted.
+        """
+        s = np.asarray(samples, dtype=float).ravel()
+        first_index = int(first_index)
+        missing = 0
+        if self._next_index is not None:
+            if first_index > self._next_index:
+                missing = first_index - self._next_index
+                self._reset()
+            elif first_index < self._next_index:
+                self._reset()  # restart (index going backwards)
+        if s.size == 0:
+            self._next_index = first_index if self._next_index is None else self._next_index
+            return missing
+        if not np.all(np.isfinite(s)):
+            # treat non-finite samples as lost data
+            self._reset()
+            self._next_index = first_index + s.size
+            return missing + int(np.count_nonzero(~np.isfinite(s)))
+        n = self._buf.size
+        if s.size >= n:
+            self._buf[:] = s[-n:]
+            self._count = n
+        else:
+            self._buf = np.roll(self._buf, -s.size)
+            self._buf[n - s.size:] = s
+            self._count = min(n, self._count + s.size)
+        self._next_index = first_index + s.size
+        return missing
+
+    def _reset(self) -> None:
+        self._count = 0
+        self._kg = None
+
+    @property
+    def ready(self) -> bool:
+        """True when the window is full and the shaft speed is known."""
+        return self._count >= self._buf.size and self._shaft_hz is not None
+
+    def analyze(self) -> MonitorResult:
+        """Analyse the current window (raises ``RuntimeError`` unless :attr:`ready`)."""
+        if not self.ready:
+            raise RuntimeError("StreamingMonitor.analyze: window not full or shaft speed unknown")
+        x = self._buf
+        kg = None
+        if self._band is None:
+            if self._kg is None or self._kg_age >= self.kurtogram_every:
+                ff = fault_frequencies(self.geometry, self._shaft_hz)
+                self._kg = select_band(x, self.sample_rate_hz, ff, self.n_harmonics)
+                self._kg_age = 0
+            self._kg_age += 1
+            kg = self._kg
+        return analyze_window(
+            x, self.sample_rate_hz, self.geometry, self._shaft_hz, self._band, self.n_harmonics,
+            damping=True, damping_max_events=25, kurtogram=kg,
+            window_end_index=(self._next_index - 1) if self._next_index is not None else x.size - 1,
+        )
