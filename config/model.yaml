@@ -27,7 +27,7 @@ material:
   poisson_ratio: 0.3
   density_kg_per_m3: 7850.0
 solver:
-  step_s: 6.25e-06
+  step_s: 5.0e-06
   damping_mode: always
   settle_s: 0.05
 effects:

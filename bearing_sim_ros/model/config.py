@@ -144,7 +144,7 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
     _p("material.youngs_modulus_pa", float, 208e9, "Young's modulus of balls and rings", "Pa", 1e9, 1e12),
     _p("material.poisson_ratio", float, 0.3, "Poisson's ratio of balls and rings", "", 0.0, 0.5),
     _p("material.density_kg_per_m3", float, 7850.0, "Density of the balls", "kg/m^3", 100.0, 30000.0),
-    _p("solver.step_s", float, 6.25e-6,
+    _p("solver.step_s", float, 5.0e-6,
        "Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s)))",
        "s", 1e-8, 1e-4),
     _p("solver.damping_mode", str, "always",

@@ -206,7 +206,7 @@ class BearingSimulator:
         # RK4 is stable for |lambda h| up to about 2.8 on the imaginary axis and 2.78 on the real one.
         # The ball's radial mode is underdamped when loaded (|lambda| ~ w_ball); an unloaded ball sits in
         # the grease film alone, a real eigenvalue near -decay.
-        limit = min(2.5 / w_ball, 2.5 / decay)
+        limit = min(2.5 / w_ball, 2.7 / decay)
         if self.step_s > limit:
             raise ConfigError(
                 f"solver.step_s: the step {self.step_s:.3g} s is too large for stability of the ball mode "
