@@ -66,8 +66,14 @@ def spectral_kurtosis_stat(c: np.ndarray, axis: int = -1) -> np.ndarray:
 
 
 def max_kurtogram_level(n_samples: int) -> int:
-    """Deepest recommended level for ``n_samples`` samples (Antoni: ``log2(n) - 7``), at least 1."""
-    return max(1, int(np.floor(np.log2(max(n_samples, 2)) - 7)))
+    """Deepest default level for ``n_samples`` samples: ``log2(n) - 9``, at least 1.
+
+    Antoni allows ``log2(n) - 7``; we stay two levels lower so that every node keeps >= ~512
+    samples: the kurtosis estimate of a node of ``m`` complex samples has a standard deviation
+    of roughly ``2 / sqrt(m)``, and the maximum over hundreds of deep, short nodes otherwise
+    picks noise (seen on white noise: max 1.2 at 128 samples/node, 0.36 at 512).
+    """
+    return max(1, int(np.floor(np.log2(max(n_samples, 2)) - 9)))
 
 
 @dataclass
