@@ -102,6 +102,8 @@ def analyze_window(
         f1 = metrics[_FAULT_OF[decision]]["harmonics"][0]["frequency_hz"]
         try:
             damp = estimate_damping(x, fs, band, period_s=1.0 / f1, max_events=damping_max_events)
+            if not (np.isfinite(damp.zeta) and damp.zeta > 1e-4):
+                damp = None  # fit collapsed onto the zero-damping bound: no usable estimate
         except (ValueError, np.linalg.LinAlgError):
             damp = None
     return MonitorResult(
