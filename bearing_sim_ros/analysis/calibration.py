@@ -103,6 +103,21 @@ def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, fl
     return (0.55 * f0, min(1.65 * f0, 0.45 * fs))
 
 
+def model_ring_band(config: SimConfig) -> tuple[float, float]:
+    """Estimation band for the model's signal: 0.55 to 1.65 times the damped frequency of its housing mode
+    (from the linearised model at a small c_b, where the equilibrium solver is safe; the frequency hardly
+    depends on c_b), clipped below Nyquist. Falls back to the PSD peak (:func:`ring_band`) if the
+    linearisation fails."""
+    from bearing_sim_ros.model.linearize import linearize
+
+    fs = config["sample_rate_hz"]
+    try:
+        f0 = linearize(config.replace({"damping_ns_per_m": 1.0})).housing_mode.damped_hz
+    except (RuntimeError, ValueError):
+        return None
+    return (0.55 * f0, min(1.65 * f0, 0.45 * fs))
+
+
 def _stable_config(config: SimConfig, c_b: float) -> SimConfig:
     """``config`` with ``damping_ns_per_m = c_b`` and a solver step inside RK4's stability limit.
 
@@ -126,7 +141,7 @@ def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m
     config's own value, i.e. the grease model unless overridden) and estimate its damping ratio.
 
     ``method``: ``'fit'`` (robust damped-sinusoid fit) or ``'log_decrement'`` (the paper's).
-    ``band_hz``: estimation band; default :func:`ring_band` of the simulated signal."""
+    ``band_hz``: estimation band; default :func:`model_ring_band` (around the housing mode)."""
     cfg = config if isinstance(config, SimConfig) else SimConfig(dict(config or {}))
     if damping_ns_per_m is None:
         damping_ns_per_m = derive(cfg).ball_damping
@@ -134,7 +149,7 @@ def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m
     sim = BearingSimulator(cfg)
     fs = sim.sample_rate_hz
     x = sim.advance(int(round(duration_s * fs)))
-    band = band_hz if band_hz is not None else ring_band(x, fs)
+    band = band_hz if band_hz is not None else (model_ring_band(cfg) or ring_band(x, fs))
     period = 1.0 / sim.fault_frequencies().bpfo
     est = estimate_damping(x, fs, band_hz=band, period_s=period, method=method)
     return ModelDamping(float(sim.ball_raceway_damping), float(est.zeta), float(est.zeta_std),
@@ -158,6 +173,8 @@ def calibrate_damping(target_zeta: float, config: SimConfig | Mapping[str, Any] 
     c0 = min(max(c0, lo_b), hi_b)
     history: list[tuple[float, float]] = []
     cache: dict[float, ModelDamping] = {}
+    if band_hz is None:  # one band for the whole loop: the same estimator at every evaluation
+        band_hz = model_ring_band(cfg)
 
     def evaluate(u: float) -> float:
         c = float(math.exp(u))
@@ -242,8 +259,13 @@ def figure9_table(config: SimConfig | Mapping[str, Any] | None = None, greases: 
             c_b = derive(cfg).ball_damping
             row: dict[str, Any] = {"grease": grease, "load_n": load, "speed_rpm": speed, "damping_ns_per_m": c_b}
             if verify:
-                md = model_damping(cfg, c_b, duration_s, method)
-                row.update(zeta=md.zeta, zeta_std=md.zeta_std, ringing_hz=md.ringing_hz)
+                try:
+                    md, used = model_damping(cfg, c_b, duration_s, method), method
+                except ValueError:
+                    # The joint fit needs ring-downs that stay above the noise floor for a few cycles; at
+                    # zeta above about 0.1 (20 kHz) it finds none: fall back to the paper's log decrement.
+                    md, used = model_damping(cfg, c_b, duration_s, "log_decrement"), "log_decrement"
+                row.update(zeta=md.zeta, zeta_std=md.zeta_std, ringing_hz=md.ringing_hz, estimator=used)
             rows.append(row)
     return {"source": ("grease model (bearing_sim_ros.model.grease), not calibration against measurements: the "
                        "paper's figure 9 came from measured damping ratios that we do not have; its trends are "
