@@ -191,10 +191,15 @@ def _read_npz(path: str, channel: str | None) -> Recording:
 
 def _read_csv(path: str, channel: str | None) -> Recording:
     try:
+        # Lines starting with '#' are comments (``bearing-sim simulate`` writes its metadata in one).
         with open(path, encoding="utf-8") as fh:
             header = fh.readline().strip()
+            skip = 1
+            while header.startswith("#"):
+                header = fh.readline().strip()
+                skip += 1
         cols = [c.strip() for c in header.split(",")]
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        data = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2, comments="#")
     except (OSError, ValueError, UnicodeDecodeError) as exc:
         raise RecordingError(f"{path}: cannot read as CSV with a header line ({exc})") from None
     if data.shape[1] != len(cols):
@@ -205,7 +210,8 @@ def _read_csv(path: str, channel: str | None) -> Recording:
     if "t" in cols and data.shape[0] > 1:
         dt = np.diff(data[:, cols.index("t")])
         if np.all(dt > 0):
-            fs = 1.0 / float(np.median(dt))
+            t_col = data[:, cols.index("t")]
+            fs = (t_col.size - 1) / float(t_col[-1] - t_col[0])  # more exact than one rounded step
     return Recording(signal=data[:, cols.index(name)], sample_rate_hz=fs, rpm=None, channel=name,
                      source=path, channels=names)
 
@@ -271,7 +277,8 @@ def check_recording(
     n = rec.signal.size
     if n < min_samples:
         raise RecordingError(f"{rec.source}: only {n} samples; need at least {min_samples}")
-    if resolution_hz is not None and rec.duration_s < 1.0 / resolution_hz:
+    # (a relative tolerance, since a sample rate read off rounded CSV times is not exact)
+    if resolution_hz is not None and rec.duration_s < (1.0 - 1e-6) / resolution_hz:
         raise RecordingError(
             f"{rec.source}: {rec.duration_s:.3g} s of data is too short for {resolution_hz:g} Hz resolution "
             f"(need {1.0 / resolution_hz:.3g} s)"
