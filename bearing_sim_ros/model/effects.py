@@ -63,14 +63,14 @@ EFFECTS: tuple[Effect, ...] = (
         "opposite the defect (where it is unloaded), so that impact intervals jitter as with real cage slip.",
         "Fault-line harmonics broaden and fall off faster with order; the periodic impulse train turns "
         "cyclostationary (lower envelope-line-to-floor ratio at high harmonics).",
-        (EffectParam("jitter_percent", "% of ball spacing", 1.0, 0.2, 5.0, "Standard deviation of the random "
+        (EffectParam("jitter_percent", "% of ball spacing", 1.0, 0.5, 5.0, "Standard deviation of the random "
                      "ball-position offset, in % of the angular ball spacing 2 pi / Z", log_scale=True),),
     ),
     Effect(
         "unbalance", "Shaft unbalance",
         "A force m e w_s^2 rotating at shaft speed acting on the inner ring + shaft.",
         "A line at 1x shaft speed in the acceleration spectrum; shaft-rate modulation sidebands.",
-        (EffectParam("mass_eccentricity_kg_m", "kg m", 1e-4, 1e-6, 1e-2, "Unbalance m e", log_scale=True),),
+        (EffectParam("mass_eccentricity_kg_m", "kg m", 3e-3, 1e-3, 1e-2, "Unbalance m e", log_scale=True),),
     ),
     Effect(
         "clearance", "Radial clearance different from nominal",
@@ -92,7 +92,7 @@ EFFECTS: tuple[Effect, ...] = (
         "Lines at multiples of Z times the inner race's speed relative to the cage, with shaft-rate sidebands: "
         "added low-frequency, deterministic lines independent of the defect.",
         (EffectParam("order", "lobes", 10.0, 2.0, 30.0, "Number of lobes n", integer=True),
-         EffectParam("amplitude_um", "um", 0.3, 0.02, 2.0, "Amplitude A", log_scale=True)),
+         EffectParam("amplitude_um", "um", 0.6, 0.3, 2.0, "Amplitude A", log_scale=True)),
     ),
     Effect(
         "transmission", "Transmission-path gain and sensor noise",

@@ -1,0 +1,101 @@
+"""``bearing-sim discrepancy``: where do simulation and measurement disagree, which effect is missing."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..io.recordings import RecordingError, read_recording
+from ..model.config import ConfigError
+from .errors import UserError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "discrepancy", help="compare a measured recording with the model, name and fit the missing effect",
+        description="Simulate the baseline model at the measured record's conditions, compare features with "
+        "uncertainties, fit candidate effects (simulation in the loop) and keep those with strong evidence.")
+    p.add_argument("--measured", required=True, metavar="FILE", help=".mat, .npz, .csv (t,accel) or .mcap")
+    p.add_argument("--channel", help="channel in the file (CWRU: DE, FE, BA)")
+    p.add_argument("--conditions", metavar="YAML", help="operating conditions with the model's parameter names "
+                   "(speed_rpm, load_n, sample_rate_hz, bearing, defect.*, ...)")
+    p.add_argument("--rpm", type=float, help="shaft speed (r/min); default: from the file")
+    p.add_argument("--load", type=float, help="radial load (N); unknown -> fitted as a nuisance")
+    p.add_argument("--fs", type=float, help="sampling rate (Hz); default: from the file")
+    p.add_argument("--bearing", help="bearing preset (6204, 6205, 6203, mfpt)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="extra condition, e.g. --set defect.angle_deg=90")
+    p.add_argument("--baseline-config", metavar="YAML", help="baseline model (default: the schema defaults)")
+    p.add_argument("--holdout", action="append", default=[], metavar="FILE",
+                   help="held-out record: effect parameters kept, conditions from the file (rpm) and nuisances refitted")
+    p.add_argument("--duration", type=float, default=2.0, metavar="S",
+                   help="use the first S seconds of each record (default 2)")
+    p.add_argument("--max-effects", type=int, default=2)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=run)
+
+
+def _conditions(args) -> dict:
+    from ..discrepancy.conditions import InputError, read_conditions
+    from ..model.config import parse_assignment
+
+    cond = read_conditions(args.conditions)
+    for key, val in (("speed_rpm", args.rpm), ("load_n", args.load), ("sample_rate_hz", args.fs),
+                     ("bearing", args.bearing)):
+        if val is not None:
+            cond[key] = val
+    for text in args.overrides:
+        k, v = parse_assignment(text)
+        cond[k] = v
+    return cond
+
+
+def _read(path: str, channel, cond: dict, duration: float, holdout: bool = False):
+    fs = cond.get("sample_rate_hz")
+    rpm = None if holdout else cond.get("speed_rpm")
+    rec = read_recording(path, channel=channel, fs=fs, rpm=rpm)
+    if fs is not None and abs(rec.sample_rate_hz - float(fs)) > 1e-6 * float(fs):
+        raise UserError(f"{path}: the file says {rec.sample_rate_hz:g} Hz but the conditions say {fs:g} Hz")
+    n = int(round(duration * rec.sample_rate_hz))
+    return rec, rec.signal[:n]
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..discrepancy.conditions import InputError, baseline_config
+    from ..discrepancy.report import evaluate_holdout, run_discrepancy, write_outputs
+
+    log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
+    try:
+        cond = _conditions(args)
+        rec, x = _read(args.measured, args.channel, cond, args.duration)
+        cond.setdefault("sample_rate_hz", rec.sample_rate_hz)
+        if "speed_rpm" not in cond:
+            if rec.rpm is None:
+                raise UserError("the shaft speed is unknown: give --rpm or speed_rpm in --conditions")
+            cond["speed_rpm"] = rec.rpm
+        if "bearing" not in cond and rec.bearing_hint:
+            cond["bearing"] = rec.bearing_hint
+        fit_load = "load_n" not in cond
+        base = baseline_config(args.baseline_config, cond)
+        log(f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
+            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N"))
+        result = run_discrepancy(x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects,
+                                 progress=not args.quiet, log=log)
+        for path in args.holdout:
+            hrec, hx = _read(path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"},
+                             args.duration, holdout=True)
+            hcond = dict(cond)
+            if hrec.rpm is not None:
+                hcond["speed_rpm"] = hrec.rpm
+            hbase = baseline_config(args.baseline_config, hcond)
+            h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load)
+            log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
+            result.holdouts.append(h)
+        rep = write_outputs(result, args.out, source=str(args.measured))
+    except (InputError, RecordingError, ConfigError) as exc:
+        raise UserError(str(exc)) from None
+    print(f"conclusion: {rep['conclusion'] if rep['conclusion'] == 'none' else ', '.join(rep['conclusion'])}; "
+          f"gap {rep['gap_before']:.2f} -> {rep['gap_after']:.2f}; report in {args.out}/report.md")
+    return 0

@@ -1,0 +1,113 @@
+"""Operating conditions and input checks for the discrepancy workflow."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
+from bearing_sim_ros.analysis.faults import fault_band_metrics
+from bearing_sim_ros.analysis.kurtogram import fast_kurtogram
+from bearing_sim_ros.model.config import ConfigError, SimConfig, flatten, load_config, param_specs
+from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+
+__all__ = ["InputError", "read_conditions", "baseline_config", "check_signal", "check_fault_line"]
+
+MIN_SECONDS = 0.5
+MIN_SEGMENT = 1024
+
+
+class InputError(ValueError):
+    """Bad input for the workflow (one-line message)."""
+
+
+def read_conditions(path: str | None) -> dict:
+    if path is None:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"--conditions: no such file {path!r}")
+    data = yaml.safe_load(p.read_text()) or {}
+    if not isinstance(data, dict):
+        raise InputError(f"--conditions {path}: expected a mapping of parameter names")
+    flat = flatten(data)
+    unknown = [k for k in flat if k not in param_specs()]
+    if unknown:
+        raise InputError(f"--conditions {path}: unknown parameter {unknown[0]!r} (use the model's names: "
+                         "speed_rpm, load_n, sample_rate_hz, bearing, ...)")
+    return flat
+
+
+def baseline_config(baseline_yaml: str | None, conditions: dict) -> SimConfig:
+    """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions."""
+    try:
+        base = load_config(baseline_yaml)
+        return base.replace({k: v for k, v in conditions.items() if v is not None})
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+def check_signal(x: np.ndarray, fs: float, n_segments: int = 8) -> list:
+    """Raise :class:`InputError` for unusable data; return warnings for usable but suspicious data."""
+    warnings: list = []
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        bad = np.flatnonzero(~np.isfinite(x))
+        raise InputError(f"the measured signal has {bad.size} NaN/inf samples (first at index {bad[0]})")
+    if x.size < max(MIN_SECONDS * fs, n_segments * MIN_SEGMENT):
+        raise InputError(f"the measured signal is too short: {x.size} samples ({x.size / fs:.3g} s at {fs:g} Hz); "
+                         f"need at least {max(MIN_SECONDS, n_segments * MIN_SEGMENT / fs):.3g} s")
+    if float(np.std(x)) == 0.0:
+        raise InputError("the measured signal is constant")
+    peak = float(np.max(np.abs(x - np.median(x))))
+    at_peak = np.abs(np.abs(x - np.median(x)) - peak) <= 1e-3 * peak
+    # clipping: many samples sitting at the extreme value (a saturated acquisition)
+    frac = float(np.mean(at_peak))
+    if frac > 0.01:
+        raise InputError(f"the measured signal looks clipped: {100 * frac:.2f} % of the samples sit at the "
+                         f"extreme value {peak:.4g}")
+    if int(at_peak.sum()) >= 5 and frac > 2e-4:
+        warnings.append(f"possible clipping: {int(at_peak.sum())} samples at the extreme value {peak:.4g}")
+    return warnings
+
+
+def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
+    """Compare the data's own outer-race line with the line the conditions predict.
+
+    Raises :class:`InputError` when the data show a clear line 3-30 % away from the predicted BPFO and none
+    at it (wrong speed, wrong sampling rate, or wrong bearing); returns warnings and what was found."""
+    fs = float(config["sample_rate_hz"])
+    ff = fault_frequencies(get_bearing(config["bearing"]), config["speed_rpm"] / 60.0)
+    if ff.bpfo * 6 > 0.5 * fs:
+        raise InputError(f"sampling rate {fs:g} Hz is too low for the fault line ({ff.bpfo:.1f} Hz)")
+    try:
+        kg = fast_kurtogram(x, fs, nlevel=min(6, max(1, int(math.log2(x.size / 49)) - 2)),
+                            min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs), fmin_hz=300.0, fmax_hz=0.45 * fs)
+        band = kg.band_hz
+    except ValueError:
+        band = (0.1 * fs, 0.4 * fs)
+    f, s = squared_envelope_spectrum(x, fs, band, fmax=3.0 * ff.bpfo)
+    m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)["bpfo"]["harmonics"][0]
+    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m["frequency_hz"], "evidence": m["evidence"],
+            "ses_band_hz": list(band)}
+    warnings: list = []
+    if m["evidence"] >= 3.0:
+        return warnings, info
+    sel = (f > 0.7 * ff.bpfo) & (f < 1.3 * ff.bpfo)
+    j = np.flatnonzero(sel)[int(np.argmax(s[sel]))]
+    med = float(np.median(s[sel]))
+    ratio = float(s[j]) / med if med > 0 else 0.0
+    info["strongest_line_hz"] = float(f[j])
+    if ratio > 6.0 and abs(f[j] / ff.bpfo - 1.0) > 0.03:
+        implied = config["speed_rpm"] * f[j] / ff.bpfo
+        raise InputError(
+            f"the conditions contradict the data: speed {config['speed_rpm']:g} r/min and bearing "
+            f"{config['bearing']} at fs {fs:g} Hz predict the outer-race line at {ff.bpfo:.1f} Hz, but the "
+            f"data's envelope spectrum shows its line at {f[j]:.1f} Hz (that would be {implied:.0f} r/min, "
+            f"or a sampling rate of {fs * ff.bpfo / f[j]:.0f} Hz)")
+    warnings.append(f"no clear outer-race line at the predicted {ff.bpfo:.1f} Hz (evidence {m['evidence']:.1f}); "
+                    "the fault features carry little information")
+    return warnings, info
