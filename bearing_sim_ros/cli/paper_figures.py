@@ -80,9 +80,10 @@ def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray
 
 
 def line_amplitude(x: np.ndarray, fs: float, f0: float, rel_tol: float = 0.02) -> float:
-    """Peak of the amplitude spectrum within +-rel_tol of ``f0`` (m/s^2)."""
+    """Peak of the amplitude spectrum within +-rel_tol of ``f0`` (at least +-1.5 bins) (m/s^2)."""
     f, a = amplitude_spectrum(x, fs)
-    m = (f > f0 * (1 - rel_tol)) & (f < f0 * (1 + rel_tol))
+    half = max(rel_tol * f0, 1.5 * (f[1] - f[0]))  # at least the bins either side at short durations
+    m = (f > f0 - half) & (f < f0 + half)
     return float(a[m].max())
 
 

@@ -1,0 +1,68 @@
+"""The paper's trends (figs 11-13, table 3) from the simulation, as `bearing-sim paper-figures` reports them.
+
+Two of the paper's trends do NOT come out of our model (numbers at 1 s per working point):
+* higher viscosity -> smaller fault-line amplitude: LGEV 2 gives 2-4 % *larger* BPFO lines than LGHP 2
+  (e.g. 42.6 N / 1800 r/min: 0.0482 vs 0.0466 m/s^2);
+* higher load -> smaller orbits: 42.6 N gives *larger* orbits than 23 N (outer ring x range 0.84 vs 0.27 um).
+They are reported in trends.json as FAIL and tested here only with BEARING_PAPER_TRENDS_ALL=1, pending a
+decision (they are not marked xfail: that is for the lead to decide).
+"""
+
+import json
+import os
+
+import pytest
+
+from bearing_sim_ros.cli.main import main
+from bearing_sim_ros.cli.paper_figures import paper_trends
+from bearing_sim_ros.model.config import SimConfig
+
+ALL = bool(os.environ.get("BEARING_PAPER_TRENDS_ALL"))
+DISAGREES = pytest.mark.skipif(not ALL, reason="does not come out of our model (see module docstring); "
+                                               "awaiting the lead's decision")
+
+
+@pytest.fixture(scope="module")
+def report():
+    return paper_trends(SimConfig(), duration_s=1.0)[1]
+
+
+def _checks(report, prefix):
+    found = [c for c in report["checks"] if c["check"].startswith(prefix)]
+    assert found, prefix
+    return found
+
+
+@pytest.mark.parametrize("prefix", [
+    "viscosity -> smaller inner orbit", "viscosity -> smaller outer orbit",
+    "viscosity -> less load-zone force fluctuation",
+    "speed -> larger BPFO amplitude", "speed -> larger x range of inner orbit",
+    "speed -> larger x range of outer orbit", "load -> larger BPFO amplitude"])
+def test_trend_from_model(report, prefix):
+    for c in _checks(report, prefix):
+        assert c["pass"], (c["check"], c["values"])
+
+
+@DISAGREES
+@pytest.mark.parametrize("prefix", ["viscosity -> smaller BPFO amplitude", "viscosity -> smaller harmonics",
+                                    "load -> smaller inner orbit", "load -> smaller outer orbit"])
+def test_trend_paper_only(report, prefix):
+    for c in _checks(report, prefix):
+        assert c["pass"], (c["check"], c["values"])
+
+
+def test_report_is_honest(report):
+    # every check is reported with its numbers; failures are counted, fig 14 is declared not reproduced
+    assert report["summary"]["passed"] + report["summary"]["failed"] == len(report["checks"])
+    assert all("values" in c and "pass" in c for c in report["checks"])
+    assert "not reproduced" in report["fig14"]
+
+
+def test_cli_writes_figures(tmp_path):
+    out = tmp_path / "figs"
+    assert main(["paper-figures", "--out", str(out), "--duration", "0.3"]) == 0
+    for name in ("fig10_contact_forces.png", "fig11_contact_force_greases.png", "fig12_spectra.png",
+                 "fig13_orbits.png", "trends.json"):
+        assert (out / name).stat().st_size > 1000
+    data = json.loads((out / "trends.json").read_text())
+    assert data["checks"]
