@@ -32,9 +32,11 @@ Method
   mode (near 510 Hz, both rings together on the shaft stiffness) carries more of the housing's kinetic
   energy but is hardly excited by the strike and weighs less in acceleration.
 
->>> from bearing_sim_ros.model.linearize import linearize
->>> lin = linearize(SimConfig())
->>> lin.housing_mode.frequency_hz, lin.housing_mode.zeta
+Limitation: with the grease term always on, the rolling motion gives deformation rates at rest, and at
+large ``c_b`` (above about 250 N s/m at the default point) some unloaded balls have no equilibrium on the
+outer raceway; the solver then stops with a ``RuntimeError`` naming the residual force.
+
+Usage: ``linearize(SimConfig()).housing_mode`` -> frequency_hz, damped_hz, zeta, energy_share.
 """
 
 from __future__ import annotations
