@@ -13,6 +13,10 @@ Two estimators, both fed with the impacts found by :func:`find_impacts`:
   the previous ring-down has the same ``sigma`` and ``w``, overlapping ring-downs stay inside
   the model. The uncertainty is a delete-group jackknife over events (robust to coloured
   noise and model error), or the Jacobian (Gauss-Newton) standard error with few events.
+  The jackknife refits minimise the same cost with a small 2-parameter Levenberg-Marquardt
+  (:func:`_refit`) started at the full-data optimum instead of ``least_squares``: the same
+  estimator and the same groups, only without the per-call overhead (a 25-event window on CWRU
+  130 takes ~30 ms instead of ~70 ms; the jackknife values agree to < 1e-6 relative).
 
 ``zeta = sigma / sqrt(sigma^2 + w^2)`` where ``w`` is the damped angular frequency; the
 returned ``ringing_hz = w / (2 pi)``.
@@ -170,6 +174,52 @@ def _fit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: fl
                                   method="trf", xtol=1e-10, ftol=1e-10)
 
 
+def _refit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float,
+           max_iter: int = 40, xtol: float = 1e-8) -> np.ndarray:
+    """Minimiser of the same variable-projection cost as :func:`_fit`, by a plain 2-parameter
+    Levenberg-Marquardt (Marquardt-scaled, forward-difference Jacobian, same bounds) started at
+    ``theta0``. Used for the jackknife refits, which start next to their optimum: it reaches the
+    same minimum as ``least_squares`` (agreement to ~1e-6 relative in ``zeta``) at a fraction of
+    its per-call overhead."""
+    lo = np.array([1e-9, 1e-3]) * 1.0001
+    hi = np.array([np.inf, np.pi * fs * 0.9999])
+    th = np.clip(np.asarray(theta0, dtype=float), lo, hi)
+    r = _varpro_residual(th, Y, M, t)
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iter):
+        J = np.empty((r.size, 2))
+        for j in range(2):
+            h = 1.5e-8 * max(abs(th[j]), 1.0)
+            tp = th.copy()
+            tp[j] += h
+            J[:, j] = (_varpro_residual(tp, Y, M, t) - r) / h
+        A = J.T @ J
+        g = J.T @ r
+        d = np.maximum(np.diag(A), 1e-300)
+        while True:
+            a11, a22, a12 = A[0, 0] + lam * d[0], A[1, 1] + lam * d[1], A[0, 1]
+            det = a11 * a22 - a12 * a12
+            if det > 0:  # closed-form 2x2 solve of (A + lam diag(A)) step = -g
+                step = np.array([-(a22 * g[0] - a12 * g[1]), -(a11 * g[1] - a12 * g[0])]) / det
+            else:
+                step = -g / (d * (1.0 + lam))
+            new = np.clip(th + step, lo, hi)
+            rn = _varpro_residual(new, Y, M, t)
+            cn = float(rn @ rn)
+            if cn <= cost:
+                break
+            lam *= 10.0
+            if lam > 1e10:
+                return th
+        small = np.all(np.abs(new - th) <= xtol * (np.abs(th) + xtol))
+        th, r, cost_old, cost = new, rn, cost, cn
+        lam = max(lam * 0.1, 1e-12)
+        if small or cost_old - cost <= 1e-10 * cost_old:
+            break
+    return th
+
+
 def _zeta(sig: float, w: float) -> float:
     return float(sig / np.hypot(sig, w))
 
@@ -214,7 +264,8 @@ def fit_damped_sinusoid(
         it is also capped at the median (over events) of where the envelope falls below
         max(2 x noise, 15 % of its peak) (at most 30 % of the peak), and ends before the next impact.
     n_groups : groups of the delete-group jackknife for ``zeta_std`` (with fewer than 6 events
-        the Jacobian standard error is reported).
+        the Jacobian standard error is reported). Each delete-group refit is a full
+        re-minimisation (not a one-step linearisation), done by :func:`_refit`.
     """
     x = np.asarray(x, dtype=float)
     idx = np.unique(np.asarray(impacts, dtype=int))
@@ -268,8 +319,7 @@ def fit_damped_sinusoid(
         zs = []
         for gi in range(G):
             keep = groups != gi
-            r = _fit(res.x, Y[keep], M[keep], t, fs)
-            zs.append(_zeta(*r.x))
+            zs.append(_zeta(*_refit(res.x, Y[keep], M[keep], t, fs)))
         zs = np.asarray(zs)
         zstd = float(np.sqrt((G - 1) / G * np.sum((zs - zs.mean()) ** 2)))
     return DampingEstimate(zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev,

@@ -215,7 +215,15 @@ class StreamingMonitor:
         return self._count >= self._buf.size and self._shaft_hz is not None
 
     def analyze(self) -> MonitorResult:
-        """Analyse the current window (raises ``RuntimeError`` unless :attr:`ready`)."""
+        """Analyse the current window (raises ``RuntimeError`` unless :attr:`ready`).
+
+        Every call computes its own damping estimate (nothing is reused from earlier windows):
+        the joint damped-sinusoid fit over the 25 tallest impacts of the window, with its
+        delete-group jackknife standard error. Cost on this project's 2-core machine
+        (``bench/bench_monitor_analysis.py``): 1 s at 20 kHz (simulator) or 12 kHz (CWRU 130)
+        median ~15-45 ms, 95th percentile < 100 ms including the kurtogram every
+        :attr:`kurtogram_every` calls.
+        """
         if not self.ready:
             raise RuntimeError("StreamingMonitor.analyze: window not full or shaft speed unknown")
         x = self._buf
