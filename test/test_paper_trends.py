@@ -4,12 +4,14 @@ Two of the paper's trends do NOT come out of our model (numbers at 1 s per worki
 * higher viscosity -> smaller fault-line amplitude: LGEV 2 gives 2-4 % *larger* BPFO lines than LGHP 2
   (e.g. 42.6 N / 1800 r/min: 0.0482 vs 0.0466 m/s^2);
 * higher load -> smaller orbits: 42.6 N gives *larger* orbits than 23 N (outer ring x range 0.84 vs 0.27 um).
-They are reported in trends.json as FAIL and tested here only with BEARING_PAPER_TRENDS_ALL=1, pending a
-decision (they are not marked xfail: that is for the lead to decide).
+They are reported in trends.json as FAIL and kept here as strict expected failures: if a model change makes
+them pass, the xfail turns into a failure and this note must be revisited.
+
+The fault line read where condition monitoring reads it, in the squared envelope spectrum, does fall with
+viscosity (42.6 N / 1800 r/min: LGHP 2 about 98, LGEV 2 about 62 (m/s^2)^2): that trend is tested as passing.
 """
 
 import json
-import os
 
 import pytest
 
@@ -17,9 +19,8 @@ from bearing_sim_ros.cli.main import main
 from bearing_sim_ros.cli.paper_figures import paper_trends
 from bearing_sim_ros.model.config import SimConfig
 
-ALL = bool(os.environ.get("BEARING_PAPER_TRENDS_ALL"))
-DISAGREES = pytest.mark.skipif(not ALL, reason="does not come out of our model (see module docstring); "
-                                               "awaiting the lead's decision")
+DISAGREES = pytest.mark.xfail(strict=True, reason="a known disagreement of our model with the paper "
+                                                    "(module docstring; README 'Known disagreements')")
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,9 @@ def _checks(report, prefix):
     "viscosity -> smaller inner orbit", "viscosity -> smaller outer orbit",
     "viscosity -> less load-zone force fluctuation",
     "speed -> larger BPFO amplitude", "speed -> larger x range of inner orbit",
-    "speed -> larger x range of outer orbit", "load -> larger BPFO amplitude"])
+    "speed -> larger x range of outer orbit", "load -> larger BPFO amplitude",
+    "viscosity -> smaller envelope fault line", "load -> larger envelope fault line",
+    "speed -> larger envelope fault line"])
 def test_trend_from_model(report, prefix):
     for c in _checks(report, prefix):
         assert c["pass"], (c["check"], c["values"])

@@ -92,11 +92,22 @@ def orbit_ranges(xy: np.ndarray) -> dict[str, float]:
     return {"x_um": float(np.ptp(xy[:, 0]) * 1e6), "y_um": float(np.ptp(xy[:, 1]) * 1e6)}
 
 
+def envelope_line(x: np.ndarray, fs: float, f0: float, rel_tol: float = 0.02) -> float:
+    """Height of the squared-envelope-spectrum line near ``f0`` ((m/s^2)^2), band 500 Hz to 0.4 fs: the
+    fault line as condition monitoring reads it."""
+    from ..analysis.envelope import squared_envelope_spectrum
+
+    f, ses = squared_envelope_spectrum(x, fs, (500.0, 0.4 * fs))
+    m = np.abs(f - f0) <= max(rel_tol * f0, 1.5 * (f[1] - f[0]))
+    return float(ses[m].max())
+
+
 def case_metrics(c: Case) -> dict[str, Any]:
     amps = [line_amplitude(c.accel, c.fs, k * c.bpfo) for k in range(1, 6)]
     return {"grease": c.grease, "load_n": c.load_n, "speed_rpm": c.speed_rpm,
             "damping_ns_per_m": c.damping_ns_per_m, "bpfo_hz": c.bpfo,
             "bpfo_amplitude_m_s2": amps[0], "harmonics_1_5_m_s2": amps,
+            "bpfo_envelope_line_m2_s4": envelope_line(c.accel, c.fs, c.bpfo),
             "inner_orbit": orbit_ranges(c.inner_xy), "outer_orbit": orbit_ranges(c.outer_xy),
             "load_zone_force_std_n": load_zone_fluctuation(c)}
 
@@ -134,6 +145,11 @@ def trend_checks(metrics: dict[tuple[str, float, float], dict[str, Any]]) -> lis
             {lo: a["bpfo_amplitude_m_s2"], hi: b["bpfo_amplitude_m_s2"], "unit": "m/s^2"},
             "fig 12 / table 3: higher viscosity, smaller fault-line amplitude"))
         checks.append(_check(
+            f"viscosity -> smaller envelope fault line ({wp})",
+            b["bpfo_envelope_line_m2_s4"] < a["bpfo_envelope_line_m2_s4"],
+            {lo: a["bpfo_envelope_line_m2_s4"], hi: b["bpfo_envelope_line_m2_s4"], "unit": "(m/s^2)^2"},
+            "fig 12 / table 3 read on the squared envelope spectrum, the fault line of condition monitoring"))
+        checks.append(_check(
             f"viscosity -> smaller harmonics 2-5 ({wp})",
             sum(b["harmonics_1_5_m_s2"][1:]) < sum(a["harmonics_1_5_m_s2"][1:]),
             {lo: a["harmonics_1_5_m_s2"][1:], hi: b["harmonics_1_5_m_s2"][1:], "unit": "m/s^2"},
@@ -162,6 +178,16 @@ def trend_checks(metrics: dict[tuple[str, float, float], dict[str, Any]]) -> lis
                 {"1800": fast[ring]["x_um"], "1200": slow[ring]["x_um"], "unit": "um"},
                 "fig 13: higher speed, larger horizontal motion"))
         heavy, light = metrics[(g, 42.6, 1800.0)], metrics[(g, 23.0, 1800.0)]
+        checks.append(_check(
+            f"load -> larger envelope fault line ({g}, 1800 r/min)",
+            heavy["bpfo_envelope_line_m2_s4"] > light["bpfo_envelope_line_m2_s4"],
+            {"42.6": heavy["bpfo_envelope_line_m2_s4"], "23.0": light["bpfo_envelope_line_m2_s4"],
+             "unit": "(m/s^2)^2"}, "table 3: amplitude rises with load"))
+        checks.append(_check(
+            f"speed -> larger envelope fault line ({g}, 42.6 N)",
+            fast["bpfo_envelope_line_m2_s4"] > slow["bpfo_envelope_line_m2_s4"],
+            {"1800": fast["bpfo_envelope_line_m2_s4"], "1200": slow["bpfo_envelope_line_m2_s4"],
+             "unit": "(m/s^2)^2"}, "table 3: amplitude rises with speed"))
         checks.append(_check(
             f"load -> larger BPFO amplitude ({g}, 1800 r/min)",
             heavy["bpfo_amplitude_m_s2"] > light["bpfo_amplitude_m_s2"],

@@ -227,7 +227,13 @@ class BearingSimulator:
         q0 = np.zeros(nq)
         q0[1] = y_i
         q0[3] = y_i - approach
-        q0[4:4 + nb] = d.outer_race_radius - d.ball_radius
+        # Balls pressed onto the outer raceway by their centrifugal force less their weight, so that the
+        # solver does not start on the flat zero of the Hertz law.
+        rho = d.outer_race_radius - d.ball_radius
+        press = d.ball_mass * (rho * w_c**2 - GRAVITY * np.sin(angles))
+        # (rho is measured from the bearing axis, the contact from the displaced outer ring's centre).
+        q0[4:4 + nb] = (rho + (np.clip(press, 1e-3, None) / d.k_outer) ** (2.0 / 3.0)
+                        + q0[2] * np.cos(angles) + q0[3] * np.sin(angles))
         p_static = self._p.copy()
         p_static[K.P_CB] = 0.0
         p_static[K.P_DEF_ON] = 0.0
@@ -237,22 +243,46 @@ class BearingSimulator:
         forces = np.zeros((2, nb))
         masses = np.concatenate([[m_in, m_in, self._p[K.P_MOUT], self._p[K.P_MOUT]], np.full(nb, d.ball_mass)])
 
-        def residual(q_free: np.ndarray) -> np.ndarray:
+        work = np.zeros((12, nb))
+
+        def forces_at(q_free: np.ndarray) -> np.ndarray:
             y[:nq - 1] = q_free
             y[nq - 1] = q_free[3]
             y[nq:] = 0.0
             # Balls roll: their tangential velocity enters the deformation rates only through damping (off).
-            K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, np.zeros((12, nb)))
-            return dy[nq:2 * nq - 1] * masses  # forces (N)
+            K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, work)
+            return dy[nq:2 * nq - 1] * masses  # net forces (N)
 
-        scale = 1e-6
-        sol = least_squares(lambda z: residual(z * scale), q0[:nq - 1] / scale, xtol=1e-14, ftol=1e-14,
-                            gtol=1e-14, method="lm")
-        q = sol.x * scale
+        def balance_balls(q_free: np.ndarray) -> np.ndarray:
+            """Each ball's radial balance for fixed rings: a monotonic 1-D problem, solved by bisection
+            on all balls at once (no Newton step can throw a ball off the flat zero of the Hertz law)."""
+            lo = q_free[4:4 + nb] - 30e-6
+            hi = q_free[4:4 + nb] + 30e-6
+            q = q_free.copy()
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                q[4:4 + nb] = mid
+                outward = forces_at(q)[4:4 + nb] > 0.0
+                lo = np.where(outward, mid, lo)
+                hi = np.where(outward, hi, mid)
+            q[4:4 + nb] = 0.5 * (lo + hi)
+            return q
+
+        def ring_residual(rings_um: np.ndarray) -> np.ndarray:
+            q = q0[:nq - 1].copy()
+            q[:4] = rings_um * 1e-6
+            q = balance_balls(q)
+            q0[4:4 + nb] = q[4:4 + nb]  # warm start for the next evaluation
+            return forces_at(q)[:4]
+
+        sol = least_squares(ring_residual, q0[:4] * 1e6, xtol=1e-12, ftol=1e-12, gtol=1e-12, method="lm")
+        q = q0[:nq - 1].copy()
+        q[:4] = sol.x * 1e-6
+        q = balance_balls(q)
+        self.static_residual_n = float(np.max(np.abs(forces_at(q))))
         y[:] = 0.0
         y[:nq - 1] = q
         y[nq - 1] = q[3]
-        del w_c
         return y.copy()
 
     # ------------------------------------------------------------------ stepping
