@@ -7,8 +7,10 @@
   ``rate`` = shaft speed in Hz);
 * ``.npz`` written by the simulator (``t``, ``accel`` in m/s^2, scalar ``sample_rate_hz``,
   ``metadata`` JSON string with ``speed_rpm`` and ``bearing``);
-* ``.csv`` with a header and columns ``t`` (s) and ``accel`` (m/s^2);
-* ``.mcap`` via ``bearing_sim_ros.io.rosbag.read_acceleration_mcap`` (owned by the ROS side).
+* ``.csv`` with a header and columns ``t`` (s) and ``accel`` (m/s^2), after optional ``#`` comment
+  lines (``bearing-sim simulate`` writes ``# ... metadata={json}``, read for rpm and bearing);
+* ``.mcap`` via ``bearing_sim_ros.io.rosbag.read_acceleration_mcap`` (owned by the ROS side;
+  rpm and bearing from its metadata record; ``channel`` is the topic).
 
 Every problem is reported as a one-line :class:`RecordingError` (a ``ValueError``).
 """
@@ -180,22 +182,29 @@ def _read_npz(path: str, channel: str | None) -> Recording:
             fs = 1.0 / float(np.median(np.diff(z["t"])))
         else:
             fs = float(meta.get("sample_rate_hz", float("nan")))
-    rpm = meta.get("speed_rpm")
-    bearing = meta.get("bearing")
-    if isinstance(bearing, dict):
-        bearing = bearing.get("name")
-    return Recording(signal=sig, sample_rate_hz=fs, rpm=None if rpm is None else float(rpm), channel=name,
-                     source=path, bearing_hint=None if bearing is None else str(bearing),
+    rpm, bearing = _rpm_bearing(meta)
+    return Recording(signal=sig, sample_rate_hz=fs, rpm=rpm, channel=name, source=path, bearing_hint=bearing,
                      channels=names, metadata=meta)
 
 
+_CSV_META = re.compile(r"metadata=(\{.*\})\s*$")
+
+
 def _read_csv(path: str, channel: str | None) -> Recording:
+    meta: dict = {}
     try:
-        # Lines starting with '#' are comments (``bearing-sim simulate`` writes its metadata in one).
+        # Lines starting with '#' are comments (``bearing-sim simulate`` writes its metadata in one,
+        # as ``... metadata={json}``).
         with open(path, encoding="utf-8") as fh:
             header = fh.readline().strip()
             skip = 1
             while header.startswith("#"):
+                mm = _CSV_META.search(header)
+                if mm:
+                    try:
+                        meta = json.loads(mm.group(1))
+                    except json.JSONDecodeError:
+                        raise RecordingError(f"{path}: metadata comment line is not valid JSON") from None
                 header = fh.readline().strip()
                 skip += 1
         cols = [c.strip() for c in header.split(",")]
@@ -212,8 +221,24 @@ def _read_csv(path: str, channel: str | None) -> Recording:
         if np.all(dt > 0):
             t_col = data[:, cols.index("t")]
             fs = (t_col.size - 1) / float(t_col[-1] - t_col[0])  # more exact than one rounded step
-    return Recording(signal=data[:, cols.index(name)], sample_rate_hz=fs, rpm=None, channel=name,
-                     source=path, channels=names)
+    if not np.isfinite(fs) and "sample_rate_hz" in meta:
+        fs = float(meta["sample_rate_hz"])
+    rpm, hint = _rpm_bearing(meta)
+    return Recording(signal=data[:, cols.index(name)], sample_rate_hz=fs, rpm=rpm, channel=name,
+                     source=path, bearing_hint=hint, channels=names, metadata=meta)
+
+
+def _rpm_bearing(meta: dict) -> tuple[float | None, str | None]:
+    """``speed_rpm`` and bearing preset name from simulator metadata (either may be missing)."""
+    rpm = meta.get("speed_rpm")
+    try:
+        rpm = None if rpm is None else float(rpm)
+    except (TypeError, ValueError):
+        rpm = None
+    bearing = meta.get("bearing")
+    if isinstance(bearing, dict):
+        bearing = bearing.get("name")
+    return rpm, None if bearing is None else str(bearing)
 
 
 def _read_mcap(path: str, channel: str | None) -> Recording:
@@ -233,9 +258,16 @@ def _read_mcap(path: str, channel: str | None) -> Recording:
     if isinstance(out, dict):
         return Recording(signal=np.asarray(out["signal"]), sample_rate_hz=float(out["sample_rate_hz"]),
                          rpm=out.get("rpm"), channel=str(out.get("channel", channel or "accel")), source=path)
+    # ``read_acceleration_mcap`` returns ``(accel, sample_rate_hz, metadata)``; also accept
+    # ``(accel, fs)`` and ``(accel, fs, rpm)``
     sig, fs, *rest = out
-    return Recording(signal=np.asarray(sig), sample_rate_hz=float(fs), rpm=rest[0] if rest else None,
-                     channel=channel or "accel", source=path)
+    meta = rest[0] if rest and isinstance(rest[0], dict) else {}
+    if meta:
+        rpm, hint = _rpm_bearing(meta)
+    else:
+        rpm, hint = (float(rest[0]) if rest and rest[0] is not None else None), None
+    return Recording(signal=np.asarray(sig), sample_rate_hz=float(fs), rpm=rpm, channel=channel or "accel",
+                     source=path, bearing_hint=hint, channels=[channel or "accel"], metadata=meta)
 
 
 def read_recording(
