@@ -40,7 +40,7 @@ effects:
     jitter_percent: 1.0
   unbalance:
     enabled: false
-    mass_eccentricity_kg_m: 0.0001
+    mass_eccentricity_kg_m: 0.003
   clearance:
     enabled: false
     clearance_um: 5.0
@@ -50,7 +50,7 @@ effects:
   waviness:
     enabled: false
     order: 10
-    amplitude_um: 0.3
+    amplitude_um: 0.6
   transmission:
     enabled: false
     gain: 1.0
