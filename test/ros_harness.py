@@ -47,7 +47,7 @@ class NodeProcess:
             args += ["-p", f"{k}:={_param_text(v)}"]
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(args, env=ros_env(domain_id), stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, cwd=str(REPO))
+                                     start_new_session=True, cwd=str(REPO), preexec_fn=_die_with_parent)
         self.pid = self.proc.pid
 
     def alive(self) -> bool:
@@ -83,6 +83,16 @@ class NodeProcess:
         return self.proc.returncode
 
 
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the test process dies, even by SIGKILL (Linux prctl)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 def _param_text(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -114,7 +124,7 @@ class Probe:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()

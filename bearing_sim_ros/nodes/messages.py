@@ -47,10 +47,11 @@ Monitor outputs -- ``sensor_msgs/msg/PointCloud2`` tables
 The same "stamped table" encoding (height 1, width = rows, FLOAT64 fields, little-endian, dense), ``header.stamp``
 = time of the LAST sample of the analysed window, ``frame_id`` = the batch stream's frame:
 
-* ``monitor/envelope_spectrum``: fields ``frequency_hz`` (Hz), ``amplitude`` (m/s^2, envelope spectrum
-  magnitude); one row per frequency bin, so the frequency axis is carried explicitly.
+* ``monitor/envelope_spectrum``: fields ``frequency_hz`` (Hz), ``amplitude`` (squared-envelope spectrum of
+  the band-passed acceleration, (m/s^2)^2); one row per frequency bin, so the frequency axis is explicit.
 * ``monitor/fault_metrics``: one row per (fault, harmonic order): ``fault`` (code, :data:`FAULT_CODES`:
-  0 bpfo, 1 bpfi, 2 bsf, 3 ftf), ``order``, ``frequency_hz``, ``amplitude`` (m/s^2), ``band_power``,
+  0 bpfo, 1 bpfi, 2 bsf, 3 ftf, 4 2bsf (twice the ball spin, a ball defect's line)), ``order``,
+  ``frequency_hz``, ``amplitude`` (squared-envelope spectrum amplitude, (m/s^2)^2), ``band_power``,
   ``snr_db`` (the fault's band power and SNR repeated on each of its rows).
 * ``monitor/damping``: one row ``zeta``, ``zeta_std`` (1 sigma), ``ringing_hz``, ``n_events``; NaN and 0 events
   when no estimate is available.
@@ -73,7 +74,7 @@ BATCH_DTYPE = np.dtype([(name, "<f8") for name in BATCH_FIELDS])
 SPECTRUM_FIELDS = ("frequency_hz", "amplitude")
 METRIC_FIELDS = ("fault", "order", "frequency_hz", "amplitude", "band_power", "snr_db")
 DAMPING_FIELDS = ("zeta", "zeta_std", "ringing_hz", "n_events")
-FAULT_CODES = {"bpfo": 0, "bpfi": 1, "bsf": 2, "ftf": 3}
+FAULT_CODES = {"bpfo": 0, "bpfi": 1, "bsf": 2, "ftf": 3, "2bsf": 4}
 FAULT_NAMES = {v: k for k, v in FAULT_CODES.items()}
 
 TOPIC_BATCH = "accel/batch"

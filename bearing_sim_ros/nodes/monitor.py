@@ -260,7 +260,9 @@ def make_node_class():
                                "damping_method": d.method})
             level, text = 0, "no fault detected"
             if decision in ("outer_race", "inner_race", "ball", "cage"):
-                key = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "bsf", "cage": "ftf"}[decision]
+                key = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}[decision]
+                if key not in result.metrics and key == "2bsf":
+                    key = "bsf"
                 m = result.metrics.get(key, {})
                 snr = float(m.get("snr_db", float("-inf")))
                 amp = float(m["harmonics"][0]["amplitude"]) if m.get("harmonics") else 0.0
@@ -302,7 +304,9 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
+    from . import init_without_signal_handlers, spin_until_signal
+
+    init_without_signal_handlers(rclpy, args)
     node = None
     try:
         try:
@@ -310,7 +314,7 @@ def main(args=None) -> int:
         except ConfigError as exc:
             print(f"bearing_monitor: invalid parameter: {exc}", file=sys.stderr)
             return 2
-        rclpy.spin(node)
+        spin_until_signal(node, rclpy)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

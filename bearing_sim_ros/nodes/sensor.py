@@ -225,7 +225,9 @@ def main(args=None) -> int:
     rclpy, _ = _import_rclpy()
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
+    from . import init_without_signal_handlers, spin_until_signal
+
+    init_without_signal_handlers(rclpy, args)
     node = None
     try:
         try:
@@ -233,12 +235,14 @@ def main(args=None) -> int:
         except ConfigError as exc:
             print(f"bearing_sensor: invalid parameter: {exc}", file=sys.stderr)
             return 2
-        rclpy.spin(node)
+        spin_until_signal(node, rclpy)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
             node.stop()
+            print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
+                  f"messages ({node.messages_late} late)", flush=True)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
