@@ -2,7 +2,9 @@
 
 Prints the median and 95th-percentile wall time of ``analyze()`` on a 1 s window
 
-- of the simulator at its defaults (20 kHz, 6204, 1800 r/min; ``BearingSimulator().advance(20000)``),
+- of the simulator at its defaults (20 kHz, 6204, 1800 r/min; ``BearingSimulator().advance(20000)``;
+  here the damping fit finds no ring-down in the kurtogram band and is skipped),
+- of the simulator with its housing resonance and sensor noise on (the damping fit runs),
 - of CWRU record 130 (12 kHz, drive end, 1796 r/min), if the real data are found
   ($BEARING_DATA_DIR or ../shared/data),
 
@@ -104,6 +106,16 @@ def main(argv=None) -> int:
     cfg = sim.config
     bench("simulator 1 s @ 20 kHz", x, fs, str(cfg["bearing"]), float(cfg["speed_rpm"]) / 60.0, args.repeats)
     damping_part("simulator 1 s @ 20 kHz", x, fs, str(cfg["bearing"]), float(cfg["speed_rpm"]) / 60.0)
+
+    # At the defaults the kurtogram picks 5-10 kHz where each impact is a filter-length pulse, so the
+    # damping fit finds no ring-down and is skipped; with the housing resonance (3 kHz, zeta 0.03) and
+    # sensor noise the fit runs on every window, which is the case that matters for the node.
+    cfg2 = {"effects.housing_resonance.enabled": True, "effects.transmission.enabled": True,
+            "effects.transmission.noise_stddev": 0.5}
+    sim2 = BearingSimulator(cfg2)
+    x2 = sim2.advance(2 * int(fs))
+    bench("sim + resonance + noise", x2, fs, str(cfg["bearing"]), float(cfg["speed_rpm"]) / 60.0, args.repeats)
+    damping_part("sim + resonance + noise", x2, fs, str(cfg["bearing"]), float(cfg["speed_rpm"]) / 60.0)
 
     path = _data_dir() / "cwru" / "12k_Drive_End_OR007@6_0_130.mat"
     if path.exists():
