@@ -28,7 +28,7 @@ def _ros_args(params: list[str], params_file: str | None) -> list[str]:
         if "=" not in p:
             raise SystemExit(f"run_all: expected key=value, got {p!r}")
         k, v = p.split("=", 1)
-        args += ["-p", f"{k}:={v}"]
+        args += ["-p", f"{k.rstrip(':')}:={v}"]  # key=value or key:=value
     return args
 
 
