@@ -31,7 +31,7 @@ import numpy as np
 from scipy import optimize
 from scipy import signal as ss
 
-from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping
+from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.simulator import BearingSimulator, derive
 
@@ -89,18 +89,6 @@ class CalibrationResult:
         d["band_hz"] = list(self.band_hz)
         d["history"] = [{"damping_ns_per_m": c, "zeta": z} for c, z in self.history]
         return d
-
-
-def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, float]:
-    """A band around the dominant resonance of ``x`` (Hz): the Welch-PSD peak above ``f_min``,
-    from 0.55 to 1.65 times it (clipped below Nyquist)."""
-    nper = min(4096, x.size)
-    f, p = ss.welch(x - np.mean(x), fs, nperseg=nper)
-    ok = f >= f_min
-    if not ok.any():
-        raise ValueError(f"ring_band: sampling rate {fs:g} Hz too low to hold a resonance above {f_min:g} Hz")
-    f0 = float(f[ok][np.argmax(p[ok])])
-    return (0.55 * f0, min(1.65 * f0, 0.45 * fs))
 
 
 def model_ring_band(config: SimConfig) -> tuple[float, float]:

@@ -417,3 +417,15 @@ def estimate_damping(
     if method in ("log_decrement", "logdec"):
         return log_decrement_damping(x, fs, impacts, band_hz)
     raise ValueError(f"estimate_damping: unknown method {method!r} (use 'fit' or 'log_decrement')")
+
+
+def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, float]:
+    """A band around the dominant resonance of ``x`` (Hz): the Welch-PSD peak above ``f_min``,
+    from 0.55 to 1.65 times it (clipped below Nyquist)."""
+    nper = min(4096, x.size)
+    f, p = ss.welch(x - np.mean(x), fs, nperseg=nper)
+    ok = f >= f_min
+    if not ok.any():
+        raise ValueError(f"ring_band: sampling rate {fs:g} Hz too low to hold a resonance above {f_min:g} Hz")
+    f0 = float(f[ok][np.argmax(p[ok])])
+    return (0.55 * f0, min(1.65 * f0, 0.45 * fs))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping
+from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
 from bearing_sim_ros.analysis.envelope import check_band, squared_envelope_spectrum
 from bearing_sim_ros.analysis.faults import diagnose, fault_band_metrics
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
@@ -67,7 +67,7 @@ def analyze_window(
     fs: float,
     geometry: BearingGeometry,
     shaft_hz: float,
-    band_hz: tuple[float, float] | None = None,
+    band_hz: tuple[float, float] | str | None = None,
     n_harmonics: int = 3,
     *,
     tolerance: float = 0.02,
@@ -80,7 +80,9 @@ def analyze_window(
     """Analyse one window ``x`` (shape (n,), m/s^2) sampled at ``fs`` Hz.
 
     ``band_hz=None`` chooses the band by :func:`select_band` (or takes ``kurtogram.band_hz``
-    when a cached kurtogram is given). ``damping=False`` skips the damping fit. The envelope
+    when a cached kurtogram is given); ``band_hz="resonance"`` demodulates around the dominant structural
+    resonance (:func:`~bearing_sim_ros.analysis.damping.ring_band`), where the ring-downs, and so the
+    lubricant's damping, shape the envelope. ``damping=False`` skips the damping fit. The envelope
     spectrum is returned up to ``max(500 Hz, (N + 2) * max(BPFI, 2 BSF))``.
     """
     x = np.asarray(x, dtype=float)
@@ -91,6 +93,10 @@ def analyze_window(
         if kurtogram is None:
             kurtogram = select_band(x, fs, ff, n_harmonics)
         band = kurtogram.band_hz
+    elif isinstance(band_hz, str):
+        if band_hz != RESONANCE:
+            raise ValueError(f"analyze_window: band_hz must be (low, high), None or {RESONANCE!r}")
+        band = ring_band(x, fs)
     else:
         band = check_band(band_hz, fs)
     fmax = min(0.5 * fs, max(500.0, (n_harmonics + 2) * max(ff.bpfi, 2 * ff.bsf, ff.bpfo)))
@@ -101,7 +107,9 @@ def analyze_window(
     if damping and decision != "none":
         f1 = metrics[_FAULT_OF[decision]]["harmonics"][0]["frequency_hz"]
         try:
-            damp = estimate_damping(x, fs, band, period_s=1.0 / f1, max_events=damping_max_events)
+            # Ring-downs are measured around the dominant structural resonance, not in the kurtogram's
+            # band: the latter can sit where only the band-pass filter's own ringing is seen.
+            damp = estimate_damping(x, fs, ring_band(x, fs), period_s=1.0 / f1, max_events=damping_max_events)
             if not (np.isfinite(damp.zeta) and damp.zeta > 1e-4):
                 damp = None  # fit collapsed onto the zero-damping bound: no usable estimate
         except (ValueError, np.linalg.LinAlgError):
@@ -112,6 +120,9 @@ def analyze_window(
         fault_frequencies=ff, metrics=metrics, decision=decision, confidence=conf, damping=damp,
         scores=scores, kurtogram=kurtogram,
     )
+
+
+RESONANCE = "resonance"
 
 
 class StreamingMonitor:
@@ -164,9 +175,15 @@ class StreamingMonitor:
         self._buf, self._count = new, keep
         self._kg = None
 
-    def set_band(self, band_hz: tuple[float, float] | None) -> None:
-        """Demodulation band in Hz, or None for the kurtogram choice."""
-        self._band = None if band_hz is None else check_band(band_hz, self.sample_rate_hz)
+    def set_band(self, band_hz: tuple[float, float] | str | None) -> None:
+        """Demodulation band in Hz, None for the kurtogram choice, or ``"resonance"`` for a band around
+        the dominant structural resonance (chosen anew in every window)."""
+        if band_hz is None or (isinstance(band_hz, str) and band_hz == RESONANCE):
+            self._band = band_hz
+        elif isinstance(band_hz, str):
+            raise ValueError(f"StreamingMonitor: band must be (low, high) in Hz, None or {RESONANCE!r}")
+        else:
+            self._band = check_band(band_hz, self.sample_rate_hz)
         self._kg = None
 
     # -- data ----------------------------------------------------------------------------------
