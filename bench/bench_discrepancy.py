@@ -1,0 +1,125 @@
+"""Hidden-effect benchmark of the discrepancy workflow: confusion matrix, parameter errors, gap, timing.
+
+    python bench/bench_discrepancy.py --draws 3 --none 5 --pairs 5 --duration 1.0 [--jobs 2] [--json out.json]
+
+Each case: the generator (bearing_sim_ros.discrepancy.generator, kept apart from the workflow) simulates a
+record with hidden effects at random parameters inside the catalogue bounds, random sensor noise and a random
+transmission gain; the workflow sees only the signal and the operating conditions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+
+def run_case(case):
+    from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
+    from bearing_sim_ros.discrepancy.report import run_discrepancy
+    from bearing_sim_ros.model.config import SimConfig
+
+    effects, seed, duration = case
+    rng = np.random.default_rng(seed)
+    x, truth = generate(list(effects), rng, duration_s=duration)
+    t0 = time.perf_counter()
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    elapsed = time.perf_counter() - t0
+    found = {}
+    for s in res.steps:
+        found[s.fit.effect] = {"params": s.fit.params, "unc": s.fit.uncertainty}
+    perr = {}
+    for k, v in truth["parameters"].items():
+        if k.endswith(".enabled"):
+            continue
+        eff = k.split(".")[1]
+        if eff in found and k in found[eff]["params"]:
+            est = found[eff]["params"][k]
+            lo, hi = found[eff]["unc"].get(k, [est, est])
+            rel = abs(est - v) / abs(v)
+            perr[k] = {"truth": v, "fit": est, "rel_err": rel, "ok": bool(rel <= 0.2 or lo <= v <= hi)}
+    return {"hidden": list(effects), "found": list(found), "seed": seed, "gap_before": res.baseline.gap,
+            "gap_after": res.final.gap, "param_errors": perr, "elapsed_s": elapsed, "n_sims": res.problem.n_evals,
+            "gain": truth["gain"], "noise_fraction": truth["noise_fraction"]}
+
+
+def main():
+    from bearing_sim_ros.discrepancy.generator import HIDDEN_CANDIDATES
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--draws", type=int, default=3)
+    ap.add_argument("--none", type=int, default=5)
+    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--duration", type=float, default=1.0)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
+    ap.add_argument("--seed", type=int, default=100)
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    effs = [e for e in a.effects.split(",") if e]
+    cases = []
+    s = a.seed
+    for e in effs:
+        for _ in range(a.draws):
+            cases.append(((e,), s, a.duration)); s += 1
+    for _ in range(a.none):
+        cases.append(((), s, a.duration)); s += 1
+    pairs = list(itertools.combinations(effs, 2))
+    rng = np.random.default_rng(a.seed)
+    for i in range(a.pairs):
+        cases.append((tuple(pairs[rng.integers(len(pairs))]), s, a.duration)); s += 1
+    t0 = time.perf_counter()
+    if a.jobs > 1:
+        with ProcessPoolExecutor(a.jobs) as ex:
+            results = list(ex.map(run_case, cases))
+    else:
+        results = []
+        for c in cases:
+            r = run_case(c)
+            print(f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
+                  f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
+                  + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
+                  flush=True)
+            results.append(r)
+    wall = time.perf_counter() - t0
+    labels = ["none"] + effs + ["multiple"]
+    conf = {h: {l: 0 for l in labels} for h in ["none"] + effs}
+    singles = [r for r in results if len(r["hidden"]) <= 1]
+    for r in singles:
+        h = r["hidden"][0] if r["hidden"] else "none"
+        f = r["found"][0] if len(r["found"]) == 1 else ("none" if not r["found"] else "multiple")
+        conf[h][f] += 1
+    print("\nconfusion matrix (rows: hidden, columns: named; single-effect and none cases)")
+    w = max(len(l) for l in labels) + 1
+    print(" " * w + "".join(f"{l[:10]:>11s}" for l in labels))
+    for h in conf:
+        print(f"{h:{w}s}" + "".join(f"{conf[h][l]:11d}" for l in labels))
+    one = [r for r in results if len(r["hidden"]) == 1]
+    named = sum(r["found"] == r["hidden"] for r in one)
+    perr = [v for r in one for v in r["param_errors"].values()]
+    shrink = sum(r["gap_after"] <= 0.5 * r["gap_before"] for r in one)
+    none = [r for r in results if not r["hidden"]]
+    two = [r for r in results if len(r["hidden"]) == 2]
+    both = sum(set(r["hidden"]) <= set(r["found"]) for r in two)
+    print(f"\none hidden: named exactly {named}/{len(one)} ({100 * named / max(len(one), 1):.0f} %); "
+          f"parameters within 20 % or inside the reported range {sum(p['ok'] for p in perr)}/{len(perr)}; "
+          f"gap shrinks by >= half {shrink}/{len(one)}")
+    if perr:
+        print("parameter relative errors: median {:.3f}, max {:.3f}".format(
+            float(np.median([p['rel_err'] for p in perr])), float(np.max([p['rel_err'] for p in perr]))))
+    print(f"nothing hidden: concluded none {sum(not r['found'] for r in none)}/{len(none)}")
+    print(f"two hidden: found both {both}/{len(two)}")
+    el = [r["elapsed_s"] for r in results]
+    print(f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
+          f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump({"results": results, "confusion": conf, "wall_s": wall}, fh, indent=2, default=float)
+
+
+if __name__ == "__main__":
+    main()

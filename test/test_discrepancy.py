@@ -1,0 +1,95 @@
+"""Reduced but honest hidden-effect tests of the discrepancy workflow (full version: bench/bench_discrepancy.py).
+
+Short (1 s) records, one draw each of two effects plus a nothing-hidden case; the same thresholds as the
+issue: the hidden effect named, its parameters within 20 % (or inside the reported range), gap halved.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.cli.main import main as cli
+from bearing_sim_ros.discrepancy.conditions import InputError, check_fault_line, check_signal
+from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
+from bearing_sim_ros.discrepancy.report import run_discrepancy
+from bearing_sim_ros.model.config import SimConfig, load_config
+
+
+def _ok(truth_params, fit):
+    for k, v in truth_params.items():
+        if k.endswith(".enabled"):
+            continue
+        est = fit.params[k]
+        lo, hi = fit.uncertainty.get(k, [est, est])
+        assert abs(est - v) <= 0.2 * abs(v) or lo <= v <= hi, (k, est, v, lo, hi)
+
+
+def test_effects_cli_json(capsys):
+    assert cli(["effects", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {e["name"] for e in data} >= {"housing_resonance", "slip", "unbalance", "clearance", "damping",
+                                         "waviness", "transmission"}
+
+
+def test_hidden_resonance_via_cli(tmp_path, capsys):
+    rng = np.random.default_rng(7)
+    x, truth = generate(["housing_resonance"], rng, duration_s=1.0)
+    fs = truth["base"]["sample_rate_hz"]
+    path = tmp_path / "meas.csv"
+    np.savetxt(path, np.column_stack([np.arange(x.size) / fs, x]), delimiter=",", header="t,accel", comments="")
+    cond = tmp_path / "cond.yaml"
+    cond.write_text("\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}"
+                              for k, v in truth["base"].items()) + "\n")
+    out = tmp_path / "out"
+    assert cli(["discrepancy", "--measured", str(path), "--conditions", str(cond), "--duration", "1",
+                "--out", str(out), "--quiet"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["conclusion"] == ["housing_resonance"]
+    assert rep["gap_after"] <= 0.5 * rep["gap_before"]
+    step = rep["steps"][0]
+    for k, v in truth["parameters"].items():
+        if k.endswith(".enabled"):
+            continue
+        lo, hi = step["parameter_uncertainty"][k]
+        assert abs(step["parameters"][k] - v) <= 0.2 * v or lo <= v <= hi
+    cfg = load_config(out / "model.yaml")  # accepted by `bearing-sim simulate --config`
+    assert cfg["effects.housing_resonance.enabled"]
+    assert (out / "spectra.png").exists() and (out / "feature_gap.png").exists()
+    assert "Conclusion" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("effect,seed", [("unbalance", 3)])
+def test_hidden_effect_found(effect, seed):
+    x, truth = generate([effect], np.random.default_rng(seed), duration_s=1.0)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    assert res.effects == [effect]
+    _ok(truth["parameters"], res.steps[0].fit)
+    assert res.final.gap <= 0.5 * res.baseline.gap
+
+
+def test_nothing_hidden_concludes_none():
+    x, _ = generate([], np.random.default_rng(11), duration_s=1.0)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    assert res.conclusion == "none"
+
+
+def test_bad_input():
+    fs = 12000.0
+    x, _ = generate([], np.random.default_rng(1), duration_s=1.0)
+    with pytest.raises(InputError, match="too short"):
+        check_signal(x[:2000], fs)
+    y = x.copy()
+    y[10] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        check_signal(y, fs)
+    with pytest.raises(InputError, match="clipped"):
+        check_signal(np.clip(x, -0.3 * np.abs(x).max(), 0.3 * np.abs(x).max()), fs)
+    # conditions 15 % off the data's own fault line
+    wrong = SimConfig({**cwru_like_base(), "speed_rpm": 1796.0 * 1.15})
+    with pytest.raises(InputError, match="contradict"):
+        check_fault_line(x, wrong)
+    warnings, info = check_fault_line(x, SimConfig(cwru_like_base()))
+    assert abs(info["line_hz"] - info["expected_bpfo_hz"]) < 0.02 * info["expected_bpfo_hz"]
