@@ -179,10 +179,12 @@ def test_grease_change_raises_damping_lowers_line(pipe):
     (res,) = pipe.probe.set_parameters("bearing_sensor", {"grease": "LGEV2"})
     assert res.successful, res.reason
     # windows that start after the change: end > change + window + one batch
-    after = _settled_results(pipe, t_change + int(1.2e9))
+    after = _settled_results(pipe, t_change + int(1.2e9), n=4)
     a0, a1 = np.mean([r["amplitude"] for r in before]), np.mean([r["amplitude"] for r in after])
-    z0, z1 = np.mean([r["zeta"] for r in before]), np.mean([r["zeta"] for r in after])
-    s0 = np.mean([r["zeta_std"] for r in before])
+    # a window may have no usable damping fit (NaN row): average the estimates there are
+    assert np.isfinite([r["zeta"] for r in before]).any() and np.isfinite([r["zeta"] for r in after]).any()
+    z0, z1 = np.nanmean([r["zeta"] for r in before]), np.nanmean([r["zeta"] for r in after])
+    s0 = np.nanmean([r["zeta_std"] for r in before])
     print(f"LGHP2 -> LGEV2: BPFO line {a0:.4g} -> {a1:.4g}, zeta {z0:.4f} (+/- {s0:.4f}) -> {z1:.4f}")
     assert z1 > z0
     assert a1 < a0
