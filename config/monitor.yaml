@@ -8,9 +8,11 @@ bearing_monitor:
     speed_rpm: 1800.0
     # Analysis window length [s]; allowed [0.05, 60] s
     window_s: 1.0
-    # Lower edge of the demodulation band (0 with band_high_hz 0 = automatic band selection) [Hz]; allowed [0, 1e+06] Hz
+    # How the demodulation band is chosen: kurtogram (fast kurtogram, Antoni 2007), resonance (around the dominant structural resonance, where the lubricant's damping shapes the envelope), fixed (band_low_hz to band_high_hz); allowed one of kurtogram, resonance, fixed
+    band_mode: "kurtogram"
+    # Lower edge of the demodulation band with band_mode fixed [Hz]; allowed [0, 1e+06] Hz
     band_low_hz: 0.0
-    # Upper edge of the demodulation band (0 = automatic) [Hz]; allowed [0, 1e+06] Hz
+    # Upper edge of the demodulation band with band_mode fixed [Hz]; allowed [0, 1e+06] Hz
     band_high_hz: 0.0
     # Fault-line harmonics evaluated; allowed [1, 20]; fixed while running (restart the node to change)
     n_harmonics: 3

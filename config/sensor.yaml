@@ -51,7 +51,7 @@ bearing_sensor:
     # Density of the balls [kg/m^3]; allowed [100, 30000] kg/m^3; fixed while running (restart the node to change)
     material.density_kg_per_m3: 7850.0
     # Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s))) [s]; allowed [1e-08, 0.0001] s; fixed while running (restart the node to change)
-    solver.step_s: 6.25e-06
+    solver.step_s: 5.0e-06
     # Ball-raceway damping acts always (grease film) or only while in contact; allowed one of always, contact; fixed while running (restart the node to change)
     solver.damping_mode: "always"
     # Simulated time discarded after start to let the start transient die out [s]; allowed [0, 10] s; fixed while running (restart the node to change)
@@ -64,12 +64,12 @@ bearing_sensor:
     effects.housing_resonance.damping_ratio: 0.03
     # Rolling-element slip: switched on; fixed while running (restart the node to change)
     effects.slip.enabled: false
-    # Rolling-element slip: Standard deviation of the random ball-position offset, in % of the angular ball spacing 2 pi / Z [% of ball spacing]; allowed [0.2, 5] % of ball spacing; fixed while running (restart the node to change)
+    # Rolling-element slip: Standard deviation of the random ball-position offset, in % of the angular ball spacing 2 pi / Z [% of ball spacing]; allowed [0.5, 5] % of ball spacing; fixed while running (restart the node to change)
     effects.slip.jitter_percent: 1.0
     # Shaft unbalance: switched on; fixed while running (restart the node to change)
     effects.unbalance.enabled: false
-    # Shaft unbalance: Unbalance m e [kg m]; allowed [1e-06, 0.01] kg m; fixed while running (restart the node to change)
-    effects.unbalance.mass_eccentricity_kg_m: 0.0001
+    # Shaft unbalance: Unbalance m e [kg m]; allowed [0.001, 0.01] kg m; fixed while running (restart the node to change)
+    effects.unbalance.mass_eccentricity_kg_m: 0.003
     # Radial clearance different from nominal: switched on; fixed while running (restart the node to change)
     effects.clearance.enabled: false
     # Radial clearance different from nominal: Radial clearance (gap each side) [um]; allowed [0.5, 30] um; fixed while running (restart the node to change)
@@ -82,8 +82,8 @@ bearing_sensor:
     effects.waviness.enabled: false
     # Raceway waviness: Number of lobes n [lobes]; allowed [2, 30] lobes; fixed while running (restart the node to change)
     effects.waviness.order: 10
-    # Raceway waviness: Amplitude A [um]; allowed [0.02, 2] um; fixed while running (restart the node to change)
-    effects.waviness.amplitude_um: 0.3
+    # Raceway waviness: Amplitude A [um]; allowed [0.3, 2] um; fixed while running (restart the node to change)
+    effects.waviness.amplitude_um: 0.6
     # Transmission-path gain and sensor noise: switched on; fixed while running (restart the node to change)
     effects.transmission.enabled: false
     # Transmission-path gain and sensor noise: Transmission gain; allowed [0.1, 10]; fixed while running (restart the node to change)

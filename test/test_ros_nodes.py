@@ -31,8 +31,6 @@ BPFO_1800 = fault_frequencies(get_bearing("6204"), 30.0).bpfo
 BPFO_1200 = fault_frequencies(get_bearing("6204"), 20.0).bpfo
 SENSOR_PARAMS = {
     "sample_rate_hz": FS, "samples_per_message": N_PER, "wait_for_subscribers": 3,
-    # a step small enough that the run-time switch to LGEV2 (more damping) stays stable
-    "solver.step_s": 5.0e-6,
 }
 
 
@@ -56,10 +54,11 @@ class Pipeline:
         self.diag = self.probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         self.recorder = self._start("bearing_sim_ros.nodes.recorder",
                                     {"output": str(self.bag), "discovery_period_s": 0.05})
-        # demodulation band on the housing resonance (~1.8 kHz): there the ring-downs are long enough for the
-        # damping fit (the automatic kurtogram band, 5-10 kHz here, gives no damping estimate)
+        # demodulation band around the housing resonance (~1.8 kHz), chosen by the monitor: there the
+        # lubricant's damping shapes the envelope (the kurtogram's 5-10 kHz band sees the impacts' forcing,
+        # which the grease hardly changes)
         self.monitor = self._start("bearing_sim_ros.nodes.monitor", {
-            "window_s": 1.0, "publish_rate_hz": 4.0, "band_low_hz": 1000.0, "band_high_hz": 4000.0})
+            "window_s": 1.0, "publish_rate_hz": 4.0, "band_mode": "resonance"})
         self.sensor = self._start("bearing_sim_ros.nodes.sensor", SENSOR_PARAMS)
 
     def _start(self, module, params):
@@ -216,7 +215,7 @@ def test_bad_values_refused_with_reason(pipe):
     (r,) = sp("bearing_sensor", {"load_n": 100.0, "temperature_c": 500.0})  # all or nothing
     assert not r.successful and "temperature_c" in r.reason
     assert pipe.probe.get_parameters("bearing_sensor", ["load_n"]) == [42.6]
-    (r,) = sp("bearing_monitor", {"band_low_hz": 5000.0, "band_high_hz": 3000.0})
+    (r,) = sp("bearing_monitor", {"band_mode": "fixed", "band_low_hz": 5000.0, "band_high_hz": 3000.0})
     assert not r.successful and "band_high_hz" in r.reason
     (r,) = sp("bearing_monitor", {"window_s": 0.5})
     assert r.successful, r.reason

@@ -26,8 +26,9 @@ import time
 
 import numpy as np
 
-from ..model.geometry import PRESETS, fault_frequencies, get_bearing
+from ..analysis.streaming import RESONANCE
 from ..model.config import ConfigError
+from ..model.geometry import PRESETS, fault_frequencies, get_bearing
 from . import messages as M
 from .params import declare, node_spec, validator
 
@@ -37,9 +38,14 @@ NODE_PARAMS = (
     node_spec("speed_rpm", float, 1800.0, "Shaft speed used until a tachometer (speed) message arrives",
               "r/min", 0.0, 20000.0, min_exclusive=True),
     node_spec("window_s", float, 1.0, "Analysis window length", "s", 0.05, 60.0),
-    node_spec("band_low_hz", float, 0.0, "Lower edge of the demodulation band (0 with band_high_hz 0 = "
-              "automatic band selection)", "Hz", 0.0, 1e6),
-    node_spec("band_high_hz", float, 0.0, "Upper edge of the demodulation band (0 = automatic)", "Hz", 0.0, 1e6),
+    node_spec("band_mode", str, "kurtogram", "How the demodulation band is chosen: kurtogram (fast kurtogram, "
+              "Antoni 2007), resonance (around the dominant structural resonance, where the lubricant's damping "
+              "shapes the envelope), fixed (band_low_hz to band_high_hz)",
+              choices=("kurtogram", "resonance", "fixed")),
+    node_spec("band_low_hz", float, 0.0, "Lower edge of the demodulation band with band_mode fixed", "Hz", 0.0,
+              1e6),
+    node_spec("band_high_hz", float, 0.0, "Upper edge of the demodulation band with band_mode fixed", "Hz", 0.0,
+              1e6),
     node_spec("n_harmonics", int, 3, "Fault-line harmonics evaluated", "", 1, 20, runtime=False),
     node_spec("publish_rate_hz", float, 2.0, "Rate of analysis results", "Hz", 0.05, 50.0, runtime=False),
     node_spec("warn_snr_db", float, 6.0, "WARN when the decided fault's line SNR reaches this", "dB", -100.0,
@@ -113,9 +119,8 @@ def make_node_class():
         # ------------------------------------------------------------ parameters
         def _check_cross(self, p: dict) -> None:
             lo, hi = p["band_low_hz"], p["band_high_hz"]
-            if (lo > 0 or hi > 0) and not (hi > lo):
-                raise ConfigError(f"band_high_hz: {hi:g} Hz must exceed band_low_hz {lo:g} Hz "
-                                  "(both 0 = automatic band)")
+            if p["band_mode"] == "fixed" and not (hi > lo):
+                raise ConfigError(f"band_high_hz: {hi:g} Hz must exceed band_low_hz {lo:g} Hz with band_mode fixed")
             fs = getattr(self, "fs", None)
             if fs and hi >= fs / 2:
                 raise ConfigError(f"band_high_hz: {hi:g} Hz is not below the Nyquist frequency {fs / 2:g} Hz")
@@ -124,8 +129,10 @@ def make_node_class():
                                   f"({p['warn_snr_db']:g})")
 
         def _band(self):
-            lo, hi = self.p["band_low_hz"], self.p["band_high_hz"]
-            return (lo, hi) if hi > lo and hi > 0 else None
+            mode = self.p["band_mode"]
+            if mode == "fixed":
+                return (self.p["band_low_hz"], self.p["band_high_hz"])
+            return RESONANCE if mode == "resonance" else None
 
         def _apply(self, changes: dict) -> None:
             new = dict(self.p)
@@ -141,7 +148,8 @@ def make_node_class():
                     else:
                         if new["window_s"] != old["window_s"]:
                             self.monitor.set_window(new["window_s"])
-                        if (new["band_low_hz"], new["band_high_hz"]) != (old["band_low_hz"], old["band_high_hz"]):
+                        band_keys = ("band_mode", "band_low_hz", "band_high_hz")
+                        if any(new[k] != old[k] for k in band_keys):
                             self.monitor.set_band(self._band())
                 if "speed_rpm" in changes and not self.tacho:
                     self._set_speed(new["speed_rpm"] / 60.0)
