@@ -22,9 +22,9 @@ bearing_monitor:
     warn_snr_db: 6.0
     # ERROR when the decided fault's line SNR reaches this [dB]; allowed [-100, 200] dB
     error_snr_db: 12.0
-    # WARN when the decided fault's first-harmonic envelope amplitude reaches this (0 = off) [m/s^2]; allowed [0, 1e+06] m/s^2
+    # WARN when the decided fault's first-harmonic envelope amplitude reaches this (0 = off) [(m/s^2)^2]; allowed [0, 1e+06] (m/s^2)^2
     warn_amplitude: 0.0
-    # ERROR when the decided fault's first-harmonic envelope amplitude reaches this (0 = off) [m/s^2]; allowed [0, 1e+06] m/s^2
+    # ERROR when the decided fault's first-harmonic envelope amplitude reaches this (0 = off) [(m/s^2)^2]; allowed [0, 1e+06] (m/s^2)^2
     error_amplitude: 0.0
     # STALE when no batch arrived for this long [s]; allowed [0.1, 3600] s
     stale_timeout_s: 2.0

@@ -53,9 +53,9 @@ NODE_PARAMS = (
     node_spec("error_snr_db", float, 12.0, "ERROR when the decided fault's line SNR reaches this", "dB", -100.0,
               200.0),
     node_spec("warn_amplitude", float, 0.0, "WARN when the decided fault's first-harmonic envelope amplitude "
-              "reaches this (0 = off)", "m/s^2", 0.0, 1e6),
+              "reaches this (0 = off)", "(m/s^2)^2", 0.0, 1e6),
     node_spec("error_amplitude", float, 0.0, "ERROR when the decided fault's first-harmonic envelope amplitude "
-              "reaches this (0 = off)", "m/s^2", 0.0, 1e6),
+              "reaches this (0 = off)", "(m/s^2)^2", 0.0, 1e6),
     node_spec("stale_timeout_s", float, 2.0, "STALE when no batch arrived for this long", "s", 0.1, 3600.0),
     node_spec("queue_depth", int, 100, "accel/batch subscription depth (best effort, KEEP_LAST)", "", 1, 10000,
               runtime=False),
@@ -280,7 +280,7 @@ def make_node_class():
                     level = 1
                 text = (f"{decision.replace('_', ' ')} fault indicated: {key.upper()} "
                         f"{values.get(key + '_hz', float('nan')):.2f} Hz, SNR {snr:.1f} dB, "
-                        f"line {amp:.3g} m/s^2" if level else f"{decision} signature below thresholds")
+                        f"line {amp:.3g} (m/s^2)^2" if level else f"{decision} signature below thresholds")
             return level, text, values
 
         def _publish_diagnostics(self) -> None:

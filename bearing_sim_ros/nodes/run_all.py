@@ -66,9 +66,9 @@ def format_finding(values: dict, level: int, message: str) -> str:
 
     zeta = g("damping_ratio", "{:.4f}")
     if zeta != "-":
-        zeta += " +/- " + g("damping_ratio_std", "{:.4f}")
+        zeta += " +/- " + g("damping_ratio_std", "{:.2g}")
     return (f"[{names.get(level, level):5s}] {message} | shaft {g('shaft_hz', '{:.2f}')} Hz, "
-            f"BPFO {g('bpfo_hz', '{:.2f}')} Hz line {g('bpfo_1x_amplitude', '{:.3g}')} m/s^2 "
+            f"BPFO {g('bpfo_hz', '{:.2f}')} Hz line {g('bpfo_1x_amplitude', '{:.3g}')} (m/s^2)^2 "
             f"SNR {g('bpfo_snr_db', '{:.1f}')} dB | decision {g('decision')} ({g('confidence', '{:.2f}')}) | "
             f"zeta {zeta} | received {g('samples_received', '{:.0f}')} lost {g('lost_samples', '{:.0f}')}")
 
