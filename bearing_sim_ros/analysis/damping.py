@@ -259,7 +259,8 @@ def fit_damped_sinusoid(
     x : signal, shape (n,); fs : sampling rate (Hz).
     impacts : sample indices of the impacts (envelope peaks, :func:`find_impacts`).
     band_hz : band-pass (Hz) applied first (zero-phase Butterworth), or None.
-    skip_s : time skipped after each impact peak (default: 3 filter time constants + 1 sample).
+    skip_s : time skipped after each impact peak (default: 2 filter time constants + 1 sample: enough for
+        the zero-phase band-pass transient, short enough to keep heavily damped ring-downs, zeta ~ 0.1).
     max_window_s : longest ring-down used (default 3 time constants ``3 / sigma`` of the seed);
         it is also capped at the median (over events) of where the envelope falls below
         max(2 x noise, 15 % of its peak) (at most 30 % of the peak), and ends before the next impact.
@@ -275,7 +276,7 @@ def fit_damped_sinusoid(
         tau_f = 1.0 / (1.2 * max(band[1] - band[0], 1.0))
     else:
         band, y, tau_f = None, x - x.mean(), 0.0
-    skip = int(np.ceil((3.0 * tau_f if skip_s is None else skip_s) * fs)) + 1
+    skip = int(np.ceil((2.0 * tau_f if skip_s is None else skip_s) * fs)) + 1
     guard = int(np.ceil(3.0 * tau_f * fs))
     spacing = int(np.median(np.diff(idx))) if idx.size > 1 else x.size
     min_len = 8
