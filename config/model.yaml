@@ -29,6 +29,7 @@ material:
 solver:
   step_s: 5.0e-06
   damping_mode: always
+  antialias_cutoff: 0.4
   settle_s: 0.05
 effects:
   housing_resonance:

@@ -54,6 +54,8 @@ bearing_sensor:
     solver.step_s: 5.0e-06
     # Ball-raceway damping acts always (grease film) or only while in contact; allowed one of always, contact; fixed while running (restart the node to change)
     solver.damping_mode: "always"
+    # Cut-off of the acquisition's anti-alias low-pass as a fraction of sample_rate_hz; allowed [0.2, 0.48]; fixed while running (restart the node to change)
+    solver.antialias_cutoff: 0.4
     # Simulated time discarded after start to let the start transient die out [s]; allowed [0, 10] s; fixed while running (restart the node to change)
     solver.settle_s: 0.05
     # Housing / sensor resonance: switched on; fixed while running (restart the node to change)

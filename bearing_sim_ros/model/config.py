@@ -149,6 +149,8 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
        "s", 1e-8, 1e-4),
     _p("solver.damping_mode", str, "always",
        "Ball-raceway damping acts always (grease film) or only while in contact", choices=("always", "contact")),
+    _p("solver.antialias_cutoff", float, 0.4,
+       "Cut-off of the acquisition's anti-alias low-pass as a fraction of sample_rate_hz", "", 0.2, 0.48),
     _p("solver.settle_s", float, 0.05, "Simulated time discarded after start to let the start transient die out",
        "s", 0.0, 10.0),
 )

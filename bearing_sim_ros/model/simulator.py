@@ -6,7 +6,8 @@
 
 Output is the housing's (outer ring's) vertical acceleration in m/s^2, gravity not included, as a real
 acquisition chain gives it: the model is integrated with fixed-step RK4 at ``sample_rate_hz * M`` and the
-acceleration passes a linear-phase Kaiser FIR low-pass (cut-off 0.4 * sample_rate_hz) before keeping every
+acceleration passes a linear-phase Kaiser FIR low-pass (cut-off ``solver.antialias_cutoff`` x sample_rate_hz,
+default 0.4) before keeping every
 M-th value. The filter delays the output by ``(taps - 1) / 2`` internal steps (``output_delay_s``).
 """
 
@@ -30,7 +31,7 @@ from .hertz import raceway_contacts, series_stiffness
 from .statics import static_approach
 
 GRAVITY = 9.80665
-FIR_TAPS_PER_PHASE = 32
+FIR_TAPS_PER_PHASE = 48  # Kaiser (beta 8) transition about 0.04 fs wide
 
 
 class SimulationDiverged(RuntimeError):
@@ -128,7 +129,8 @@ class BearingSimulator:
         self._check_step_stability()
         n_taps = FIR_TAPS_PER_PHASE * self.steps_per_sample + 1
         fs_internal = self.sample_rate_hz * self.steps_per_sample
-        self._fir = firwin(n_taps, 0.4 * self.sample_rate_hz, window=("kaiser", 8.0), fs=fs_internal)
+        self._fir = firwin(n_taps, config["solver.antialias_cutoff"] * self.sample_rate_hz, window=("kaiser", 8.0),
+                           fs=fs_internal)
         self.output_delay_s = 0.5 * (n_taps - 1) / fs_internal
         self._fir_buf = np.zeros(2 * n_taps)
         self._istate = np.zeros(K.N_ISTATE, dtype=np.int64)
