@@ -133,10 +133,8 @@ def main() -> None:
     # Same physics: outer-ring vertical displacement after the interval agrees.
     acc_ref = BearingSimulator(config)
     acc_ref.advance(int(round(args.ivp_seconds * fs)))
-    nq = 5 + ref.n_balls
     print(f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref._y[3] * 1e6:.5f} um, "
           f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um")
-    del nq
     print(f"speed-up of the compiled streaming simulator over solve_ivp: {rtf / rtf_ivp:.0f}x")
     print(f"time to first sample of a fresh process (kernels cached): {time_to_first_sample():.2f} s")
 

@@ -3,7 +3,6 @@
 import os
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from bearing_sim_ros.analysis.streaming import StreamingMonitor, analyze_window

@@ -1,6 +1,5 @@
 """The streaming monitor (the ROS monitor's library) fed by the simulator, chunk by chunk."""
 
-import numpy as np
 import pytest
 
 from bearing_sim_ros.analysis.streaming import StreamingMonitor

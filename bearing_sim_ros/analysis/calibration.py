@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 from scipy import optimize
-from scipy import signal as ss
 
 from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
 from bearing_sim_ros.model.config import SimConfig

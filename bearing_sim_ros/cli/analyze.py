@@ -68,7 +68,7 @@ def _geometry(args, rec):
                 data = yaml.safe_load(fh)
         except OSError as exc:
             raise ValueError(f"geometry: cannot read {args.geometry}: {exc.strerror}") from None
-        except yaml.YAMLError as exc:
+        except yaml.YAMLError:
             raise ValueError(f"geometry: {args.geometry} is not valid YAML") from None
         if not isinstance(data, dict):
             raise ValueError(f"geometry: {args.geometry} must hold a mapping")

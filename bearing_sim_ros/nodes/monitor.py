@@ -28,7 +28,7 @@ import numpy as np
 
 from ..analysis.streaming import RESONANCE
 from ..model.config import ConfigError
-from ..model.geometry import PRESETS, fault_frequencies, get_bearing
+from ..model.geometry import PRESETS, get_bearing
 from . import messages as M
 from .params import declare, node_spec, validator
 
@@ -309,28 +309,9 @@ def make_node_class():
 
 
 def main(args=None) -> int:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from . import run_node
 
-    from . import init_without_signal_handlers, spin_until_signal
-
-    init_without_signal_handlers(rclpy, args)
-    node = None
-    try:
-        try:
-            node = make_node_class()()
-        except ConfigError as exc:
-            print(f"bearing_monitor: invalid parameter: {exc}", file=sys.stderr)
-            return 2
-        spin_until_signal(node, rclpy)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("bearing_monitor", lambda: make_node_class()(), args)
 
 
 if __name__ == "__main__":

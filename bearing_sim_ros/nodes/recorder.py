@@ -156,42 +156,12 @@ def make_node_class():
 
 
 def main(args=None) -> int:
-    import signal
+    from . import run_node
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
-
-    # Our own SIGINT/SIGTERM handling: stop spinning, then close the bag while the context is still valid.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    try:
-        node = make_node_class()()
-        while rclpy.ok() and not node.done and not stop["flag"]:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        # take what is already queued (bounded), then close
-        deadline = time.monotonic() + 0.5
-        while rclpy.ok() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.02)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            # drain what already arrived, then finish the file and metadata.yaml
-            try:
-                node.close()
-            finally:
-                node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    # Stop spinning on SIGINT/SIGTERM or at duration_s, take what is already queued (bounded), then finish the
+    # .mcap and metadata.yaml while the context is still valid: a complete, readable bag.
+    return run_node("bearing_recorder", lambda: make_node_class()(), args, until=lambda node: node.done,
+                    drain_s=0.5, close=lambda node: node.close())
 
 
 if __name__ == "__main__":

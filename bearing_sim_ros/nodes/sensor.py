@@ -28,7 +28,7 @@ import sys
 import threading
 import time
 
-from ..model.config import ConfigError, param_specs
+from ..model.config import param_specs
 from . import messages as M
 from .params import declare, declare_config, node_spec, validator
 
@@ -222,31 +222,14 @@ def make_node_class():
 
 
 def main(args=None) -> int:
-    rclpy, _ = _import_rclpy()
-    from rclpy.executors import ExternalShutdownException
+    from . import run_node
 
-    from . import init_without_signal_handlers, spin_until_signal
+    def close(node) -> None:
+        node.stop()
+        print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
+              f"messages ({node.messages_late} late)", flush=True)
 
-    init_without_signal_handlers(rclpy, args)
-    node = None
-    try:
-        try:
-            node = make_node_class()()
-        except ConfigError as exc:
-            print(f"bearing_sensor: invalid parameter: {exc}", file=sys.stderr)
-            return 2
-        spin_until_signal(node, rclpy)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop()
-            print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
-                  f"messages ({node.messages_late} late)", flush=True)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("bearing_sensor", lambda: make_node_class()(), args, close=close)
 
 
 if __name__ == "__main__":
