@@ -1,0 +1,80 @@
+"""The sensor's other modes as a real process: as fast as possible (``realtime:=false``) with one REP 145
+``sensor_msgs/Imu`` per sample at a low rate."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+sys.path.insert(0, str(Path(__file__).parent))
+
+from ros_harness import NodeProcess, Probe, pick_domain_id  # noqa: E402
+
+from bearing_sim_ros.nodes import messages as M  # noqa: E402
+
+FS = 2000.0
+N_PER = 200
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    domain = 1 + (pick_domain_id() + 37) % 100
+    probe = Probe(domain, name="modes_probe")
+    procs = []
+    try:
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import Imu, PointCloud2
+
+        reliable = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        batches = probe.subscribe(PointCloud2, M.TOPIC_BATCH, qos=reliable)
+        imus = probe.subscribe(Imu, M.TOPIC_IMU, qos=reliable)
+        procs.append(NodeProcess("bearing_sim_ros.nodes.sensor", {
+            "sample_rate_hz": FS, "samples_per_message": N_PER, "publish_imu": True, "realtime": False,
+            "noise_stddev": 0.5, "wait_for_subscribers": 1}, domain, tmp_path_factory.mktemp("modes")))
+        if not probe.wait_for(lambda: len(batches) >= 30, timeout=90):
+            pytest.fail("too few batches\n" + procs[0].log())
+        t_wall = time.monotonic()
+        probe.wait_for(lambda: len(batches) >= 60, timeout=30)
+        wall = time.monotonic() - t_wall
+        time.sleep(1.0)
+        yield batches, imus, wall
+    finally:
+        for p in procs:
+            p.stop()
+        probe.close()
+
+
+def test_as_fast_as_possible_runs_ahead_of_the_clock(run):
+    batches, _, wall = run
+    # 30 batches of 0.1 s of signal arrived in `wall` seconds: faster than real time.
+    assert 30 * N_PER / FS > 1.5 * wall
+    decoded = [M.batch_from_msg(m) for _, m in batches[:60]]
+    first = np.array([b.first_index for b in decoded])
+    np.testing.assert_array_equal(np.diff(first), N_PER)  # contiguous, nothing dropped
+    stamps = np.array([b.stamp_ns for b in decoded])
+    np.testing.assert_array_equal(np.diff(stamps), int(N_PER / FS * 1e9))  # the stream's own time base
+
+
+def test_imu_per_sample_follows_rep_145(run):
+    batches, imus, _ = run
+    decoded = {M.batch_from_msg(m).first_index: M.batch_from_msg(m) for _, m in batches}
+    batch = decoded[0]
+    by_stamp = {M.stamp_ns(m.header.stamp): m for _, m in imus}
+    matched = 0
+    for i in range(N_PER):
+        stamp = M.sample_time_ns(batch.stamp_ns, i, FS)
+        if stamp in by_stamp:
+            msg = by_stamp[stamp]
+            # Specific force: the vibration plus +g on the up axis; x, y not measured.
+            assert msg.linear_acceleration.z == pytest.approx(batch.accel[i] + 9.80665, abs=1e-9)
+            assert msg.linear_acceleration.x == 0.0 and msg.linear_acceleration.y == 0.0
+            matched += 1
+    assert matched >= 0.9 * N_PER
+    msg = imus[0][1]
+    assert msg.orientation_covariance[0] == -1.0 and msg.angular_velocity_covariance[0] == -1.0
+    assert msg.linear_acceleration_covariance[0] == pytest.approx(0.25)  # noise_stddev^2
