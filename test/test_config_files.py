@@ -22,3 +22,11 @@ def test_sensor_defaults_are_the_model_defaults():
     flat = flatten(params)
     model = SimConfig().to_dict()
     assert {k: flat[k] for k in model} == model
+
+
+def test_reference_tables_match_the_code():
+    from bearing_sim_ros.cli.params import bearings_yaml, defaults_yaml, greases_yaml
+
+    for name, text in (("model.yaml", defaults_yaml()), ("bearings.yaml", bearings_yaml()),
+                       ("greases.yaml", greases_yaml())):
+        assert (REPO / "config" / name).read_text() == text, f"config/{name} is stale: bearing-sim params"
