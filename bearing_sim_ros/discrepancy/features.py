@@ -52,6 +52,15 @@ class FeatureSpec:
     extra_lines_hz: tuple = ()
     ses_band_hz: tuple | None = None  # None: each record's own kurtogram band
     ring: bool = True
+    cutoff: float = 0.4  # the acquisition's anti-alias cut-off, fraction of fs (solver.antialias_cutoff)
+    line_floors: tuple | None = None  # coherent noise floor at each line re RMS (None: from the record itself)
+
+    @property
+    def line_freqs(self) -> list:
+        ff = self.ff
+        out = [("line_1x", ff.shaft_hz), ("line_2x", 2 * ff.shaft_hz), ("line_bpfo", ff.bpfo),
+               ("line_bpfi", ff.bpfi)]
+        return out + [(f"line@{f0:.0f}", f0) for f0 in self.extra_lines_hz]
 
 
 @dataclass
@@ -66,8 +75,8 @@ class FeatureSet:
         return {n: {"value": float(v), "std": float(s)} for n, v, s in zip(self.names, self.values, self.std)}
 
 
-def default_band_edges(fs: float) -> tuple:
-    top = 0.4 * fs
+def default_band_edges(fs: float, cutoff: float = 0.4) -> tuple:
+    top = cutoff * fs
     edges = [10.0, 100.0, 250.0, 500.0, 1000.0]
     f = 1500.0
     while f < top - 250.0:
@@ -117,11 +126,13 @@ def line_frequencies(x: np.ndarray, fs: float, ff: FaultFrequencies, n_lines: in
     return tuple(sorted(float(f[j]) for j in pk))
 
 
-def estimate_noise_fraction(x: np.ndarray, fs: float) -> float:
-    """White-noise standard deviation as a fraction of the RMS, from the PSD floor in 0.45-0.49 fs
-    (above the acquisition's anti-alias cut-off, where only broadband sensor noise remains)."""
+def estimate_noise_fraction(x: np.ndarray, fs: float, cutoff: float = 0.4) -> float:
+    """White-noise standard deviation as a fraction of the RMS, from the PSD floor between
+    ``min(cutoff + 0.05, 0.485)`` and 0.495 fs (above the acquisition's anti-alias cut-off, where only
+    broadband sensor noise remains; with a cut-off close to Nyquist this band is narrow and may still hold
+    some roll-off, so the estimate is then an upper bound)."""
     f, p = ss.welch(x - x.mean(), fs, nperseg=min(1024, x.size))
-    sel = (f >= 0.45 * fs) & (f <= 0.49 * fs)
+    sel = (f >= min(cutoff + 0.05, 0.485) * fs) & (f <= 0.495 * fs)
     if not sel.any():
         return 0.0
     var = float(np.median(p[sel])) * 0.5 * fs
@@ -161,13 +172,9 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     near = np.abs(fh - fp) <= 0.2 * fp
     names.append("peak_khz")
     vals.append(float((fh[near] * ph[near]).sum() / (ph[near].sum() + EPS)) / 1e3)
-    for nm, f0 in (("line_1x", ff.shaft_hz), ("line_2x", 2 * ff.shaft_hz), ("line_bpfo", ff.bpfo),
-                   ("line_bpfi", ff.bpfi)):
+    for nm, _f0 in spec.line_freqs:  # filled in by compute_features (coherent least-squares line fit)
         names.append(nm)
-        vals.append(_line_db(f, amp, f0, rms))
-    for f0 in spec.extra_lines_hz:
-        names.append(f"line@{f0:.0f}")
-        vals.append(_line_db(f, amp, f0, rms))
+        vals.append(float("nan"))
     kurt = float(np.mean(x**4) / (np.mean(x**2) ** 2 + EPS))
     names.append("log_kurtosis")
     vals.append(math.log10(max(kurt, 1e-6)))
@@ -176,10 +183,10 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     # impulse location
     try:
         kg = fast_kurtogram(x, fs, nlevel=4, min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs), fmin_hz=300.0,
-                            fmax_hz=0.4 * fs)
+                            fmax_hz=spec.cutoff * fs)
         band = kg.band_hz
     except ValueError:
-        band = (max(fp * 0.7, 300.0), min(fp * 1.3, 0.45 * fs))
+        band = (max(fp * 0.7, 300.0), min(fp * 1.3, (spec.cutoff + 0.05) * fs, 0.49 * fs))
     names.append("kurtogram_khz")
     vals.append(0.5 * (band[0] + band[1]) / 1e3)
     ses_band = spec.ses_band_hz or band
@@ -226,20 +233,80 @@ def floor_of(name: str) -> float:
     return best
 
 
+def line_phasors(x: np.ndarray, fs: float, freqs, nseg: int, rel_search: float = 0.003,
+                 n_search: int = 13) -> tuple[np.ndarray, np.ndarray]:
+    """Coherent line amplitudes: for each nominal frequency ``f0`` the frequency within ``+-rel_search f0``
+    that maximises the whole-record least-squares sinusoid amplitude (a zoomed periodogram: absorbs a small
+    error in the nominal speed; at most a fraction of the whole-record bin), then, at that frequency and with
+    the record's own time origin, the least-squares complex amplitude (cos + sin + offset) of every segment.
+
+    The mean of these phase-coherent segment phasors is the whole-record line amplitude, with the frequency
+    resolution of the whole record rather than of one segment (a 0.125 s segment's 8 Hz bins smear a
+    30 Hz line into the broadband floor); bootstrapping the segments gives its uncertainty. Returns
+    ``(phasors[nseg, n_lines], f_used[n_lines])``."""
+    x = np.asarray(x, float)
+    L = x.size // nseg
+    n = L * nseg
+    x = x[:n] - x[:n].mean()
+    t = np.arange(n) / fs
+    out = np.full((nseg, len(freqs)), np.nan + 0j)
+    fused = np.full(len(freqs), np.nan)
+    for j, f0 in enumerate(freqs):
+        if not (0 < f0 < 0.5 * fs):
+            continue
+        cand = f0 * (1.0 + np.linspace(-rel_search, rel_search, n_search))
+        amps = [abs(np.dot(x, np.exp(-2j * np.pi * fc * t))) for fc in cand]
+        fc = float(cand[int(np.argmax(amps))])
+        ph = 2 * np.pi * fc * t
+        c, s_ = np.cos(ph), np.sin(ph)
+        for i in range(nseg):
+            sl = slice(i * L, (i + 1) * L)
+            A = np.column_stack([c[sl], s_[sl], np.ones(L)])
+            coef, *_ = np.linalg.lstsq(A, x[sl], rcond=None)
+            out[i, j] = coef[0] - 1j * coef[1]
+        fused[j] = fc
+    return out, fused
+
+
+def line_floors(x: np.ndarray, fs: float, freqs, nseg: int) -> tuple:
+    """The coherent (whole-record) amplitude floor next to each line, re RMS: median amplitude of the
+    least-squares sinusoid at ``f0 +- (2.5, 3.5, 4.5) / T`` (T the record length), i.e. what broadband content
+    alone gives at the line's resolution."""
+    T = x.size / fs
+    out = []
+    for f0 in freqs:
+        offs = [f0 + s * k / T for k in (2.5, 3.5, 4.5) for s in (-1, 1)]
+        offs = [f for f in offs if 0 < f < 0.5 * fs]
+        C, _ = line_phasors(x, fs, offs, nseg, rel_search=0.0, n_search=1)
+        out.append(float(np.median(np.abs(C.mean(axis=0)))) / max(float(np.std(x)), EPS))
+    return tuple(out)
+
+
 def compute_features(x: np.ndarray, spec: FeatureSpec, n_boot: int = 200, seed: int = 0) -> FeatureSet:
-    """Features of ``x`` (segment means) with bootstrap standard errors over segments."""
+    """Features of ``x`` (segment means) with bootstrap standard errors over segments.
+
+    Line features (``line_*``) are whole-record coherent amplitudes (:func:`line_phasors`) on a generalised
+    log scale, dB re the RMS: ``20 log10(|mean_i c_i| / mean_i rms_i + a0)``, bootstrapped over the same
+    segment resamples. ``a0`` is the coherent noise floor next to the line (:func:`line_floors`, fixed by the
+    measured record in ``spec.line_floors`` so that every simulation uses the same transform): far above the
+    floor this is the line's dB level; a line buried in the noise reads as the floor with a small, honest
+    spread instead of the wild dB scatter of a Rayleigh-distributed amplitude near zero."""
     x = np.asarray(x, dtype=float)
     nseg = spec.n_segments
     L = x.size // nseg
     if L < 1024:
         raise ValueError(f"record too short: {x.size} samples give segments of {L} < 1024 samples")
     rows = []
+    rms = []
     names = None
     for i in range(nseg):
-        nm, v, info = _segment_features(x[i * L:(i + 1) * L], spec)
+        seg = x[i * L:(i + 1) * L]
+        nm, v, info = _segment_features(seg, spec)
         names = nm
         rows.append(v)
+        rms.append(float(np.std(seg)))
     per = np.asarray(rows, dtype=float)
+    rms = np.asarray(rms)
     import warnings
 
     rng = np.random.default_rng(seed)
@@ -249,11 +316,27 @@ def compute_features(x: np.ndarray, spec: FeatureSpec, n_boot: int = 200, seed: 
         vals = np.nanmean(per, axis=0)
         boots = np.nanmean(per[idx], axis=1)
         std = np.nanstd(boots, axis=0, ddof=1)
+        lf = spec.line_freqs
+        if lf:
+            C, _fu = line_phasors(x, spec.fs, [f0 for _, f0 in lf], nseg)
+            cols = [names.index(nm) for nm, _ in lf]
+            a0 = np.asarray(spec.line_floors if spec.line_floors is not None
+                            else line_floors(x, spec.fs, [f0 for _, f0 in lf], nseg), float)
+
+            def ldb(cm, rm):
+                return 20 * np.log10(np.abs(cm) / np.maximum(rm, EPS) + a0 + EPS)
+
+            lv = ldb(C.mean(axis=0), rms.mean())
+            lb = ldb(C[idx].mean(axis=1), rms[idx].mean(axis=1)[:, None])
+            for k, col in enumerate(cols):
+                vals[col] = lv[k]
+                std[col] = float(np.nanstd(lb[:, k], ddof=1))
+                per[:, col] = 20 * np.log10(np.abs(C[:, k]) / np.maximum(rms, EPS) + a0[k] + EPS)
     names = list(names)
     if spec.ring:
         # ring-down: one joint fit over all impacts of the record (its own jackknife error)
         fp = float(np.median([r[names.index("peak_khz")] for r in rows])) * 1e3
-        rb = (max(300.0, fp * 0.6), min(0.45 * spec.fs, fp * 1.4))
+        rb = (max(300.0, fp * 0.6), min(min(spec.cutoff + 0.05, 0.49) * spec.fs, fp * 1.4))
         try:
             est = estimate_damping(x - x.mean(), spec.fs, rb, period_s=1.0 / spec.ff.bpfo, method="fit")
             zeta, zstd, rhz = est.zeta, est.zeta_std, est.ringing_hz

@@ -35,7 +35,7 @@ from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged
 
 from .features import (FeatureSet, FeatureSpec, compute_features, default_band_edges, estimate_noise_fraction,
-                       floor_of, line_frequencies)
+                       floor_of, line_floors, line_frequencies)
 
 CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
 SOFT = 10.0
@@ -46,27 +46,28 @@ def soft(r: np.ndarray) -> np.ndarray:
     return SOFT * np.arcsinh(np.asarray(r) / SOFT)
 
 
-def search_bounds(effect: str, pname: str, fs: float) -> tuple[float, float]:
+def search_bounds(effect: str, pname: str, fs: float, cutoff: float = 0.4) -> tuple[float, float]:
     """Catalogue bounds, restricted to what the sampling rate can show (a resonance must lie below the
-    acquisition's anti-alias cut-off, 0.4 fs)."""
+    acquisition's anti-alias cut-off ``cutoff`` x fs, ``solver.antialias_cutoff``: searched up to
+    ``(cutoff - 0.01) fs``)."""
     p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
     lo, hi = p.low, p.high
     if effect == "housing_resonance" and pname == "natural_frequency_hz":
-        hi = min(hi, 0.36 * fs)
+        hi = min(hi, (cutoff - 0.01) * fs)
     return lo, hi
 
 
-def to_unit(effect: str, pname: str, value: float, fs: float) -> float:
+def to_unit(effect: str, pname: str, value: float, fs: float, cutoff: float = 0.4) -> float:
     p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
-    lo, hi = search_bounds(effect, pname, fs)
+    lo, hi = search_bounds(effect, pname, fs, cutoff)
     if p.log_scale:
         return (math.log(value) - math.log(lo)) / (math.log(hi) - math.log(lo))
     return (value - lo) / (hi - lo)
 
 
-def from_unit(effect: str, pname: str, u: float, fs: float) -> float:
+def from_unit(effect: str, pname: str, u: float, fs: float, cutoff: float = 0.4) -> float:
     p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
-    lo, hi = search_bounds(effect, pname, fs)
+    lo, hi = search_bounds(effect, pname, fs, cutoff)
     u = min(max(float(u), 0.0), 1.0)
     if p.log_scale:
         v = math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
@@ -124,11 +125,13 @@ class Problem:
               progress: Callable | None = None) -> "Problem":
         fs = float(base["sample_rate_hz"])
         ff = fault_frequencies(get_bearing(base["bearing"]), base["speed_rpm"] / 60.0)
-        lines = line_frequencies(x, fs, ff, n_lines=3, fmax=0.4 * fs, exclude_harmonics=True)
-        spec = FeatureSpec(fs=fs, ff=ff, n_segments=n_segments, band_edges_hz=default_band_edges(fs),
-                           extra_lines_hz=lines)
+        cutoff = float(base["solver.antialias_cutoff"])
+        lines = line_frequencies(x, fs, ff, n_lines=3, fmax=cutoff * fs, exclude_harmonics=True)
+        spec = FeatureSpec(fs=fs, ff=ff, n_segments=n_segments, band_edges_hz=default_band_edges(fs, cutoff),
+                           extra_lines_hz=lines, cutoff=cutoff)
+        spec.line_floors = line_floors(x, fs, [f0 for _, f0 in spec.line_freqs], n_segments)
         meas = compute_features(x, spec, seed=1)
-        nf = estimate_noise_fraction(x, fs)
+        nf = estimate_noise_fraction(x, fs, cutoff)
         noise = np.random.default_rng(CRN_SEED + 1).standard_normal(x.size)
         return cls(base=base, x=np.asarray(x, float), spec=spec, meas=meas, noise_fraction=nf,
                    n_samples=x.size, progress=progress, _noise=noise)
@@ -202,10 +205,10 @@ class Fit:
     n_evals: int = 0
 
 
-def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict) -> dict:
+def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict, cutoff: float = 0.4) -> dict:
     out = dict(fixed)
     for name, ui in zip(names, u):
-        out[f"effects.{effect}.{name}"] = from_unit(effect, name, ui, fs)
+        out[f"effects.{effect}.{name}"] = from_unit(effect, name, ui, fs, cutoff)
     return out
 
 
@@ -229,7 +232,7 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
         u = np.clip(np.asarray(u, float), 0.0, 1.0)
         key = tuple(np.round(u, 4))
         if key not in cache:
-            cache[key] = problem.evaluate(_params_of(effect, u, names, fs, fixed))
+            cache[key] = problem.evaluate(_params_of(effect, u, names, fs, fixed, problem.spec.cutoff))
         return cache[key].chi2
 
     grid = grid_for(effect)
@@ -242,20 +245,20 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
              options={"maxfev": refine_evals, "initial_simplex": np.array(simplex), "xatol": 1e-3, "fatol": 0.5})
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
-    unc = _uncertainty(effect, names, cache, ev.chi2, fs)
+    unc = _uncertainty(effect, names, cache, ev.chi2, fs, problem.spec.cutoff)
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
                len(names), 0.0, unc, len(cache))
 
 
-def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float) -> dict:
+def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float, cutoff: float = 0.4) -> dict:
     """Range of each parameter over the evaluated points with chi2 <= min + 1 (1 sigma profile, from the
     points the search visited; a coarse but honest bracket)."""
     out = {}
     ok = [k for k, e in cache.items() if e.chi2 <= chi2_min + 1.0]
     for i, name in enumerate(names):
         us = [k[i] for k in ok]
-        lo = from_unit(effect, name, min(us), fs)
-        hi = from_unit(effect, name, max(us), fs)
+        lo = from_unit(effect, name, min(us), fs, cutoff)
+        hi = from_unit(effect, name, max(us), fs, cutoff)
         out[f"effects.{effect}.{name}"] = [lo, hi]
     return out
 
