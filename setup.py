@@ -37,6 +37,7 @@ setup(
             "bearing_sensor = bearing_sim_ros.nodes.sensor:main",
             "bearing_monitor = bearing_sim_ros.nodes.monitor:main",
             "bearing_recorder = bearing_sim_ros.nodes.recorder:main",
+            "bearing_param = bearing_sim_ros.nodes.param_tool:main",
         ],
     },
 )

@@ -21,9 +21,13 @@ FS = 2000.0
 N_PER = 200
 
 
+def run_domain() -> int:
+    return 1 + (pick_domain_id() + 37) % 100
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    domain = 1 + (pick_domain_id() + 37) % 100
+    domain = run_domain()
     probe = Probe(domain, name="modes_probe")
     procs = []
     try:
@@ -78,3 +82,26 @@ def test_imu_per_sample_follows_rep_145(run):
     msg = imus[0][1]
     assert msg.orientation_covariance[0] == -1.0 and msg.angular_velocity_covariance[0] == -1.0
     assert msg.linear_acceleration_covariance[0] == pytest.approx(0.25)  # noise_stddev^2
+
+
+def test_param_tool_sets_gets_and_refuses(run, tmp_path):
+    """``bearing_param`` (the stand-in for ``ros2 param``) against the running sensor."""
+    import subprocess
+
+    from ros_harness import REPO, ros_env
+
+    env = ros_env(run_domain())
+
+    def tool(*args):
+        return subprocess.run([sys.executable, "-m", "bearing_sim_ros.nodes.param_tool", *args], env=env,
+                              cwd=REPO, capture_output=True, text=True, timeout=60)
+
+    ok = tool("set", "/bearing_sensor", "load_n", "23", "grease", "LGEV2")
+    assert ok.returncode == 0, ok.stderr
+    got = tool("get", "/bearing_sensor", "load_n", "grease")
+    assert "load_n: 23.0" in got.stdout and "grease: LGEV2" in got.stdout
+    bad = tool("set", "/bearing_sensor", "load_n", "-4")
+    assert bad.returncode == 1 and "load_n" in bad.stderr and "out of range" in bad.stderr
+    assert "load_n: 23.0" in tool("get", "/bearing_sensor", "load_n").stdout  # unchanged
+    described = tool("describe", "/bearing_sensor", "load_n")
+    assert "[0, 5000]" in described.stdout
