@@ -1,6 +1,6 @@
 """Hidden-effect benchmark of the discrepancy workflow: confusion matrix, parameter errors, gap, timing.
 
-    python bench/bench_discrepancy.py --draws 3 --none 5 --pairs 5 --duration 1.0 [--jobs 2] [--json out.json]
+    python bench/bench_discrepancy.py --draws 2 --none 4 --pairs 4 --duration 1.0 --jobs 1 --json docs/bench_discrepancy.json
 
 Each case: the generator (bearing_sim_ros.discrepancy.generator, kept apart from the workflow) simulates a
 record with hidden effects at random parameters inside the catalogue bounds, random sensor noise and a random
@@ -47,18 +47,46 @@ def run_case(case):
             "gain": truth["gain"], "noise_fraction": truth["noise_fraction"]}
 
 
+def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_resonance", "slip")) -> dict:
+    """The whole workflow through the CLI (read a .csv, two selection rounds, report, figures, model.yaml) on
+    a ``duration`` s record with two hidden effects (the most expensive path: two accepted steps)."""
+    import tempfile
+    from pathlib import Path
+
+    from bearing_sim_ros.cli.main import main as cli
+    from bearing_sim_ros.discrepancy.generator import generate
+
+    x, truth = generate(list(effects), np.random.default_rng(seed), duration_s=duration)
+    fs = truth["base"]["sample_rate_hz"]
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "meas.csv"
+        np.savetxt(path, np.column_stack([np.arange(x.size) / fs, x]), delimiter=",", header="t,accel", comments="")
+        cond = Path(d) / "cond.yaml"
+        cond.write_text("\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}"
+                                  for k, v in truth["base"].items()) + "\n")
+        t0 = time.perf_counter()
+        cli(["discrepancy", "--measured", str(path), "--conditions", str(cond), "--duration", str(duration),
+             "--out", str(Path(d) / "out"), "--quiet"])
+        el = time.perf_counter() - t0
+        rep = json.loads((Path(d) / "out" / "report.json").read_text())
+    return {"duration_s": duration, "hidden": list(effects), "found": rep["conclusion"], "elapsed_s": el,
+            "n_simulations": rep["n_simulations"]}
+
+
 def main():
     from bearing_sim_ros.discrepancy.generator import HIDDEN_CANDIDATES
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--draws", type=int, default=3)
-    ap.add_argument("--none", type=int, default=5)
-    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--draws", type=int, default=2)
+    ap.add_argument("--none", type=int, default=4)
+    ap.add_argument("--pairs", type=int, default=4)
     ap.add_argument("--duration", type=float, default=1.0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--json")
+    ap.add_argument("--timing-duration", type=float, default=2.0, help="time the whole CLI workflow on a record "
+                    "this long (0: skip)")
     a = ap.parse_args()
     effs = [e for e in a.effects.split(",") if e]
     cases = []
@@ -116,9 +144,16 @@ def main():
     el = [r["elapsed_s"] for r in results]
     print(f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
           f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))")
+    timing = None
+    if a.timing_duration > 0:
+        timing = time_full_workflow(a.seed + 999, a.timing_duration)
+        print(f"whole workflow (CLI, {timing['duration_s']:g} s record, hidden {'+'.join(timing['hidden'])}, found "
+              f"{timing['found']}): {timing['elapsed_s']:.0f} s, {timing['n_simulations']} simulations "
+              f"(limit 600 s)")
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump({"results": results, "confusion": conf, "wall_s": wall}, fh, indent=2, default=float)
+            json.dump({"results": results, "confusion": conf, "wall_s": wall, "timing_full_workflow": timing,
+                       "args": vars(a)}, fh, indent=2, default=float)
 
 
 if __name__ == "__main__":

@@ -93,3 +93,35 @@ def test_bad_input():
         check_fault_line(x, wrong)
     warnings, info = check_fault_line(x, SimConfig(cwru_like_base()))
     assert abs(info["line_hz"] - info["expected_bpfo_hz"]) < 0.02 * info["expected_bpfo_hz"]
+
+
+def test_line_feature_resolves_weak_shaft_line():
+    """The coherent whole-record line fit reads a 1x line against the whole-record floor (3 x below a 0.125 s
+    segment's), with a small bootstrap error; with no line it reads about the coherent floor (finite, small
+    spread: the generalised log, not the wild dB scatter of a noise amplitude)."""
+    from bearing_sim_ros.discrepancy.features import FeatureSpec, compute_features, default_band_edges, line_floors
+    from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+
+    fs, n = 12000.0, 12000
+    ff = fault_frequencies(get_bearing("6205"), 1796.0 / 60.0)
+    rng = np.random.default_rng(0)
+    noise = rng.standard_normal(n)
+    t = np.arange(n) / fs
+    spec = FeatureSpec(fs=fs, ff=ff, band_edges_hz=default_band_edges(fs), ring=False)
+    spec.line_floors = line_floors(noise, fs, [f for _, f in spec.line_freqs], spec.n_segments)
+    with_line = compute_features(noise + 0.08 * np.sin(2 * np.pi * ff.shaft_hz * t), spec)
+    without = compute_features(noise, spec)
+    i = with_line.names.index("line_1x")
+    # 0.08 amplitude re RMS 1 (-22 dB): a 1500-sample segment's amplitude floor is about sqrt(pi / 1500) = 0.046,
+    # the whole-record coherent floor sqrt(pi / 12000) = 0.016 (-36 dB)
+    assert 0.01 < spec.line_floors[0] < 0.025
+    assert abs(with_line.values[i] - 20 * np.log10(0.08 + spec.line_floors[0])) < 2.0
+    assert with_line.values[i] - without.values[i] > 5.0
+    assert with_line.std[i] < 2.5 and without.std[i] < 3.0
+
+
+def test_resonance_search_follows_antialias_cutoff():
+    from bearing_sim_ros.discrepancy.search import search_bounds
+
+    assert search_bounds("housing_resonance", "natural_frequency_hz", 12000.0)[1] == pytest.approx(0.39 * 12000)
+    assert search_bounds("housing_resonance", "natural_frequency_hz", 12000.0, 0.47)[1] == pytest.approx(0.46 * 12000)

@@ -32,6 +32,7 @@ class DiscrepancyResult:
     fault_line: dict
     elapsed_s: float
     holdouts: list = field(default_factory=list)
+    load_baseline_n: float | None = None  # the load fitted on the baseline (before any effect)
 
     @property
     def final(self) -> Evaluation:
@@ -84,13 +85,17 @@ def run_discrepancy(x: np.ndarray, base: SimConfig, fit_load_nuisance: bool = Fa
         fixed["load_n"] = load
         log(f"load (nuisance) fitted: {load:.0f} N (gap {ev.gap:.2f})")
     baseline, steps, table = select_effects(problem, fixed, max_effects=max_effects,
-                                            min_delta_bic=min_delta_bic, log=log)
+                                            min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance)
     bar.close()
+    load_baseline = fixed.get("load_n")
+    if fit_load_nuisance and steps and "load_n" in steps[-1].fit.evaluation.params:
+        fixed["load_n"] = float(steps[-1].fit.evaluation.params["load_n"])
+        log(f"load refitted jointly with the effects: {fixed['load_n']:.0f} N")
     if baseline.gap > 3 and not steps:
         warnings.append(f"the baseline disagrees (gap {baseline.gap:.1f}) but no candidate effect explains it "
                         "with strong evidence; the largest disagreements are listed in the table")
     return DiscrepancyResult(base, problem, fixed, baseline, steps, table, warnings, line,
-                             time.perf_counter() - t0)
+                             time.perf_counter() - t0, load_baseline_n=load_baseline)
 
 
 def evaluate_holdout(result: DiscrepancyResult, x: np.ndarray, base: SimConfig, name: str,
@@ -104,12 +109,17 @@ def evaluate_holdout(result: DiscrepancyResult, x: np.ndarray, base: SimConfig, 
     fixed_a: dict = dict(result.effect_params)
     if fit_load_nuisance:
         fixed_b["load_n"], _ = fit_load(p)
+        nf_b = p.noise_fraction
         p_load = Problem.build(x, base.replace(result.effect_params), n_segments=p.spec.n_segments)
         fixed_a["load_n"], _ = fit_load(p_load)
+        fixed_b["_noise_fraction"] = nf_b
+        fixed_a["_noise_fraction"] = p_load.noise_fraction
     before = p.evaluate(fixed_b, keep_signal=True)
     after = p.evaluate(fixed_a, keep_signal=True)
     return {"name": name, "problem": p, "before": before, "after": after, "warnings": warnings + w2,
-            "load_n": {"baseline": fixed_b.get("load_n"), "extended": fixed_a.get("load_n")}}
+            "load_n": {"baseline": fixed_b.get("load_n"), "extended": fixed_a.get("load_n")},
+            "noise_fraction": {"baseline": fixed_b.get("_noise_fraction", p.noise_fraction),
+                               "extended": fixed_a.get("_noise_fraction", p.noise_fraction)}}
 
 
 # ------------------------------------------------------------------------------------------ outputs
@@ -166,7 +176,9 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
     out = {
         "source": source,
         "conditions": {k: result.base[k] for k in ("bearing", "speed_rpm", "load_n", "sample_rate_hz")},
-        "nuisances": {"load_n_fitted": result.fixed.get("load_n"), "gain": final.gain,
+        "nuisances": {"load_n_fitted": result.fixed.get("load_n"), "load_n_fitted_baseline": result.load_baseline_n,
+                      "noise_fitted": not p.noise_observable,
+                      "gain": final.gain,
                       "noise_fraction_of_rms": p.noise_fraction},
         "gap_before": result.baseline.gap, "gap_after": final.gap,
         "conclusion": result.conclusion,
@@ -178,7 +190,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
         "warnings": result.warnings,
         "n_features": p.n_features, "n_simulations": p.n_evals, "elapsed_s": result.elapsed_s,
         "holdouts": [{"name": h["name"], "gap_before": h["before"].gap, "gap_after": h["after"].gap,
-                      "load_n": h["load_n"], "warnings": h["warnings"],
+                      "load_n": h["load_n"], "noise_fraction": h.get("noise_fraction"), "warnings": h["warnings"],
                       "largest_disagreements": _table(h["problem"], h["before"], h["after"], 8)}
                      for h in result.holdouts],
     }
@@ -253,7 +265,9 @@ def _markdown(rep: dict, figures: list) -> str:
     L = [f"# Discrepancy report: {rep['source']}", ""]
     c = rep["conditions"]
     L.append(f"Conditions: bearing {c['bearing']}, {c['speed_rpm']:g} r/min, fs {c['sample_rate_hz']:g} Hz, "
-             f"load {c['load_n']:g} N" + (f" (fitted nuisance: {rep['nuisances']['load_n_fitted']:.0f} N)"
+             f"load {c['load_n']:g} N" + (f" (fitted nuisance: {rep['nuisances']['load_n_fitted']:.0f} N"
+                                          + (f"; {rep['nuisances']['load_n_fitted_baseline']:.0f} N on the baseline"
+                                             if rep["nuisances"].get("load_n_fitted_baseline") else "") + ")"
                                           if rep["nuisances"].get("load_n_fitted") else ""))
     L.append("")
     concl = rep["conclusion"]

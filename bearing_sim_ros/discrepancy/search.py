@@ -115,6 +115,7 @@ class Problem:
     noise_fraction: float
     n_samples: int
     progress: Callable | None = None
+    noise_observable: bool = True  # a clean band above the anti-alias cut-off shows the sensor noise
     n_evals: int = 0
     sim_time_s: float = 0.0
     _noise: np.ndarray = field(default=None, repr=False)
@@ -134,14 +135,20 @@ class Problem:
         nf = estimate_noise_fraction(x, fs, cutoff)
         noise = np.random.default_rng(CRN_SEED + 1).standard_normal(x.size)
         return cls(base=base, x=np.asarray(x, float), spec=spec, meas=meas, noise_fraction=nf,
-                   n_samples=x.size, progress=progress, _noise=noise)
+                   n_samples=x.size, progress=progress, _noise=noise,
+                   noise_observable=min(cutoff + 0.05, 0.485) >= cutoff + 0.03)
+
+    def set_noise_fraction(self, nf: float) -> None:
+        """Fix the relative sensor-noise level (drops cached evaluations made at another level)."""
+        self.noise_fraction = float(nf)
+        self._cache = {}
 
     # ---------------------------------------------------------------- evaluation
     def config_for(self, params: dict) -> SimConfig:
         changes = {"seed": CRN_SEED, "noise_stddev": 0.0, "effects.transmission.enabled": False}
         for name in {k.split(".")[1] for k in params if k.startswith("effects.")}:
             changes[f"effects.{name}.enabled"] = True
-        changes.update(params)
+        changes.update({k: v for k, v in params.items() if not k.startswith("_")})
         return self.base.replace(changes)
 
     def residuals(self, feats: FeatureSet) -> np.ndarray:
@@ -178,7 +185,7 @@ class Problem:
             self.n_evals += 1
             return Evaluation(dict(params), float("inf"), float("inf"), np.full(len(self.meas.names), np.inf),
                               self.meas, float("nan"))
-        nf = self.noise_fraction
+        nf = float(params.get("_noise_fraction", self.noise_fraction))
         rs = float(np.std(xs)) or 1e-30
         y = xs + (nf / math.sqrt(max(1.0 - nf * nf, 1e-6))) * rs * self._noise[: xs.size]
         feats = compute_features(y, self.spec, seed=2)
@@ -203,6 +210,7 @@ class Fit:
     bic: float
     uncertainty: dict = field(default_factory=dict)
     n_evals: int = 0
+    nuisance: dict = field(default_factory=dict)  # nuisances refitted jointly (load_n)
 
 
 def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict, cutoff: float = 0.4) -> dict:
@@ -220,34 +228,69 @@ def grid_for(effect: str) -> list:
     return [(a,) for a in np.linspace(0.04, 0.96, 7)]
 
 
-def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int = 14) -> Fit:
-    """Fit ``effect``'s parameters (others in ``fixed`` held) by grid + bounded Nelder-Mead in unit space."""
+LOAD_RANGE_N = (30.0, 4900.0)
+
+
+def _load_to_unit(L: float) -> float:
+    a, b = (math.log(v) for v in LOAD_RANGE_N)
+    return (math.log(L) - a) / (b - a)
+
+
+def _load_from_unit(u: float) -> float:
+    a, b = (math.log(v) for v in LOAD_RANGE_N)
+    return float(math.exp(a + min(max(float(u), 0.0), 1.0) * (b - a)))
+
+
+def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int = 14,
+                  free_load: bool = False) -> Fit:
+    """Fit ``effect``'s parameters (others in ``fixed`` held) by grid + bounded Nelder-Mead in unit space.
+
+    ``free_load``: the load is a fitted nuisance (unknown for the measured record); the grid is screened at
+    the load in ``fixed`` and the Nelder-Mead refine moves the (log) load jointly with the effect's
+    parameters, so that an effect which only fits at another load (e.g. a resonance whose band the
+    baseline's load-fitted housing mode was covering) is not blocked by a load frozen on the baseline."""
     fs = problem.spec.fs
     if effect == "waviness":
         return fit_waviness(problem, fixed, refine_evals)
     names = [p.name for p in EFFECTS_BY_NAME[effect].params]
+    free_load = free_load and "load_n" in fixed
     cache: dict = {}
+    nd = len(names)
+
+    def params(u):
+        out = _params_of(effect, u[:nd], names, fs, fixed, problem.spec.cutoff)
+        if free_load and len(u) > nd:
+            out["load_n"] = _load_from_unit(u[nd])
+        return out
 
     def f(u):
         u = np.clip(np.asarray(u, float), 0.0, 1.0)
         key = tuple(np.round(u, 4))
         if key not in cache:
-            cache[key] = problem.evaluate(_params_of(effect, u, names, fs, fixed, problem.spec.cutoff))
+            cache[key] = problem.evaluate(params(u))
         return cache[key].chi2
 
     grid = grid_for(effect)
+    if free_load:
+        ul = _load_to_unit(float(fixed["load_n"]))
+        grid = [tuple(g) + (ul,) for g in grid]
     vals = [f(np.array(g)) for g in grid]
     u0 = np.array(grid[int(np.argmin(vals))], float)
     step = 0.5 / (len(np.unique([g[0] for g in grid])) - 1)
-    simplex = [u0] + [np.clip(u0 + step * e, 0, 1) for e in np.eye(len(u0))]
+    steps = np.full(len(u0), step)
+    if free_load:
+        steps[-1] = 0.15
+    simplex = [u0] + [np.clip(u0 + st * e, 0, 1) for st, e in zip(steps, np.eye(len(u0)))]
     if refine_evals > 0:
         minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
-             options={"maxfev": refine_evals, "initial_simplex": np.array(simplex), "xatol": 1e-3, "fatol": 0.5})
+                 options={"maxfev": refine_evals + (12 if free_load else 0), "initial_simplex": np.array(simplex),
+                          "xatol": 1e-3, "fatol": 0.5})
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
-    unc = _uncertainty(effect, names, cache, ev.chi2, fs, problem.spec.cutoff)
+    unc = _uncertainty(effect, names, {k[:nd]: v for k, v in cache.items()}, ev.chi2, fs, problem.spec.cutoff)
+    nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
-               len(names), 0.0, unc, len(cache))
+               len(names), 0.0, unc, len(cache), nuis)
 
 
 def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float, cutoff: float = 0.4) -> dict:
@@ -317,7 +360,8 @@ class Step:
 
 
 def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int = 2, min_delta_bic: float = 10.0,
-                   candidates=CANDIDATES, refine_top: int = 2, refine_evals: int = 24, log: Callable[[str], None] | None = None) -> tuple[Evaluation, list, dict]:
+                   candidates=CANDIDATES, refine_top: int = 2, refine_evals: int = 24, log: Callable[[str], None] | None = None,
+                   free_load: bool = False) -> tuple[Evaluation, list, dict]:
     """Greedy forward selection. Returns (baseline evaluation, accepted steps, last screening table)."""
     log = log or (lambda s: None)
     fixed = dict(fixed or {})
@@ -346,7 +390,7 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
             break
         top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
         for eff in top:
-            screened[eff] = fit_candidate(problem, eff, fixed, refine_evals=refine_evals)
+            screened[eff] = fit_candidate(problem, eff, fixed, refine_evals=refine_evals, free_load=free_load)
         for eff, fit in screened.items():
             k_new = k_total + fit.k
             c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
@@ -365,12 +409,13 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
         if d_best < min_delta_bic:
             break
         fit = scored[best]["fit"]
-        ev = problem.evaluate({**fixed, **fit.params}, keep_signal=True)
+        ev = problem.evaluate({**fixed, **fit.nuisance, **fit.params}, keep_signal=True)
         fit.evaluation = ev
         steps.append(Step(fit, current, d_best, runner, d_run,
                           {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()}))
         chosen.append(best)
         fixed.update(fit.params)
+        fixed.update(fit.nuisance)
         k_total += fit.k
         current = ev
         log(f"accepted {best} (dQBIC {d_best:.1f}); gap {steps[-1].before.gap:.2f} -> {ev.gap:.2f}")
@@ -381,9 +426,35 @@ def fmt_params(params: dict) -> str:
     return ", ".join(f"{k.split('.')[-1]}={v:.4g}" for k, v in params.items())
 
 
-def fit_load(problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0)) -> tuple[float, Evaluation]:
-    """Load as a nuisance (unknown for the measured record): the best of a log grid, refined by a parabola."""
-    evs = {L: problem.evaluate({"load_n": L}) for L in loads}
+NOISE_GRID = (0.0, 0.1, 0.2, 0.35, 0.5)
+
+
+def fit_load(problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0), fixed: dict | None = None) -> tuple[float, Evaluation]:
+    """Load as a nuisance (unknown for the measured record): the best of a log grid, refined by a parabola.
+
+    When the record has no clean band above its anti-alias cut-off (``problem.noise_observable`` false: a
+    cut-off close to Nyquist, as in CWRU's acquisition) the broadband noise level (sensor noise plus
+    whatever broadband background the bearing model does not simulate, as a fraction of the RMS) cannot
+    be read off the spectrum; it is then fitted jointly with the load on the grid ``NOISE_GRID`` and fixed
+    in ``problem`` (``problem.noise_fraction``) for the rest of the run."""
+    fixed = dict(fixed or {})
+    if not problem.noise_observable:
+        evs = {(L, nf): problem.evaluate({**fixed, "load_n": L, "_noise_fraction": nf}) for L in loads
+               for nf in NOISE_GRID}
+        (_, nf_best) = min(evs, key=lambda k: evs[k].chi2)
+        # refine the noise level by a parabola in nf at the best load
+        L_b = min(evs, key=lambda k: evs[k].chi2)[0]
+        j = NOISE_GRID.index(nf_best)
+        if 0 < j < len(NOISE_GRID) - 1:
+            xs_ = NOISE_GRID[j - 1: j + 2]
+            ys_ = [evs[(L_b, v)].chi2 for v in xs_]
+            cpoly = np.polyfit(xs_, ys_, 2)
+            if cpoly[0] > 0:
+                cand = float(np.clip(-cpoly[1] / (2 * cpoly[0]), xs_[0], xs_[2]))
+                if problem.evaluate({**fixed, "load_n": L_b, "_noise_fraction": cand}).chi2 < evs[(L_b, nf_best)].chi2:
+                    nf_best = cand
+        problem.set_noise_fraction(nf_best)
+    evs = {L: problem.evaluate({**fixed, "load_n": L}) for L in loads}
     best = min(evs, key=lambda L: evs[L].chi2)
     i = list(loads).index(best)
     if 0 < i < len(loads) - 1:
@@ -392,7 +463,7 @@ def fit_load(problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0)) -> tu
         if den > 0:
             lx = math.log(loads[i]) + 0.5 * (a - c) / den * (math.log(loads[i + 1]) - math.log(loads[i]))
             L = float(math.exp(lx))
-            e = problem.evaluate({"load_n": L})
+            e = problem.evaluate({**fixed, "load_n": L})
             if e.chi2 < evs[best].chi2:
                 return L, e
     return best, evs[best]
