@@ -12,7 +12,7 @@ clearance_um: 5.0
 defect:
   enabled: true
   width_mm: 0.2
-  length_mm: 14.0
+  length_mm: 0.0
   depth_mm: 1.0
   angle_deg: 90.0
 structure:

@@ -26,8 +26,8 @@ bearing_sensor:
     defect.enabled: true
     # Defect width in the rolling direction [mm]; allowed (0, 20] mm; fixed while running (restart the node to change)
     defect.width_mm: 0.2
-    # Defect length across the raceway (axial) [mm]; allowed (0, 50] mm; fixed while running (restart the node to change)
-    defect.length_mm: 14.0
+    # Defect length across the raceway (axial); 0 = across the whole raceway (the paper's 14 mm slot on the 14 mm wide 6204). The model assumes it spans the contact ellipse [mm]; allowed [0, 50] mm; fixed while running (restart the node to change)
+    defect.length_mm: 0.0
     # Defect depth (a limit on the ball's drop) [mm]; allowed (0, 10] mm; fixed while running (restart the node to change)
     defect.depth_mm: 1.0
     # Angular position of the defect centre, from +x towards +y (90 = top) [deg]; allowed [0, 360] deg; fixed while running (restart the node to change)

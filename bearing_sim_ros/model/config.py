@@ -123,8 +123,9 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
     _p("defect.enabled", bool, True, "Localised outer-race defect present"),
     _p("defect.width_mm", float, 0.2, "Defect width in the rolling direction", "mm", 0.0, 20.0,
        min_exclusive=True),
-    _p("defect.length_mm", float, 14.0, "Defect length across the raceway (axial)", "mm", 0.0, 50.0,
-       min_exclusive=True),
+    _p("defect.length_mm", float, 0.0,
+       "Defect length across the raceway (axial); 0 = across the whole raceway (the paper's 14 mm slot "
+       "on the 14 mm wide 6204). The model assumes it spans the contact ellipse", "mm", 0.0, 50.0),
     _p("defect.depth_mm", float, 1.0, "Defect depth (a limit on the ball's drop)", "mm", 0.0, 10.0,
        min_exclusive=True),
     _p("defect.angle_deg", float, 90.0, "Angular position of the defect centre, from +x towards +y (90 = top)",
@@ -263,7 +264,7 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
             f"defect.width_mm: {v['defect.width_mm']:g} mm is not narrower than the ball "
             f"({d_mm:.3f} mm); allowed (0, {d_mm:.3f}) mm for bearing {geom.name}"
         )
-    if v["defect.length_mm"] > geom.width_m * 1e3:
+    if v["defect.length_mm"] > geom.width_m * 1e3 + 1e-9:
         raise ConfigError(
             f"defect.length_mm: {v['defect.length_mm']:g} mm is longer than the raceway is wide "
             f"({geom.width_m * 1e3:g} mm for bearing {geom.name}); allowed (0, {geom.width_m * 1e3:g}] mm"

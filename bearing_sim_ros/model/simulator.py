@@ -91,8 +91,9 @@ def derive(config: SimConfig) -> DerivedModel:
         reference_load_n=42.6 + m_out * GRAVITY)
     if config["effects.damping.enabled"]:
         c_b *= config["effects.damping.factor"]
+    length = config["defect.length_mm"] * 1e-3 or geom.width_m
     defect = OuterRaceDefect(math.radians(config["defect.angle_deg"]), config["defect.width_mm"] * 1e-3,
-                             config["defect.length_mm"] * 1e-3, config["defect.depth_mm"] * 1e-3)
+                             length, config["defect.depth_mm"] * 1e-3)
     return DerivedModel(
         geometry=geom, k_inner=inner.stiffness, k_outer=outer.stiffness,
         k_series=series_stiffness(inner.stiffness, outer.stiffness),
@@ -210,9 +211,13 @@ class BearingSimulator:
         # the grease film alone, a real eigenvalue near -decay.
         limit = min(2.5 / w_ball, 2.7 / decay)
         if self.step_s > limit:
+            source = "damping_ns_per_m" if self.config["damping_ns_per_m"] else (
+                f"the grease model: {self.config['grease']} at {self.config['speed_rpm']:g} r/min, "
+                f"{self.config['temperature_c']:g} degC")
             raise ConfigError(
                 f"solver.step_s: the step {self.step_s:.3g} s is too large for stability of the ball mode "
-                f"({w_ball / 2 / math.pi:.0f} Hz, damping rate {decay:.3g} 1/s); allowed up to {limit:.3g} s")
+                f"({w_ball / 2 / math.pi:.0f} Hz, damping rate 2 c_b / m_b = {decay:.3g} 1/s with "
+                f"c_b = {d.ball_damping:.0f} N s/m from {source}); allowed up to {limit:.3g} s")
 
     # ------------------------------------------------------------------ state
     def _static_equilibrium(self) -> np.ndarray:
