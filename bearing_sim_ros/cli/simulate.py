@@ -34,11 +34,16 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def simulate(config: SimConfig, duration_s: float, progress: bool = True, chunk_s: float = 0.25) -> np.ndarray:
-    """Simulate ``duration_s`` seconds; returns the acceleration (m/s^2) at ``config['sample_rate_hz']``."""
+def simulate(config: SimConfig, duration_s: float, progress: bool = True, chunk_s: float = 0.25,
+             timings: dict | None = None) -> np.ndarray:
+    """Simulate ``duration_s`` seconds; returns the acceleration (m/s^2) at ``config['sample_rate_hz']``.
+
+    ``timings``, if given, receives ``build_s`` (set-up: kernels, static equilibrium, settling) and ``run_s``."""
     from tqdm import tqdm
 
+    t0 = time.perf_counter()
     sim = BearingSimulator(config)
+    t1 = time.perf_counter()
     fs = sim.sample_rate_hz
     total = int(round(duration_s * fs))
     chunk = max(1, int(chunk_s * fs))
@@ -50,6 +55,8 @@ def simulate(config: SimConfig, duration_s: float, progress: bool = True, chunk_
             out[done:done + n] = sim.advance(n)
             done += n
             bar.update(n)
+    if timings is not None:
+        timings.update(build_s=t1 - t0, run_s=time.perf_counter() - t1)
     return out
 
 
@@ -61,12 +68,11 @@ def run(args: argparse.Namespace) -> int:
     suffix = out.suffix.lower()
     if suffix and suffix not in FORMATS:
         raise UserError(f"--out: unknown format {suffix!r}; allowed {', '.join(FORMATS)} or a bag directory")
-    started = time.perf_counter()
+    timings: dict = {}
     try:
-        accel = simulate(config, args.duration, progress=not args.quiet)
+        accel = simulate(config, args.duration, progress=not args.quiet, timings=timings)
     except SimulationDiverged as exc:
         raise UserError(str(exc)) from None
-    wall = time.perf_counter() - started
     fs = float(config["sample_rate_hz"])
     t = np.arange(accel.size) / fs
     metadata = config.to_dict()
@@ -90,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         plot_signal_overview(accel, fs, args.plot, title=f"bearing-sim simulate ({config['bearing']}, "
                              f"{config['speed_rpm']:g} r/min, {config['load_n']:g} N, {config['grease']})")
     rms = float(np.sqrt(np.mean(accel**2)))
-    print(f"wrote {out}: {accel.size} samples at {fs:g} Hz ({args.duration:g} s simulated in {wall:.2f} s, "
-          f"real-time factor {args.duration / wall:.1f}); RMS {rms:.4g} m/s^2")
+    print(f"wrote {out}: {accel.size} samples at {fs:g} Hz; {args.duration:g} s simulated in {timings['run_s']:.2f} s "
+          f"(real-time factor {args.duration / timings['run_s']:.1f}, set-up {timings['build_s']:.1f} s); "
+          f"RMS {rms:.4g} m/s^2")
     return 0
