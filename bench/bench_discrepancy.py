@@ -130,17 +130,23 @@ def main():
     named = sum(r["found"] == r["hidden"] for r in one)
     perr = [v for r in one for v in r["param_errors"].values()]
     shrink = sum(r["gap_after"] <= 0.5 * r["gap_before"] for r in one)
+    floor = sum(r["gap_after"] > 0.5 * r["gap_before"] and r["gap_before"] < 1.0 and r["gap_after"] <= 0.5
+                for r in one)
     none = [r for r in results if not r["hidden"]]
     two = [r for r in results if len(r["hidden"]) == 2]
     both = sum(set(r["hidden"]) <= set(r["found"]) for r in two)
     print(f"\none hidden: named exactly {named}/{len(one)} ({100 * named / max(len(one), 1):.0f} %); "
           f"parameters within 20 % or inside the reported range {sum(p['ok'] for p in perr)}/{len(perr)}; "
-          f"gap shrinks by >= half {shrink}/{len(one)}")
+          f"gap shrinks by >= half {shrink}/{len(one)} (+{floor} with a baseline gap < 1 ending <= 0.5)")
     if perr:
         print("parameter relative errors: median {:.3f}, max {:.3f}".format(
             float(np.median([p['rel_err'] for p in perr])), float(np.max([p['rel_err'] for p in perr]))))
     print(f"nothing hidden: concluded none {sum(not r['found'] for r in none)}/{len(none)}")
-    print(f"two hidden: found both {both}/{len(two)}")
+    print(f"two hidden: found both {both}/{len(two)}; gap shrinks by >= half "
+          f"{sum(r['gap_after'] <= 0.5 * r['gap_before'] for r in two)}/{len(two)}")
+    ratios = [r["gap_after"] / r["gap_before"] for r in results if r["hidden"]]
+    if ratios:
+        print(f"gap ratio after/before (hidden cases): median {np.median(ratios):.3f}, max {np.max(ratios):.3f}")
     el = [r["elapsed_s"] for r in results]
     print(f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
           f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))")

@@ -7,7 +7,10 @@ Nuisances handled in every evaluation:
 * sensor noise: its level relative to the RMS (``nf``) is estimated once from the measured PSD floor
   above the anti-alias cut-off and the same relative white noise (a fixed draw: common random numbers)
   is added to every simulation;
-* optionally the load (when the conditions do not give it): a grid fitted on the baseline.
+* optionally the load (when the conditions do not give it): a grid fitted on the baseline, then refitted
+  jointly with each candidate effect in its refine (``fit_candidate(free_load=True)``);
+* when the record has no clean band above its anti-alias cut-off (``solver.antialias_cutoff`` close to
+  Nyquist) the broadband noise level is fitted with the load on the baseline instead of read off the PSD.
 
 Residuals ``r_i = (m_i - s_i) / sqrt(sm_i^2 + ss_i^2 + floor_i^2)`` (measured and simulated bootstrap
 errors plus a small model-error floor), softened as ``c asinh(r / c)`` (``c = 10``) so that a single wild
@@ -287,17 +290,22 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
                           "xatol": 1e-3, "fatol": 0.5})
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
-    unc = _uncertainty(effect, names, {k[:nd]: v for k, v in cache.items()}, ev.chi2, fs, problem.spec.cutoff)
+    disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
+    unc = _uncertainty(effect, names, {k[:nd]: v for k, v in cache.items()}, ev.chi2, fs, problem.spec.cutoff,
+                       delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
                len(names), 0.0, unc, len(cache), nuis)
 
 
-def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float, cutoff: float = 0.4) -> dict:
-    """Range of each parameter over the evaluated points with chi2 <= min + 1 (1 sigma profile, from the
-    points the search visited; a coarse but honest bracket)."""
+def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float, cutoff: float = 0.4,
+                 delta: float = 1.0) -> dict:
+    """Range of each parameter over the evaluated points with chi2 <= min + delta (1 sigma profile, from the
+    points the search visited; a coarse but honest bracket). ``delta`` is the dispersion
+    ``max(1, chi2_min / (n - k))``: when the residual is larger than its stated uncertainty (a model that
+    does not fit exactly, as on real data) the chi2 scale is inflated accordingly (quasi-likelihood)."""
     out = {}
-    ok = [k for k, e in cache.items() if e.chi2 <= chi2_min + 1.0]
+    ok = [k for k, e in cache.items() if e.chi2 <= chi2_min + delta]
     for i, name in enumerate(names):
         us = [k[i] for k in ok]
         lo = from_unit(effect, name, min(us), fs, cutoff)
