@@ -113,6 +113,9 @@ def main():
                   + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
                   flush=True)
             results.append(r)
+            if a.json:  # keep what is done if a later case fails
+                with open(a.json, "w") as fh:
+                    json.dump({"results": results, "partial": True, "args": vars(a)}, fh, indent=2, default=float)
     wall = time.perf_counter() - t0
     labels = ["none"] + effs + ["multiple"]
     conf = {h: {l: 0 for l in labels} for h in ["none"] + effs}

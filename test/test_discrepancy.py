@@ -61,7 +61,7 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     assert "Conclusion" in (out / "report.md").read_text()
 
 
-@pytest.mark.parametrize("effect,seed", [("unbalance", 3)])
+@pytest.mark.parametrize("effect,seed", [("unbalance", 3), ("damping", 108)])
 def test_hidden_effect_found(effect, seed):
     x, truth = generate([effect], np.random.default_rng(seed), duration_s=1.0)
     res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)

@@ -76,6 +76,7 @@ def from_unit(effect: str, pname: str, u: float, fs: float, cutoff: float = 0.4)
         v = math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
     else:
         v = lo + u * (hi - lo)
+    v = min(max(v, lo), hi)  # exp(log(lo)) can round below lo
     return int(round(v)) if p.integer else v
 
 
