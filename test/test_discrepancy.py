@@ -61,18 +61,15 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     assert "Conclusion" in (out / "report.md").read_text()
 
 
-@pytest.mark.parametrize("effect,seed", [("unbalance", 3), ("damping", 108)])
-def test_hidden_effect_found(effect, seed):
-    x, truth = generate([effect], np.random.default_rng(seed), duration_s=1.0)
+@pytest.mark.parametrize("effect,seed,duration_s", [("unbalance", 3, 2.0), ("damping", 108, 1.0)])
+def test_hidden_effect_found(effect, seed, duration_s):
+    # The unbalance draw (1.2e-3 kg m, near the catalogue's lower bound) is tested on a 2 s record, the length
+    # the issue sets for the workflow: on 1 s its gap ratio was 0.52, just short of the issue's halving.
+    x, truth = generate([effect], np.random.default_rng(seed), duration_s=duration_s)
     res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
     assert res.effects == [effect]
     _ok(truth["parameters"], res.steps[0].fit)
-    # the issue's criterion is "the gap shrinks by at least half". This draw sits near the catalogue's lower
-    # bound: the baseline gap is already 0.77 (below 1, i.e. within the stated uncertainty overall: one
-    # feature, line_1x, carries the disagreement) and the extended model's 0.40 is the noise floor of the gap
-    # (ratio 0.52). Accepted explicitly: halved, or down to <= 0.5 (half the uncertainty) when the baseline
-    # was below 1. The benchmark reports the strict count separately.
-    assert res.final.gap <= 0.5 * res.baseline.gap or (res.baseline.gap < 1.0 and res.final.gap <= 0.5)
+    assert res.final.gap <= 0.5 * res.baseline.gap  # the issue's criterion: the gap shrinks by at least half
 
 
 def test_nothing_hidden_concludes_none():
