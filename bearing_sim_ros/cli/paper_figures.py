@@ -133,71 +133,68 @@ def _check(name: str, passed: bool, values: dict[str, Any], paper: str) -> dict[
     return {"check": name, "paper": paper, "pass": bool(passed), "values": values}
 
 
+def _larger(name: str, paper: str, key: str, first: tuple[str, dict], second: tuple[str, dict],
+            unit: str) -> dict[str, Any]:
+    """Check that metric ``key`` of the ``first`` case exceeds the ``second``'s (each a (label, metrics) pair)."""
+    (label1, m1), (label2, m2) = first, second
+    return _check(name, m1[key] > m2[key], {label1: m1[key], label2: m2[key], "unit": unit}, paper)
+
+
+def _orbit_smaller(name: str, paper: str, ring: str, small: tuple[str, dict], large: tuple[str, dict]
+                   ) -> dict[str, Any]:
+    """Check that both x and y ranges of ``ring`` are smaller in the ``small`` case."""
+    (label1, m1), (label2, m2) = small, large
+    passed = m1[ring]["x_um"] < m2[ring]["x_um"] and m1[ring]["y_um"] < m2[ring]["y_um"]
+    return _check(name, passed, {label1: m1[ring], label2: m2[ring]}, paper)
+
+
 def trend_checks(metrics: dict[tuple[str, float, float], dict[str, Any]]) -> list[dict[str, Any]]:
     """The paper's trends, evaluated on case metrics keyed by (grease, load, speed)."""
     lo, hi = GREASE_PAIR
     checks = []
     for load, speed in ORBIT_POINTS:
-        a, b = metrics[(lo, load, speed)], metrics[(hi, load, speed)]
+        thin, thick = (lo, metrics[(lo, load, speed)]), (hi, metrics[(hi, load, speed)])
         wp = f"{load:g} N, {speed:g} r/min"
-        checks.append(_check(
-            f"viscosity -> smaller BPFO amplitude ({wp})", b["bpfo_amplitude_m_s2"] < a["bpfo_amplitude_m_s2"],
-            {lo: a["bpfo_amplitude_m_s2"], hi: b["bpfo_amplitude_m_s2"], "unit": "m/s^2"},
-            "fig 12 / table 3: higher viscosity, smaller fault-line amplitude"))
-        checks.append(_check(
-            f"viscosity -> smaller envelope fault line ({wp})",
-            b["bpfo_envelope_line_m2_s4"] < a["bpfo_envelope_line_m2_s4"],
-            {lo: a["bpfo_envelope_line_m2_s4"], hi: b["bpfo_envelope_line_m2_s4"], "unit": "(m/s^2)^2"},
-            "fig 12 / table 3 read on the squared envelope spectrum, the fault line of condition monitoring"))
+        checks.append(_larger(f"viscosity -> smaller BPFO amplitude ({wp})",
+                              "fig 12 / table 3: higher viscosity, smaller fault-line amplitude",
+                              "bpfo_amplitude_m_s2", thin, thick, "m/s^2"))
+        checks.append(_larger(f"viscosity -> smaller envelope fault line ({wp})",
+                              "fig 12 / table 3 read on the squared envelope spectrum, the fault line of condition "
+                              "monitoring", "bpfo_envelope_line_m2_s4", thin, thick, "(m/s^2)^2"))
+        a, b = thin[1], thick[1]
         checks.append(_check(
             f"viscosity -> smaller harmonics 2-5 ({wp})",
             sum(b["harmonics_1_5_m_s2"][1:]) < sum(a["harmonics_1_5_m_s2"][1:]),
             {lo: a["harmonics_1_5_m_s2"][1:], hi: b["harmonics_1_5_m_s2"][1:], "unit": "m/s^2"},
             "fig 12: its harmonics also decrease"))
         for ring in ("inner_orbit", "outer_orbit"):
-            checks.append(_check(
-                f"viscosity -> smaller {ring.replace('_', ' ')} ({wp})",
-                b[ring]["x_um"] < a[ring]["x_um"] and b[ring]["y_um"] < a[ring]["y_um"],
-                {lo: a[ring], hi: b[ring]}, "fig 13: orbits obviously smaller with higher viscosity"))
-        checks.append(_check(
-            f"viscosity -> less load-zone force fluctuation ({wp})",
-            b["load_zone_force_std_n"] < a["load_zone_force_std_n"],
-            {lo: a["load_zone_force_std_n"], hi: b["load_zone_force_std_n"], "unit": "N"},
-            "fig 11: LGEV 2 fluctuates less in the load zone"))
+            checks.append(_orbit_smaller(f"viscosity -> smaller {ring.replace('_', ' ')} ({wp})",
+                                         "fig 13: orbits obviously smaller with higher viscosity", ring, thick, thin))
+        checks.append(_larger(f"viscosity -> less load-zone force fluctuation ({wp})",
+                              "fig 11: LGEV 2 fluctuates less in the load zone", "load_zone_force_std_n", thin, thick,
+                              "N"))
     for g in GREASE_PAIR:
-        fast, slow = metrics[(g, 42.6, 1800.0)], metrics[(g, 42.6, 1200.0)]
-        checks.append(_check(
-            f"speed -> larger BPFO amplitude ({g}, 42.6 N)",
-            fast["bpfo_amplitude_m_s2"] > slow["bpfo_amplitude_m_s2"],
-            {"1800": fast["bpfo_amplitude_m_s2"], "1200": slow["bpfo_amplitude_m_s2"], "unit": "m/s^2"},
-            "table 3: amplitude rises with speed"))
+        fast, slow = ("1800", metrics[(g, 42.6, 1800.0)]), ("1200", metrics[(g, 42.6, 1200.0)])
+        checks.append(_larger(f"speed -> larger BPFO amplitude ({g}, 42.6 N)", "table 3: amplitude rises with speed",
+                              "bpfo_amplitude_m_s2", fast, slow, "m/s^2"))
         for ring in ("inner_orbit", "outer_orbit"):
             checks.append(_check(
                 f"speed -> larger x range of {ring.replace('_', ' ')} ({g}, 42.6 N)",
-                fast[ring]["x_um"] > slow[ring]["x_um"],
-                {"1800": fast[ring]["x_um"], "1200": slow[ring]["x_um"], "unit": "um"},
+                fast[1][ring]["x_um"] > slow[1][ring]["x_um"],
+                {"1800": fast[1][ring]["x_um"], "1200": slow[1][ring]["x_um"], "unit": "um"},
                 "fig 13: higher speed, larger horizontal motion"))
-        heavy, light = metrics[(g, 42.6, 1800.0)], metrics[(g, 23.0, 1800.0)]
-        checks.append(_check(
-            f"load -> larger envelope fault line ({g}, 1800 r/min)",
-            heavy["bpfo_envelope_line_m2_s4"] > light["bpfo_envelope_line_m2_s4"],
-            {"42.6": heavy["bpfo_envelope_line_m2_s4"], "23.0": light["bpfo_envelope_line_m2_s4"],
-             "unit": "(m/s^2)^2"}, "table 3: amplitude rises with load"))
-        checks.append(_check(
-            f"speed -> larger envelope fault line ({g}, 42.6 N)",
-            fast["bpfo_envelope_line_m2_s4"] > slow["bpfo_envelope_line_m2_s4"],
-            {"1800": fast["bpfo_envelope_line_m2_s4"], "1200": slow["bpfo_envelope_line_m2_s4"],
-             "unit": "(m/s^2)^2"}, "table 3: amplitude rises with speed"))
-        checks.append(_check(
-            f"load -> larger BPFO amplitude ({g}, 1800 r/min)",
-            heavy["bpfo_amplitude_m_s2"] > light["bpfo_amplitude_m_s2"],
-            {"42.6": heavy["bpfo_amplitude_m_s2"], "23.0": light["bpfo_amplitude_m_s2"], "unit": "m/s^2"},
-            "table 3: amplitude rises with load"))
+        heavy, light = ("42.6", metrics[(g, 42.6, 1800.0)]), ("23.0", metrics[(g, 23.0, 1800.0)])
+        checks.append(_larger(f"load -> larger envelope fault line ({g}, 1800 r/min)",
+                              "table 3: amplitude rises with load", "bpfo_envelope_line_m2_s4", heavy, light,
+                              "(m/s^2)^2"))
+        checks.append(_larger(f"speed -> larger envelope fault line ({g}, 42.6 N)",
+                              "table 3: amplitude rises with speed", "bpfo_envelope_line_m2_s4", fast, slow,
+                              "(m/s^2)^2"))
+        checks.append(_larger(f"load -> larger BPFO amplitude ({g}, 1800 r/min)", "table 3: amplitude rises with load",
+                              "bpfo_amplitude_m_s2", heavy, light, "m/s^2"))
         for ring in ("inner_orbit", "outer_orbit"):
-            checks.append(_check(
-                f"load -> smaller {ring.replace('_', ' ')} ({g}, 1800 r/min)",
-                heavy[ring]["x_um"] < light[ring]["x_um"] and heavy[ring]["y_um"] < light[ring]["y_um"],
-                {"42.6": heavy[ring], "23.0": light[ring]}, "fig 13: larger load, smaller range of motion"))
+            checks.append(_orbit_smaller(f"load -> smaller {ring.replace('_', ' ')} ({g}, 1800 r/min)",
+                                         "fig 13: larger load, smaller range of motion", ring, heavy, light))
     return checks
 
 
