@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 import numpy as np
+
+from bearing_sim_ros.io.jsonable import to_jsonable
 
 _FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
 
@@ -40,21 +41,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _configure(p)
     p.set_defaults(func=run)
     return p
-
-
-def _clean(o):
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        v = float(o)
-        return v if math.isfinite(v) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.ndarray):
-        return _clean(o.tolist())
-    return o
 
 
 def _geometry(args, rec):
@@ -161,7 +147,7 @@ def run(args) -> int:
                 "decision": res.decision, "confidence": res.confidence, "damping": damping,
             }
             with open(args.json_out, "w", encoding="utf-8") as fh:
-                json.dump(_clean(out), fh, indent=1)
+                json.dump(to_jsonable(out), fh, indent=1)
         if args.plot:
             _plot(args.plot, rec, res, res.kurtogram)
     except OSError as exc:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from bearing_sim_ros.io.jsonable import to_jsonable
 from bearing_sim_ros.model.config import SimConfig, nest
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 
 from .conditions import check_fault_line, check_signal
-from .search import CANDIDATES, Evaluation, Problem, fit_load, select_effects
+from .search import Evaluation, Problem, fit_load, select_effects
 
 __all__ = ["DiscrepancyResult", "run_discrepancy", "evaluate_holdout", "write_outputs"]
 
@@ -143,21 +143,6 @@ def _moved(problem: Problem, before: Evaluation, after: Evaluation, n: int = 6) 
              "residual_after": float(after.residuals[i])} for i in idx if d[i] > 0]
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
 def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
     p = result.problem
     steps = []
@@ -194,7 +179,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
                       "largest_disagreements": _table(h["problem"], h["before"], h["after"], 8)}
                      for h in result.holdouts],
     }
-    return _jsonable(out)
+    return to_jsonable(out)
 
 
 def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, before: Evaluation,
@@ -340,5 +325,5 @@ def write_outputs(result: DiscrepancyResult, out_dir: str | Path, source: str = 
     changed = {k: v for k, v in cfg.to_dict().items() if k in cfg.changed_from_default() or k in
                ("bearing", "speed_rpm", "load_n", "sample_rate_hz")}
     (out / "model.yaml").write_text("# extended model written by bearing-sim discrepancy\n"
-                                    + yaml.safe_dump(nest(_jsonable(changed)), sort_keys=True))
+                                    + yaml.safe_dump(nest(to_jsonable(changed)), sort_keys=True))
     return rep
