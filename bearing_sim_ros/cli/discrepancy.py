@@ -38,7 +38,7 @@ def add_parser(subparsers) -> None:
 
 
 def _conditions(args) -> dict:
-    from ..discrepancy.conditions import InputError, read_conditions
+    from ..discrepancy.conditions import read_conditions
     from ..model.config import parse_assignment
 
     cond = read_conditions(args.conditions)

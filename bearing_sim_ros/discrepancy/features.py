@@ -150,7 +150,6 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     X = np.fft.rfft(x * w)
     f = np.fft.rfftfreq(n, 1.0 / fs)
     power = np.abs(X) ** 2
-    amp = np.abs(X) * 2.0 / w.sum()
     rms = float(np.std(x))
     edges = spec.band_edges_hz
     top = edges[-1]
