@@ -364,14 +364,13 @@ class BearingSimulator:
                               f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}")
         new_config = self.config.replace(changes)
         new_derived = derive(new_config)
-        saved = self._p.copy()
         old = (self.config, self.derived)
         try:
             self.config, self.derived = new_config, new_derived
             self._fill_params(new_config, new_derived)
             self._check_step_stability()
         except Exception:
-            self._p[:] = saved
+            # _fill_params rewrites every parameter (and gain, noise) from the old configuration
             self.config, self.derived = old
             self._fill_params(*old)
             raise
