@@ -1,7 +1,8 @@
 """Reduced but honest hidden-effect tests of the discrepancy workflow (full version: bench/bench_discrepancy.py).
 
-Short (1 s) records, one draw each of two effects plus a nothing-hidden case; the same thresholds as the
-issue: the hidden effect named, its parameters within 20 % (or inside the reported range), gap halved.
+Short (1 s) records: one draw each of three single effects, one pair and a nothing-hidden case; the same
+thresholds as the issue: the hidden effects named, their parameters within 20 % (or inside the reported
+range), the gap halved.
 """
 
 from __future__ import annotations
@@ -70,6 +71,19 @@ def test_hidden_effect_found(effect, seed, duration_s):
     assert res.effects == [effect]
     _ok(truth["parameters"], res.steps[0].fit)
     assert res.final.gap <= 0.5 * res.baseline.gap  # the issue's criterion: the gap shrinks by at least half
+
+
+def test_two_hidden_effects_found_jointly():
+    # clearance 26 um + damping x0.33: on its own a waviness explains the baseline's residual slightly better
+    # than a clearance (delta QBIC 192 vs 181); only the branch that starts with the clearance reaches the
+    # pair, and the pair wins on the common-dispersion QBIC.
+    x, truth = generate(["clearance", "damping"], np.random.default_rng(117), duration_s=1.0)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    assert sorted(res.effects) == ["clearance", "damping"]
+    assert len(res.branches) > 1 and res.branches[0]["chosen"]
+    for step in res.steps:
+        _ok({k: v for k, v in truth["parameters"].items() if k.startswith(f"effects.{step.fit.effect}.")}, step.fit)
+    assert res.final.gap <= 0.5 * res.baseline.gap
 
 
 def test_nothing_hidden_concludes_none():

@@ -33,6 +33,7 @@ class DiscrepancyResult:
     elapsed_s: float
     holdouts: list = field(default_factory=list)
     load_baseline_n: float | None = None  # the load fitted on the baseline (before any effect)
+    branches: list = field(default_factory=list)  # every sequence of effects the search compared
 
     @property
     def final(self) -> Evaluation:
@@ -84,7 +85,7 @@ def run_discrepancy(x: np.ndarray, base: SimConfig, fit_load_nuisance: bool = Fa
         load, ev = fit_load(problem)
         fixed["load_n"] = load
         log(f"load (nuisance) fitted: {load:.0f} N (gap {ev.gap:.2f})")
-    baseline, steps, table = select_effects(problem, fixed, max_effects=max_effects,
+    baseline, steps, table, branches = select_effects(problem, fixed, max_effects=max_effects,
                                             min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance)
     bar.close()
     load_baseline = fixed.get("load_n")
@@ -95,7 +96,7 @@ def run_discrepancy(x: np.ndarray, base: SimConfig, fit_load_nuisance: bool = Fa
         warnings.append(f"the baseline disagrees (gap {baseline.gap:.1f}) but no candidate effect explains it "
                         "with strong evidence; the largest disagreements are listed in the table")
     return DiscrepancyResult(base, problem, fixed, baseline, steps, table, warnings, line,
-                             time.perf_counter() - t0, load_baseline_n=load_baseline)
+                             time.perf_counter() - t0, load_baseline_n=load_baseline, branches=branches)
 
 
 def evaluate_holdout(result: DiscrepancyResult, x: np.ndarray, base: SimConfig, name: str,
@@ -151,6 +152,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
             "effect": s.fit.effect, "title": EFFECTS_BY_NAME[s.fit.effect].title,
             "parameters": s.fit.params, "parameter_uncertainty": s.fit.uncertainty,
             "gap_before": s.before.gap, "gap_after": s.fit.evaluation.gap,
+            "jointly_refitted": s.jointly_refitted,
             "evidence": {"criterion": "quasi-likelihood BIC (chi2 / dispersion + k ln n)",
                          "delta_bic": s.delta_bic, "runner_up": s.runner_up,
                          "runner_up_delta_bic": s.runner_up_delta_bic},
@@ -168,6 +170,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
         "gap_before": result.baseline.gap, "gap_after": final.gap,
         "conclusion": result.conclusion,
         "steps": steps,
+        "branches_compared": result.branches,
         "last_screening": {e: {k: v for k, v in t.items() if k != "fit"} for e, t in result.last_table.items()},
         "largest_disagreements": _table(p, result.baseline, final),
         "features": p.meas.as_dict(),
@@ -260,6 +263,11 @@ def _markdown(rep: dict, figures: list) -> str:
     L.append(f"**Gap** (RMS normalised residual over {rep['n_features']} features): "
              f"{rep['gap_before']:.2f} -> {rep['gap_after']:.2f}")
     L.append("")
+    if len(rep.get("branches_compared", [])) > 1:
+        L.append("Sequences of effects compared (quasi-likelihood BIC, lowest wins): " + "; ".join(
+            f"{' + '.join(b['effects']) or 'none'}: {b['qbic']:.1f} (gap {b['gap']:.2f})"
+            + (" **chosen**" if b["chosen"] else "") for b in rep["branches_compared"]))
+        L.append("")
     for i, s in enumerate(rep["steps"], 1):
         L.append(f"## Step {i}: {s['title']} (`{s['effect']}`)")
         L.append("")
@@ -270,6 +278,10 @@ def _markdown(rep: dict, figures: list) -> str:
             L.append(f"| `{k}` | {v:.4g} | {r[0]:.4g} - {r[1]:.4g} |")
         L.append("")
         ev = s["evidence"]
+        if s.get("jointly_refitted"):
+            L.append("Parameters refitted jointly with the other effects at the end (the final gap is that of "
+                     "the joint fit).")
+            L.append("")
         L.append(f"Gap {s['gap_before']:.2f} -> {s['gap_after']:.2f}; evidence: delta QBIC {ev['delta_bic']:.1f} "
                  f"(runner-up {ev['runner_up']}: {ev['runner_up_delta_bic'] if ev['runner_up_delta_bic'] is None else round(ev['runner_up_delta_bic'], 1)}).")
         L.append("")

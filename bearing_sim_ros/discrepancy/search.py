@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -269,7 +269,7 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
 
     def f(u):
         u = np.clip(np.asarray(u, float), 0.0, 1.0)
-        key = tuple(np.round(u, 4))
+        key = tuple(np.round(u, 6))
         if key not in cache:
             cache[key] = problem.evaluate(params(u))
         return cache[key].chi2
@@ -287,13 +287,24 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
     simplex = [u0] + [np.clip(u0 + st * e, 0, 1) for st, e in zip(steps, np.eye(len(u0)))]
     if refine_evals > 0:
         minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
-                 options={"maxfev": refine_evals + (12 if free_load else 0), "initial_simplex": np.array(simplex),
+                 options={"maxfev": refine_evals * nd + (12 if free_load else 0), "initial_simplex": np.array(simplex),
                           "xatol": 1e-3, "fatol": 0.5})
+        # one restart from the best point with a simplex a quarter the size: the chi2 valley of a sharp
+        # resonance is narrow in frequency and a first simplex collapses on its wall (measured: 3032 Hz,
+        # zeta 0.055, chi2 69 against 8 at the truth 3027 Hz, 0.045)
+        u1 = np.array(min(cache, key=lambda k: cache[k].chi2), float)
+        simplex = [u1] + [np.clip(u1 + np.where(u1 > 0.5, -0.25, 0.25) * st * e, 0, 1)
+                          for st, e in zip(steps, np.eye(len(u1)))]
+        minimize(f, u1, method="Nelder-Mead", bounds=[(0, 1)] * len(u1),
+                 options={"maxfev": refine_evals // 2 * nd + (6 if free_load else 0), "initial_simplex": np.array(simplex),
+                          "xatol": 1e-4, "fatol": 0.5})
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
     disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
     unc = _uncertainty(effect, names, {k[:nd]: v for k, v in cache.items()}, ev.chi2, fs, problem.spec.cutoff,
                        delta=disp)
+    for key, (lo, hi) in unc.items():  # the bracket holds the estimate itself
+        unc[key] = [min(lo, ev.params[key]), max(hi, ev.params[key])]
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
                len(names), 0.0, unc, len(cache), nuis)
@@ -331,10 +342,12 @@ def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
             cache[key] = problem.evaluate(params)
         return cache[key].chi2
 
-    scores = {o: ev(o, 0.5) for o in orders}
+    # every order at a weak and a strong amplitude: at one amplitude only, a weak waviness of order n can
+    # lose to a lower order whose overshooting lines happen to sit closer (order 3 for 6)
+    scores = {o: min(ev(o, 0.25), ev(o, 0.75)) for o in orders}
     best_orders = sorted(scores, key=scores.get)[:2]
     for o in best_orders:
-        for ua in (0.1, 0.3, 0.7, 0.9):
+        for ua in (0.05, 0.5, 0.95):
             ev(o, ua)
     o_best, ua_best = min(cache, key=lambda k: cache[k].chi2)
     if refine_evals > 0:
@@ -366,69 +379,204 @@ class Step:
     runner_up: str | None
     runner_up_delta_bic: float | None
     candidates: dict
+    jointly_refitted: bool = False  # parameters refitted together with the later effects
+
+
+@dataclass
+class Path:
+    """One sequence of accepted effects (a branch of the beam search)."""
+
+    fixed: dict
+    steps: list
+    k: int
+    current: Evaluation
+    table: dict = field(default_factory=dict)  # the screening that ended it (or accepted its last effect)
+    done: bool = False
+    qbic: float = float("nan")
+
+    @property
+    def effects(self) -> list:
+        return [s.fit.effect for s in self.steps]
+
+
+def _own(fit: Fit) -> Fit:
+    """A copy of ``fit`` whose parameter dictionaries can be changed without touching the original."""
+    return replace(fit, params=dict(fit.params), uncertainty={k: list(v) for k, v in fit.uncertainty.items()},
+                   nuisance=dict(fit.nuisance))
+
+
+def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int, refine_evals: int,
+                      free_load: bool, log: Callable[[str], None]) -> dict:
+    """1) screen every candidate not yet in ``path`` on its coarse grid; 2) refine the ``refine_top`` best;
+    3) score with the quasi-likelihood BIC: chi2 divided by the dispersion c = max(1, chi2_fit / (n - k)) of
+    the larger model, so that a residual the model cannot explain does not pass for evidence."""
+    n = problem.n_features
+    pen = math.log(n)
+    table: dict = {}
+    screened = {}
+    for eff in candidates:
+        if eff in path.effects:
+            continue
+        if eff == "waviness" and not waviness_plausible(problem, path.current):
+            table[eff] = {"skipped": "no unexplained tonal line in the measurement"}
+            continue
+        screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=0)
+    top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
+    for eff in top:
+        screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=refine_evals, free_load=free_load)
+    for eff, fit in screened.items():
+        k_new = path.k + fit.k
+        c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
+        fit.bic = fit.evaluation.chi2 / c_hat + k_new * pen
+        d = (path.current.chi2 / c_hat + path.k * pen) - fit.bic
+        table[eff] = {"delta_bic": d, "dispersion": c_hat, "gap_after": fit.evaluation.gap,
+                      "parameters": fit.params, "uncertainty": fit.uncertainty, "n_evals": fit.n_evals,
+                      "refined": eff in top, "fit": fit}
+        log(f"  {eff:18s} dQBIC={d:10.1f} c={c_hat:6.2f} gap={fit.evaluation.gap:8.2f} {fmt_params(fit.params)}")
+    return table
+
+
+def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int = 20) -> None:
+    """Refit every continuous parameter of the accepted effects (and the load, when it is a nuisance) together,
+    by a bounded Nelder-Mead from the greedy solution, so that the first effect's parameters are no longer
+    those fitted without the second (a slip fitted alone absorbs part of a waviness' lines, ...). Integer
+    parameters (waviness order) stay. Updates the steps' parameters, uncertainty ranges and final evaluation."""
+    fs, cutoff = problem.spec.fs, problem.spec.cutoff
+    names = []  # (effect, parameter)
+    for s in path.steps:
+        for p in EFFECTS_BY_NAME[s.fit.effect].params:
+            if not p.integer:
+                names.append((s.fit.effect, p.name))
+    use_load = free_load and "load_n" in path.fixed
+    u0 = [to_unit(e, q, float(path.fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in names]
+    if use_load:
+        u0.append(_load_to_unit(float(path.fixed["load_n"])))
+    u0 = np.clip(np.array(u0, float), 0.0, 1.0)
+    visited: dict = {}
+
+    def params(u):
+        out = dict(path.fixed)
+        for (e, q), ui in zip(names, u):
+            out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
+        if use_load:
+            out["load_n"] = _load_from_unit(u[-1])
+        return out
+
+    def f(u):
+        u = np.clip(np.asarray(u, float), 0.0, 1.0)
+        key = tuple(np.round(u, 6))
+        if key not in visited:
+            visited[key] = problem.evaluate(params(u))
+        return visited[key].chi2
+
+    f(u0)
+    # a small simplex: the greedy solution is close; steps towards the interior of the unit box
+    simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -0.06, 0.06) * e, 0, 1) for e in np.eye(len(u0))]
+    minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
+             options={"maxfev": max_evals, "initial_simplex": np.array(simplex), "xatol": 1e-3, "fatol": 0.5})
+    best = min(visited, key=lambda k: visited[k].chi2)
+    if visited[best].chi2 >= path.current.chi2:
+        return
+    ev = problem.evaluate(params(np.array(best)), keep_signal=True)
+    disp = max(1.0, ev.chi2 / max(problem.n_features - path.k, 1))
+    ok = [k for k, e in visited.items() if e.chi2 <= ev.chi2 + disp]
+    new = params(np.array(best))
+    for s in path.steps:
+        e = s.fit.effect
+        for p in EFFECTS_BY_NAME[e].params:
+            if p.integer:
+                continue
+            key = f"effects.{e}.{p.name}"
+            i = names.index((e, p.name))
+            lo = from_unit(e, p.name, min(k[i] for k in ok), fs, cutoff)
+            hi = from_unit(e, p.name, max(k[i] for k in ok), fs, cutoff)
+            s.fit.params[key] = new[key]
+            s.fit.uncertainty[key] = [min(lo, new[key]), max(hi, new[key])]
+        s.jointly_refitted = True
+    if use_load:
+        path.steps[-1].fit.nuisance["load_n"] = new["load_n"]
+    path.fixed = new
+    path.steps[-1].fit.evaluation = ev
+    path.current = ev
 
 
 def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int = 2, min_delta_bic: float = 10.0,
-                   candidates=CANDIDATES, refine_top: int = 2, refine_evals: int = 24, log: Callable[[str], None] | None = None,
-                   free_load: bool = False) -> tuple[Evaluation, list, dict]:
-    """Greedy forward selection. Returns (baseline evaluation, accepted steps, last screening table)."""
+                   candidates=CANDIDATES, refine_top: int = 2, refine_evals: int = 24,
+                   log: Callable[[str], None] | None = None, free_load: bool = False, beam: int = 2,
+                   beam_ratio: float = 0.5, joint_evals: int = 20) -> tuple[Evaluation, list, dict, list]:
+    """Forward selection with a small beam: at the first step every candidate that passes the evidence
+    threshold with at least ``beam_ratio`` of the best one's evidence (at most ``beam``) starts a branch, so
+    that an effect which explains the baseline's residual slightly better on its own (a waviness mimicking a
+    clearance's lines) does not block the pair that explains it together. Later steps are greedy. A branch
+    with two or more effects gets a joint refit (``refit_jointly``). The branches are compared by the
+    quasi-likelihood BIC with one dispersion, that of the best-fitting branch, and the lowest wins.
+
+    Returns (baseline evaluation, accepted steps of the winner, its last screening table, every branch as
+    ``{"effects", "gap", "qbic"}``)."""
     log = log or (lambda s: None)
-    fixed = dict(fixed or {})
     n = problem.n_features
     pen = math.log(n)
-    base_ev = problem.evaluate(fixed, keep_signal=True)
-    current = base_ev
-    steps: list = []
-    table: dict = {}
-    chosen: list = []
-    k_total = 0
-    for _ in range(max_effects):
-        table = {}
-        # 1) screen every candidate on its coarse grid; 2) refine the two best; 3) score with the
-        # quasi-likelihood BIC: chi2 divided by the dispersion c = max(1, chi2_fit / (n - k)) of the larger
-        # model, so that a residual the model cannot explain does not pass for evidence.
-        screened = {}
-        for eff in candidates:
-            if eff in chosen:
+    base_ev = problem.evaluate(dict(fixed or {}), keep_signal=True)
+    paths = [Path(dict(fixed or {}), [], 0, base_ev)]
+    for depth in range(max_effects):
+        grown = []
+        for path in paths:
+            if path.done:
+                grown.append(path)
                 continue
-            if eff == "waviness" and not waviness_plausible(problem, current):
-                table[eff] = {"skipped": "no unexplained tonal line in the measurement"}
+            if path.steps:
+                log(f"after {' + '.join(path.effects)}:")
+            table = screen_candidates(problem, path, candidates, refine_top, refine_evals, free_load, log)
+            scored = {e: t for e, t in table.items() if "delta_bic" in t}
+            order = sorted(scored, key=lambda e: -scored[e]["delta_bic"])
+            passing = [e for e in order if scored[e]["delta_bic"] >= min_delta_bic]
+            if not passing:
+                path.table, path.done = table, True
+                grown.append(path)
                 continue
-            screened[eff] = fit_candidate(problem, eff, fixed, refine_evals=0)
-        if not screened:
+            width = beam if depth == 0 else 1
+            best_d = scored[passing[0]]["delta_bic"]
+            branches = [e for e in passing[:width] if scored[e]["delta_bic"] >= beam_ratio * best_d]
+            for eff in branches:
+                fit = _own(scored[eff]["fit"])  # branches share nothing mutable
+                fixed_new = {**path.fixed, **fit.params, **fit.nuisance}
+                ev = problem.evaluate(fixed_new, keep_signal=True)
+                fit.evaluation = ev
+                others = [e for e in order if e != eff]
+                runner = others[0] if others else None
+                step = Step(fit, path.current, scored[eff]["delta_bic"], runner,
+                            scored[runner]["delta_bic"] if runner else None,
+                            {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()})
+                steps = [replace(s, fit=_own(s.fit)) for s in path.steps] + [step]
+                grown.append(Path(fixed_new, steps, path.k + fit.k, ev, table))
+                log(f"accepted {eff} (dQBIC {scored[eff]['delta_bic']:.1f}); gap {path.current.gap:.2f} -> "
+                    f"{ev.gap:.2f}" + (" [branch]" if len(branches) > 1 else ""))
+        paths = grown
+        if all(p.done for p in paths):
             break
-        top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
-        for eff in top:
-            screened[eff] = fit_candidate(problem, eff, fixed, refine_evals=refine_evals, free_load=free_load)
-        for eff, fit in screened.items():
-            k_new = k_total + fit.k
-            c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
-            fit.bic = fit.evaluation.chi2 / c_hat + k_new * pen
-            d = (current.chi2 / c_hat + k_total * pen) - fit.bic
-            table[eff] = {"delta_bic": d, "dispersion": c_hat, "gap_after": fit.evaluation.gap,
-                          "parameters": fit.params, "uncertainty": fit.uncertainty, "n_evals": fit.n_evals,
-                          "refined": eff in top, "fit": fit}
-            log(f"  {eff:18s} dQBIC={d:10.1f} c={c_hat:6.2f} gap={fit.evaluation.gap:8.2f} {fmt_params(fit.params)}")
-        scored = {e: t for e, t in table.items() if "delta_bic" in t}
-        order = sorted(scored, key=lambda e: -scored[e]["delta_bic"])
-        best = order[0]
-        d_best = scored[best]["delta_bic"]
-        runner = order[1] if len(order) > 1 else None
-        d_run = scored[runner]["delta_bic"] if runner else None
-        if d_best < min_delta_bic:
-            break
-        fit = scored[best]["fit"]
-        ev = problem.evaluate({**fixed, **fit.nuisance, **fit.params}, keep_signal=True)
-        fit.evaluation = ev
-        steps.append(Step(fit, current, d_best, runner, d_run,
-                          {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()}))
-        chosen.append(best)
-        fixed.update(fit.params)
-        fixed.update(fit.nuisance)
-        k_total += fit.k
-        current = ev
-        log(f"accepted {best} (dQBIC {d_best:.1f}); gap {steps[-1].before.gap:.2f} -> {ev.gap:.2f}")
-    return base_ev, steps, table
+    # the same set of effects reached in two orders: keep the better fit
+    unique: dict = {}
+    for p in paths:
+        key = frozenset(p.effects)
+        if key not in unique or p.current.chi2 < unique[key].current.chi2:
+            unique[key] = p
+    paths = list(unique.values())
+    for p in paths:
+        if len(p.steps) >= 2 and joint_evals > 0:
+            before = p.current.gap
+            refit_jointly(problem, p, free_load, joint_evals)
+            log(f"joint refit of {' + '.join(p.effects)}: gap {before:.2f} -> {p.current.gap:.2f}")
+    ref = min(paths, key=lambda p: p.current.chi2)
+    c = max(1.0, ref.current.chi2 / max(n - ref.k, 1))
+    for p in paths:
+        p.qbic = p.current.chi2 / c + p.k * pen
+    winner = min(paths, key=lambda p: p.qbic)
+    if len(paths) > 1:
+        log("branches: " + "; ".join(f"{' + '.join(p.effects) or 'none'} QBIC {p.qbic:.1f} gap {p.current.gap:.2f}"
+                                     for p in sorted(paths, key=lambda p: p.qbic)))
+    branches = [{"effects": p.effects, "gap": p.current.gap, "qbic": p.qbic, "chosen": p is winner}
+                for p in sorted(paths, key=lambda p: p.qbic)]
+    return base_ev, winner.steps, winner.table, branches
 
 
 def fmt_params(params: dict) -> str:
