@@ -16,9 +16,11 @@ Residuals ``r_i = (m_i - s_i) / sqrt(sm_i^2 + ss_i^2 + floor_i^2)`` (measured an
 errors plus a small model-error floor), softened as ``c asinh(r / c)`` (``c = 10``) so that a single wild
 feature cannot swamp the rest. ``chi2 = sum r^2``; the gap is ``sqrt(chi2 / n)`` (1 = agreement within
 the uncertainty). Each candidate is fitted by a coarse grid in normalised (log where the catalogue says so)
-parameter space followed by a bounded Nelder-Mead refine; it is scored by
-``BIC = chi2 + k ln n`` and kept only when it lowers the BIC by at least ``min_delta_bic`` (10: "very
-strong" evidence on the Kass-Raftery scale) and is the clear winner.
+parameter space followed by a bounded Nelder-Mead refine (and one smaller restart); it is scored by the
+quasi-likelihood ``QBIC = chi2 / c + k ln n`` and passes only when it lowers it by at least ``min_delta_bic``
+(10: "very strong" evidence on the Kass-Raftery scale). The first step keeps a beam of up to two passing
+candidates, each branch adds a second effect greedily, a pair is refitted jointly, and the branch with the
+lowest QBIC (one common dispersion) wins (``select_effects``).
 """
 
 from __future__ import annotations
@@ -258,7 +260,6 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
         return fit_waviness(problem, fixed, refine_evals)
     names = [p.name for p in EFFECTS_BY_NAME[effect].params]
     free_load = free_load and "load_n" in fixed
-    cache: dict = {}
     nd = len(names)
 
     def params(u):
@@ -267,12 +268,7 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
             out["load_n"] = _load_from_unit(u[nd])
         return out
 
-    def f(u):
-        u = np.clip(np.asarray(u, float), 0.0, 1.0)
-        key = tuple(np.round(u, 6))
-        if key not in cache:
-            cache[key] = problem.evaluate(params(u))
-        return cache[key].chi2
+    f, cache = _unit_objective(problem, params)
 
     grid = grid_for(effect)
     if free_load:
@@ -301,28 +297,41 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
     disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
-    unc = _uncertainty(effect, names, {k[:nd]: v for k, v in cache.items()}, ev.chi2, fs, problem.spec.cutoff,
-                       delta=disp)
-    for key, (lo, hi) in unc.items():  # the bracket holds the estimate itself
-        unc[key] = [min(lo, ev.params[key]), max(hi, ev.params[key])]
+    unc = _uncertainty([(effect, name) for name in names], cache, ev, fs, problem.spec.cutoff, delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
                len(names), 0.0, unc, len(cache), nuis)
 
 
-def _uncertainty(effect: str, names: list, cache: dict, chi2_min: float, fs: float, cutoff: float = 0.4,
+def _unit_objective(problem: Problem, params_of: Callable[[np.ndarray], dict]):
+    """chi2 as a function of a point ``u`` of the unit box (clipped to it), each point simulated once.
+    Returns ``(f, visited)``, ``visited`` mapping the rounded points to their evaluations."""
+    visited: dict = {}
+
+    def f(u):
+        u = np.clip(np.asarray(u, float), 0.0, 1.0)
+        key = tuple(np.round(u, 6))
+        if key not in visited:
+            visited[key] = problem.evaluate(params_of(u))
+        return visited[key].chi2
+
+    return f, visited
+
+
+def _uncertainty(params: list, visited: dict, best: Evaluation, fs: float, cutoff: float = 0.4,
                  delta: float = 1.0) -> dict:
-    """Range of each parameter over the evaluated points with chi2 <= min + delta (1 sigma profile, from the
-    points the search visited; a coarse but honest bracket). ``delta`` is the dispersion
-    ``max(1, chi2_min / (n - k))``: when the residual is larger than its stated uncertainty (a model that
-    does not fit exactly, as on real data) the chi2 scale is inflated accordingly (quasi-likelihood)."""
+    """Range of each ``(effect, parameter)`` in ``params`` (the first coordinates of the unit-box points in
+    ``visited``, in that order) over the visited points with chi2 <= min + delta, widened to hold the estimate
+    in ``best`` (1 sigma profile, from the points the search visited; a coarse but honest bracket). ``delta`` is
+    the dispersion ``max(1, chi2_min / (n - k))``: when the residual is larger than its stated uncertainty (a
+    model that does not fit exactly, as on real data) the chi2 scale is inflated accordingly (quasi-likelihood)."""
     out = {}
-    ok = [k for k, e in cache.items() if e.chi2 <= chi2_min + delta]
-    for i, name in enumerate(names):
-        us = [k[i] for k in ok]
-        lo = from_unit(effect, name, min(us), fs, cutoff)
-        hi = from_unit(effect, name, max(us), fs, cutoff)
-        out[f"effects.{effect}.{name}"] = [lo, hi]
+    ok = [k for k, e in visited.items() if e.chi2 <= best.chi2 + delta]
+    for i, (effect, name) in enumerate(params):
+        key = f"effects.{effect}.{name}"
+        lo = from_unit(effect, name, min(k[i] for k in ok), fs, cutoff)
+        hi = from_unit(effect, name, max(k[i] for k in ok), fs, cutoff)
+        out[key] = [min(lo, best.params[key]), max(hi, best.params[key])]
     return out
 
 
@@ -452,7 +461,6 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     if use_load:
         u0.append(_load_to_unit(float(path.fixed["load_n"])))
     u0 = np.clip(np.array(u0, float), 0.0, 1.0)
-    visited: dict = {}
 
     def params(u):
         out = dict(path.fixed)
@@ -462,13 +470,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
             out["load_n"] = _load_from_unit(u[-1])
         return out
 
-    def f(u):
-        u = np.clip(np.asarray(u, float), 0.0, 1.0)
-        key = tuple(np.round(u, 6))
-        if key not in visited:
-            visited[key] = problem.evaluate(params(u))
-        return visited[key].chi2
-
+    f, visited = _unit_objective(problem, params)
     f(u0)
     # a small simplex: the greedy solution is close; steps towards the interior of the unit box
     simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -0.06, 0.06) * e, 0, 1) for e in np.eye(len(u0))]
@@ -479,19 +481,13 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
         return
     ev = problem.evaluate(params(np.array(best)), keep_signal=True)
     disp = max(1.0, ev.chi2 / max(problem.n_features - path.k, 1))
-    ok = [k for k, e in visited.items() if e.chi2 <= ev.chi2 + disp]
-    new = params(np.array(best))
+    unc = _uncertainty(names, visited, ev, fs, cutoff, delta=disp)
+    new = ev.params
     for s in path.steps:
-        e = s.fit.effect
-        for p in EFFECTS_BY_NAME[e].params:
-            if p.integer:
-                continue
-            key = f"effects.{e}.{p.name}"
-            i = names.index((e, p.name))
-            lo = from_unit(e, p.name, min(k[i] for k in ok), fs, cutoff)
-            hi = from_unit(e, p.name, max(k[i] for k in ok), fs, cutoff)
-            s.fit.params[key] = new[key]
-            s.fit.uncertainty[key] = [min(lo, new[key]), max(hi, new[key])]
+        for key in unc:
+            if key.startswith(f"effects.{s.fit.effect}."):
+                s.fit.params[key] = new[key]
+                s.fit.uncertainty[key] = unc[key]
         s.jointly_refitted = True
     if use_load:
         path.steps[-1].fit.nuisance["load_n"] = new["load_n"]
