@@ -217,6 +217,8 @@ class Fit:
     uncertainty: dict = field(default_factory=dict)
     n_evals: int = 0
     nuisance: dict = field(default_factory=dict)  # nuisances refitted jointly (load_n)
+    prior: dict = field(default_factory=dict)  # parameters of earlier effects refitted jointly
+    prior_uncertainty: dict = field(default_factory=dict)
 
 
 def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict, cutoff: float = 0.4) -> dict:
@@ -248,42 +250,55 @@ def _load_from_unit(u: float) -> float:
 
 
 def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int = 14,
-                  free_load: bool = False) -> Fit:
+                  free_load: bool = False, free_prior: tuple = ()) -> Fit:
     """Fit ``effect``'s parameters (others in ``fixed`` held) by grid + bounded Nelder-Mead in unit space.
 
     ``free_load``: the load is a fitted nuisance (unknown for the measured record); the grid is screened at
     the load in ``fixed`` and the Nelder-Mead refine moves the (log) load jointly with the effect's
     parameters, so that an effect which only fits at another load (e.g. a resonance whose band the
-    baseline's load-fitted housing mode was covering) is not blocked by a load frozen on the baseline."""
-    fs = problem.spec.fs
+    baseline's load-fitted housing mode was covering) is not blocked by a load frozen on the baseline.
+    ``free_prior``: ``(effect, parameter)`` pairs of effects accepted before (their values in ``fixed``), moved
+    by the refine in the same way: a first effect fitted alone has absorbed part of what the second one does
+    (a resonance fitted 290 Hz high and too lightly damped where the grease damping is 4.5 x nominal), and
+    held there it can hide the second effect's evidence. Their refitted values are returned in
+    ``Fit.prior``."""
+    fs, cutoff = problem.spec.fs, problem.spec.cutoff
     if effect == "waviness":
         return fit_waviness(problem, fixed, refine_evals)
     names = [p.name for p in EFFECTS_BY_NAME[effect].params]
     free_load = free_load and "load_n" in fixed
     nd = len(names)
+    prior = [(e, q) for e, q in free_prior if f"effects.{e}.{q}" in fixed] if refine_evals > 0 else []
+    npr = len(prior)
 
     def params(u):
-        out = _params_of(effect, u[:nd], names, fs, fixed, problem.spec.cutoff)
-        if free_load and len(u) > nd:
-            out["load_n"] = _load_from_unit(u[nd])
+        out = _params_of(effect, u[:nd], names, fs, fixed, cutoff)
+        for (e, q), ui in zip(prior, u[nd:nd + npr]):
+            out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
+        if free_load and len(u) > nd + npr:
+            out["load_n"] = _load_from_unit(u[nd + npr])
         return out
 
     f, cache = _unit_objective(problem, params)
 
     grid = grid_for(effect)
+    tail = tuple(to_unit(e, q, float(fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in prior)
     if free_load:
-        ul = _load_to_unit(float(fixed["load_n"]))
-        grid = [tuple(g) + (ul,) for g in grid]
+        tail += (_load_to_unit(float(fixed["load_n"])),)
+    grid = [tuple(g) + tail for g in grid]
     vals = [f(np.array(g)) for g in grid]
     u0 = np.array(grid[int(np.argmin(vals))], float)
     step = 0.5 / (len(np.unique([g[0] for g in grid])) - 1)
     steps = np.full(len(u0), step)
+    steps[nd:nd + npr] = 0.05  # the prior effect is close to its fit: a small step
     if free_load:
         steps[-1] = 0.15
-    simplex = [u0] + [np.clip(u0 + st * e, 0, 1) for st, e in zip(steps, np.eye(len(u0)))]
+    simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -st, st) * e, 0, 1) if i >= nd else
+                      np.clip(u0 + st * e, 0, 1) for i, (st, e) in enumerate(zip(steps, np.eye(len(u0))))]
+    extra = (12 if free_load else 0) + 12 * npr
     if refine_evals > 0:
         minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
-                 options={"maxfev": refine_evals * nd + (12 if free_load else 0), "initial_simplex": np.array(simplex),
+                 options={"maxfev": refine_evals * nd + extra, "initial_simplex": np.array(simplex),
                           "xatol": 1e-3, "fatol": 0.5})
         # one restart from the best point with a simplex a quarter the size: the chi2 valley of a sharp
         # resonance is narrow in frequency and a first simplex collapses on its wall (measured: 3032 Hz,
@@ -292,15 +307,17 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
         simplex = [u1] + [np.clip(u1 + np.where(u1 > 0.5, -0.25, 0.25) * st * e, 0, 1)
                           for st, e in zip(steps, np.eye(len(u1)))]
         minimize(f, u1, method="Nelder-Mead", bounds=[(0, 1)] * len(u1),
-                 options={"maxfev": refine_evals // 2 * nd + (6 if free_load else 0), "initial_simplex": np.array(simplex),
+                 options={"maxfev": refine_evals // 2 * nd + extra // 2, "initial_simplex": np.array(simplex),
                           "xatol": 1e-4, "fatol": 0.5})
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
     disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
-    unc = _uncertainty([(effect, name) for name in names], cache, ev, fs, problem.spec.cutoff, delta=disp)
+    unc = _uncertainty([(effect, name) for name in names] + prior, cache, ev, fs, cutoff, delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
+    prior_values = {f"effects.{e}.{q}": ev.params[f"effects.{e}.{q}"] for e, q in prior}
     return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
-               len(names), 0.0, unc, len(cache), nuis)
+               len(names), 0.0, {k: v for k, v in unc.items() if k.startswith(f"effects.{effect}.")}, len(cache),
+               nuis, prior_values, {k: unc[k] for k in prior_values})
 
 
 def _unit_objective(problem: Problem, params_of: Callable[[np.ndarray], dict]):
@@ -411,7 +428,13 @@ class Path:
 def _own(fit: Fit) -> Fit:
     """A copy of ``fit`` whose parameter dictionaries can be changed without touching the original."""
     return replace(fit, params=dict(fit.params), uncertainty={k: list(v) for k, v in fit.uncertainty.items()},
-                   nuisance=dict(fit.nuisance))
+                   nuisance=dict(fit.nuisance), prior=dict(fit.prior),
+                   prior_uncertainty={k: list(v) for k, v in fit.prior_uncertainty.items()})
+
+
+def continuous_params(effects) -> list:
+    """``(effect, parameter)`` of every non-integer parameter of ``effects`` (the waviness order stays put)."""
+    return [(e, p.name) for e in effects for p in EFFECTS_BY_NAME[e].params if not p.integer]
 
 
 def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int, refine_evals: int,
@@ -432,7 +455,8 @@ def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int,
         screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=0)
     top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
     for eff in top:
-        screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=refine_evals, free_load=free_load)
+        screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=refine_evals, free_load=free_load,
+                                      free_prior=continuous_params(path.effects))
     for eff, fit in screened.items():
         k_new = path.k + fit.k
         c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
@@ -451,11 +475,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     those fitted without the second (a slip fitted alone absorbs part of a waviness' lines, ...). Integer
     parameters (waviness order) stay. Updates the steps' parameters, uncertainty ranges and final evaluation."""
     fs, cutoff = problem.spec.fs, problem.spec.cutoff
-    names = []  # (effect, parameter)
-    for s in path.steps:
-        for p in EFFECTS_BY_NAME[s.fit.effect].params:
-            if not p.integer:
-                names.append((s.fit.effect, p.name))
+    names = continuous_params(path.effects)
     use_load = free_load and "load_n" in path.fixed
     u0 = [to_unit(e, q, float(path.fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in names]
     if use_load:
@@ -535,7 +555,7 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
             branches = [e for e in passing[:width] if scored[e]["delta_bic"] >= beam_ratio * best_d]
             for eff in branches:
                 fit = _own(scored[eff]["fit"])  # branches share nothing mutable
-                fixed_new = {**path.fixed, **fit.params, **fit.nuisance}
+                fixed_new = {**path.fixed, **fit.prior, **fit.params, **fit.nuisance}
                 ev = problem.evaluate(fixed_new, keep_signal=True)
                 fit.evaluation = ev
                 others = [e for e in order if e != eff]
@@ -544,6 +564,12 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
                             scored[runner]["delta_bic"] if runner else None,
                             {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()})
                 steps = [replace(s, fit=_own(s.fit)) for s in path.steps] + [step]
+                for s in steps[:-1]:  # earlier effects moved in this step's refine
+                    moved = {k: v for k, v in fit.prior.items() if k.startswith(f"effects.{s.fit.effect}.")}
+                    if moved:
+                        s.fit.params.update(moved)
+                        s.fit.uncertainty.update({k: fit.prior_uncertainty[k] for k in moved})
+                        s.jointly_refitted = True
                 grown.append(Path(fixed_new, steps, path.k + fit.k, ev, table))
                 log(f"accepted {eff} (dQBIC {scored[eff]['delta_bic']:.1f}); gap {path.current.gap:.2f} -> "
                     f"{ev.gap:.2f}" + (" [branch]" if len(branches) > 1 else ""))
