@@ -1,6 +1,6 @@
 """Hidden-effect benchmark of the discrepancy workflow: confusion matrix, parameter errors, gap, timing.
 
-    python bench/bench_discrepancy.py --draws 2 --none 4 --pairs 4 --duration 1.0 --jobs 1 --json docs/bench_discrepancy.json
+    python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --jobs 2 --json docs/bench_discrepancy.json
 
 Each case: the generator (bearing_sim_ros.discrepancy.generator, kept apart from the workflow) simulates a
 record with hidden effects at random parameters inside the catalogue bounds, random sensor noise and a random
@@ -85,6 +85,12 @@ def main():
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--json")
+    ap.add_argument("--only", default="", help="run only the cases (same seeds) whose hidden effects include one "
+                    "of these (comma-separated); with --merge: after a change that concerns these effects")
+    ap.add_argument("--kinds", default="none,single,pair", help="which cases to run (same seeds): none, single, "
+                    "pair (comma-separated)")
+    ap.add_argument("--merge", metavar="JSON", help="a previous run's JSON: its cases are kept except those run "
+                    "now (same seed), and the table is printed over the merged set")
     ap.add_argument("--timing-duration", type=float, default=2.0, help="time the whole CLI workflow on a record "
                     "this long (0: skip)")
     a = ap.parse_args()
@@ -98,16 +104,21 @@ def main():
         cases.append(((), s, a.duration)); s += 1
     pairs = list(itertools.combinations(effs, 2))
     rng = np.random.default_rng(a.seed)
-    for i in range(a.pairs):
-        cases.append((tuple(pairs[rng.integers(len(pairs))]), s, a.duration)); s += 1
+    # distinct pairs (random order) while there are any left, so that a few pairs cover many combinations
+    picks = [j for _ in range(-(-a.pairs // len(pairs))) for j in rng.permutation(len(pairs))][: a.pairs]
+    for j in picks:
+        cases.append((tuple(pairs[j]), s, a.duration)); s += 1
+    only = {e for e in a.only.split(",") if e}
+    if only:
+        cases = [c for c in cases if only & set(c[0])]
+    kinds = {"none": 0, "single": 1, "pair": 2}
+    keep = {kinds[k] for k in a.kinds.split(",") if k}
+    cases = [c for c in cases if len(c[0]) in keep]
     t0 = time.perf_counter()
-    if a.jobs > 1:
-        with ProcessPoolExecutor(a.jobs) as ex:
-            results = list(ex.map(run_case, cases))
-    else:
-        results = []
-        for c in cases:
-            r = run_case(c)
+    results = []
+    with ProcessPoolExecutor(a.jobs) as ex:
+        # results arrive in case order; each is printed (and kept in the JSON) as soon as it is there
+        for r in (ex.map(run_case, cases) if a.jobs > 1 else map(run_case, cases)):
             print(f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
                   f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
                   + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
@@ -117,6 +128,17 @@ def main():
                 with open(a.json, "w") as fh:
                     json.dump({"results": results, "partial": True, "args": vars(a)}, fh, indent=2, default=float)
     wall = time.perf_counter() - t0
+    old: dict = {}
+    rerun: list = []
+    if a.merge:
+        with open(a.merge) as fh:
+            old = json.load(fh)
+        rerun = [r["seed"] for r in results]
+        new_by_seed = {r["seed"]: r for r in results}
+        results = [new_by_seed.get(r["seed"], r) for r in old["results"]]
+        results += [r for r in new_by_seed.values() if r["seed"] not in {q["seed"] for q in old["results"]}]
+        wall += old.get("wall_s", 0.0)
+        print(f"merged with {a.merge}: {len(rerun)} case(s) re-run, {len(results)} in all; wall time is the sum")
     labels = ["none"] + effs + ["multiple"]
     conf = {h: {l: 0 for l in labels} for h in ["none"] + effs}
     singles = [r for r in results if len(r["hidden"]) <= 1]
@@ -153,7 +175,7 @@ def main():
     el = [r["elapsed_s"] for r in results]
     print(f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
           f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))")
-    timing = None
+    timing = old.get("timing_full_workflow") if a.merge else None
     if a.timing_duration > 0:
         timing = time_full_workflow(a.seed + 999, a.timing_duration)
         print(f"whole workflow (CLI, {timing['duration_s']:g} s record, hidden {'+'.join(timing['hidden'])}, found "
@@ -162,6 +184,7 @@ def main():
     if a.json:
         with open(a.json, "w") as fh:
             json.dump({"results": results, "confusion": conf, "wall_s": wall, "timing_full_workflow": timing,
+                       "rerun_seeds": sorted(rerun),
                        "args": vars(a)}, fh, indent=2, default=float)
 
 

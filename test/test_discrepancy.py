@@ -80,7 +80,8 @@ def test_two_hidden_effects_found_jointly():
     x, truth = generate(["clearance", "damping"], np.random.default_rng(117), duration_s=1.0)
     res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
     assert sorted(res.effects) == ["clearance", "damping"]
-    assert len(res.branches) > 1 and res.branches[0]["chosen"]
+    # the waviness branch was explored and lost on the QBIC
+    assert any("waviness" in b["effects"] and not b["chosen"] for b in res.branches)
     for step in res.steps:
         _ok({k: v for k, v in truth["parameters"].items() if k.startswith(f"effects.{step.fit.effect}.")}, step.fit)
     assert res.final.gap <= 0.5 * res.baseline.gap
