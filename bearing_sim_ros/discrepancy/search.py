@@ -471,8 +471,8 @@ def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int,
 
 def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int = 20) -> None:
     """Refit every continuous parameter of the accepted effects (and the load, when it is a nuisance) together,
-    by a bounded Nelder-Mead from the greedy solution, so that the first effect's parameters are no longer
-    those fitted without the second (a slip fitted alone absorbs part of a waviness' lines, ...). Integer
+    by a bounded Nelder-Mead from the greedy solution: a last polish of the whole set with a small simplex (the
+    refine that added the last effect started from its coarse grid with a budget of its own). Integer
     parameters (waviness order) stay. Updates the steps' parameters, uncertainty ranges and final evaluation."""
     fs, cutoff = problem.spec.fs, problem.spec.cutoff
     names = continuous_params(path.effects)
@@ -523,8 +523,9 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
     """Forward selection with a small beam: at the first step every candidate that passes the evidence
     threshold with at least ``beam_ratio`` of the best one's evidence (at most ``beam``) starts a branch, so
     that an effect which explains the baseline's residual slightly better on its own (a waviness mimicking a
-    clearance's lines) does not block the pair that explains it together. Later steps are greedy. A branch
-    with two or more effects gets a joint refit (``refit_jointly``). The branches are compared by the
+    clearance's lines) does not block the pair that explains it together. Later steps are greedy, with the
+    earlier effects' continuous parameters free in the new candidate's refine (``fit_candidate(free_prior=)``).
+    A branch with two or more effects ends with a joint refit of all of them (``refit_jointly``). The branches are compared by the
     quasi-likelihood BIC with one dispersion, that of the best-fitting branch, and the lowest wins.
 
     Returns (baseline evaluation, accepted steps of the winner, its last screening table, every branch as
