@@ -77,9 +77,9 @@ def main():
     from bearing_sim_ros.discrepancy.generator import HIDDEN_CANDIDATES
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--draws", type=int, default=2)
-    ap.add_argument("--none", type=int, default=4)
-    ap.add_argument("--pairs", type=int, default=4)
+    ap.add_argument("--draws", type=int, default=3)
+    ap.add_argument("--none", type=int, default=6)
+    ap.add_argument("--pairs", type=int, default=10)
     ap.add_argument("--duration", type=float, default=1.0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
