@@ -10,6 +10,7 @@ transmission gain; the workflow sees only the signal and the operating condition
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import json
 import time
@@ -116,9 +117,9 @@ def main():
     cases = [c for c in cases if len(c[0]) in keep]
     t0 = time.perf_counter()
     results = []
-    with ProcessPoolExecutor(a.jobs) as ex:
+    with ProcessPoolExecutor(a.jobs) if a.jobs > 1 else contextlib.nullcontext() as ex:
         # results arrive in case order; each is printed (and kept in the JSON) as soon as it is there
-        for r in (ex.map(run_case, cases) if a.jobs > 1 else map(run_case, cases)):
+        for r in (ex.map(run_case, cases) if ex else map(run_case, cases)):
             print(f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
                   f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
                   + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),

@@ -279,8 +279,8 @@ def _markdown(rep: dict, figures: list) -> str:
         L.append("")
         ev = s["evidence"]
         if s.get("jointly_refitted"):
-            L.append("Parameters refitted jointly with the other effects at the end (the final gap is that of "
-                     "the joint fit).")
+            L.append("Parameters refitted together with the later effects (the table shows the refitted values; "
+                     "the final gap is that of the joint fit).")
             L.append("")
         L.append(f"Gap {s['gap_before']:.2f} -> {s['gap_after']:.2f}; evidence: delta QBIC {ev['delta_bic']:.1f} "
                  f"(runner-up {ev['runner_up']}: {ev['runner_up_delta_bic'] if ev['runner_up_delta_bic'] is None else round(ev['runner_up_delta_bic'], 1)}).")

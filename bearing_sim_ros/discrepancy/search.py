@@ -525,11 +525,12 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
     that an effect which explains the baseline's residual slightly better on its own (a waviness mimicking a
     clearance's lines) does not block the pair that explains it together. Later steps are greedy, with the
     earlier effects' continuous parameters free in the new candidate's refine (``fit_candidate(free_prior=)``).
-    A branch with two or more effects ends with a joint refit of all of them (``refit_jointly``). The branches are compared by the
-    quasi-likelihood BIC with one dispersion, that of the best-fitting branch, and the lowest wins.
+    A branch with two or more effects ends with a joint refit of all of them (``refit_jointly``). The branches
+    are compared by the quasi-likelihood BIC with one dispersion, that of the best-fitting branch, and the
+    lowest wins.
 
     Returns (baseline evaluation, accepted steps of the winner, its last screening table, every branch as
-    ``{"effects", "gap", "qbic"}``)."""
+    ``{"effects", "gap", "qbic", "chosen"}``, best first)."""
     log = log or (lambda s: None)
     n = problem.n_features
     pen = math.log(n)
@@ -593,12 +594,12 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
     c = max(1.0, ref.current.chi2 / max(n - ref.k, 1))
     for p in paths:
         p.qbic = p.current.chi2 / c + p.k * pen
-    winner = min(paths, key=lambda p: p.qbic)
+    paths.sort(key=lambda p: p.qbic)
+    winner = paths[0]
     if len(paths) > 1:
         log("branches: " + "; ".join(f"{' + '.join(p.effects) or 'none'} QBIC {p.qbic:.1f} gap {p.current.gap:.2f}"
-                                     for p in sorted(paths, key=lambda p: p.qbic)))
-    branches = [{"effects": p.effects, "gap": p.current.gap, "qbic": p.qbic, "chosen": p is winner}
-                for p in sorted(paths, key=lambda p: p.qbic)]
+                                     for p in paths))
+    branches = [{"effects": p.effects, "gap": p.current.gap, "qbic": p.qbic, "chosen": p is winner} for p in paths]
     return base_ev, winner.steps, winner.table, branches
 
 
