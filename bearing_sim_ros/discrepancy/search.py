@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from bearing_sim_ros.model.config import ConfigError, SimConfig
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
@@ -353,33 +353,59 @@ def _uncertainty(params: list, visited: dict, best: Evaluation, fs: float, cutof
 
 
 def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
+    """Fit the waviness order (integer) and amplitude.
+
+    The order is identified by the lines: inner-race waviness of order ``n`` puts lines at
+    ``|q Z f_c - n f_shaft|`` (``q`` integer: ``q Z`` times the inner race's speed relative to the cage, with
+    shaft-rate sidebands), so an order either has lines at the measured ``line@`` frequencies or it has not,
+    whatever its amplitude. The line levels grow smoothly with the amplitude while the ring-down features jump
+    with it (chi2 3.8 at the truth, 976 at 10 % less amplitude, measured), so every order is screened at two
+    amplitudes, each order's line-only chi2 is profiled over the amplitude (line levels interpolated linearly
+    in log amplitude between the two), and the best orders' amplitudes are first set by the line-only chi2
+    (bounded Brent) before the whole chi2 decides. The best orders by the whole chi2 at the screening
+    amplitudes stay candidates too (a weak waviness whose lines are near the floor)."""
     fs = problem.spec.fs
     pl = [p for p in EFFECTS_BY_NAME["waviness"].params]
     order_p = next(p for p in pl if p.name == "order")
     orders = list(range(int(order_p.low), int(order_p.high) + 1))
     cache: dict = {}
+    lines = _line_indices(problem)
 
-    def ev(order, ua):
+    def evaluation(order, ua):
         key = (order, round(float(np.clip(ua, 0, 1)), 4))
         if key not in cache:
             params = dict(fixed)
             params["effects.waviness.order"] = order
             params["effects.waviness.amplitude_um"] = from_unit("waviness", "amplitude_um", key[1], fs)
             cache[key] = problem.evaluate(params)
-        return cache[key].chi2
+        return cache[key]
+
+    def ev(order, ua):
+        return evaluation(order, ua).chi2
+
+    def line_chi2(order, ua):
+        return float(np.sum(evaluation(order, ua).residuals[lines] ** 2))
 
     # every order at a weak and a strong amplitude: at one amplitude only, a weak waviness of order n can
     # lose to a lower order whose overshooting lines happen to sit closer (order 3 for 6)
-    scores = {o: min(ev(o, 0.25), ev(o, 0.75)) for o in orders}
+    u_lo, u_hi = 0.25, 0.75
+    scores = {o: min(ev(o, u_lo), ev(o, u_hi)) for o in orders}
     best_orders = sorted(scores, key=scores.get)[:2]
     for o in best_orders:
         for ua in (0.05, 0.5, 0.95):
             ev(o, ua)
+    if lines.size:
+        profiled = {o: _profiled_line_chi2(problem, lines, evaluation(o, u_lo), evaluation(o, u_hi), u_lo, u_hi)
+                    for o in orders}
+        for o in sorted(profiled, key=lambda o: profiled[o][0])[:2]:
+            u_star = profiled[o][1]
+            minimize_scalar(lambda u: line_chi2(o, u), bounds=(max(0.0, u_star - 0.2), min(1.0, u_star + 0.2)),
+                            method="bounded", options={"maxiter": 6, "xatol": 0.01})
     o_best, ua_best = min(cache, key=lambda k: cache[k].chi2)
     if refine_evals > 0:
         minimize(lambda u: ev(o_best, u[0]), [ua_best], method="Nelder-Mead", bounds=[(0, 1)],
-             options={"maxfev": max(4, refine_evals // 2),
-                      "initial_simplex": np.array([[ua_best], [min(ua_best + 0.1, 1.0)]]), "xatol": 1e-3})
+                 options={"maxfev": max(4, refine_evals // 2),
+                          "initial_simplex": np.array([[ua_best], [min(ua_best + 0.1, 1.0)]]), "xatol": 1e-3})
     key = min(cache, key=lambda k: cache[k].chi2)
     e = cache[key]
     ok = [k for k in cache if k[0] == key[0] and cache[k].chi2 <= e.chi2 + 1.0]
@@ -388,6 +414,30 @@ def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
                                              from_unit("waviness", "amplitude_um", max(k[1] for k in ok), fs)]}
     return Fit("waviness", {k: v for k, v in e.params.items() if k.startswith("effects.waviness.")}, e, 2, 0.0,
                unc, len(cache))
+
+
+def _line_indices(problem: Problem) -> np.ndarray:
+    """Indices of the line features (``line_*``, ``line@F``) the measured record has."""
+    return np.array([i for i, n in enumerate(problem.meas.names)
+                     if n.startswith("line") and np.isfinite(problem.meas.values[i])], int)
+
+
+def _profiled_line_chi2(problem: Problem, lines: np.ndarray, ev_a: Evaluation, ev_b: Evaluation,
+                        u_a: float, u_b: float, n_grid: int = 41) -> tuple[float, float]:
+    """Lowest line-only chi2 over the unit amplitude ``u`` in [0, 1], and where, with the simulated line
+    levels (dB) interpolated linearly in ``u`` (log amplitude) between the evaluations at ``u_a`` and ``u_b``."""
+    m = problem.meas.values[lines]
+    a, b = ev_a.features.values[lines], ev_b.features.values[lines]
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return float("inf"), 0.5
+    floors = np.array([floor_of(problem.meas.names[i]) for i in lines])
+    sd = np.sqrt(np.nan_to_num(problem.meas.std[lines]) ** 2 + floors ** 2
+                 + 0.5 * (np.nan_to_num(ev_a.features.std[lines]) ** 2 + np.nan_to_num(ev_b.features.std[lines]) ** 2))
+    us = np.linspace(0.0, 1.0, n_grid)
+    s = a + (b - a) * ((us - u_a) / (u_b - u_a))[:, None]
+    chi2 = np.sum(soft((m - s) / sd) ** 2, axis=1)
+    j = int(np.argmin(chi2))
+    return float(chi2[j]), float(us[j])
 
 
 def waviness_plausible(problem: Problem, baseline: Evaluation) -> bool:
