@@ -164,6 +164,10 @@ def main():
     print(f"\none hidden: named exactly {named}/{len(one)} ({100 * named / max(len(one), 1):.0f} %); "
           f"parameters within 20 % or inside the reported range {sum(p['ok'] for p in perr)}/{len(perr)}; "
           f"gap shrinks by >= half {shrink}/{len(one)} (+{floor} with a baseline gap < 1 ending <= 0.5)")
+    # the criterion per case: the hidden effect named and all its parameters within 20 % or range
+    whole = sum(r["found"] == r["hidden"] and all(v["ok"] for v in r["param_errors"].values()) for r in one)
+    print(f"one hidden, named with every parameter within 20 % or inside the range: {whole}/{len(one)} "
+          f"({100 * whole / max(len(one), 1):.0f} %)")
     if perr:
         print("parameter relative errors: median {:.3f}, max {:.3f}".format(
             float(np.median([p['rel_err'] for p in perr])), float(np.max([p['rel_err'] for p in perr]))))
