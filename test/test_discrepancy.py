@@ -1,6 +1,6 @@
 """Reduced but honest hidden-effect tests of the discrepancy workflow (full version: bench/bench_discrepancy.py).
 
-Short (1 s) records: one draw each of three single effects, one pair and a nothing-hidden case; the same
+Short (1 s) records: one draw each of three single effects, a waviness order fit, one pair and a nothing-hidden case; the same
 thresholds as the issue: the hidden effects named, their parameters within 20 % (or inside the reported
 range), the gap halved.
 """
@@ -16,6 +16,7 @@ from bearing_sim_ros.cli.main import main as cli
 from bearing_sim_ros.discrepancy.conditions import InputError, check_fault_line, check_signal
 from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
 from bearing_sim_ros.discrepancy.report import run_discrepancy
+from bearing_sim_ros.discrepancy.search import Problem, fit_candidate
 from bearing_sim_ros.model.config import SimConfig, load_config
 
 
@@ -87,6 +88,17 @@ def test_two_hidden_effects_found_jointly():
     for step in res.steps:
         _ok({k: v for k, v in truth["parameters"].items() if k.startswith(f"effects.{step.fit.effect}.")}, step.fit)
     assert res.final.gap <= 0.5 * res.baseline.gap
+
+
+def test_waviness_order_read_from_the_lines():
+    # order 22, 0.94 um (the benchmark's seed 115): the whole chi2 jumps with the amplitude (the ring-down fit
+    # changes mode), so at two screening amplitudes order 14 looked best; the line-only chi2 profiled over the
+    # amplitude picks the order whose lines sit at the measured line frequencies
+    x, truth = generate(["waviness"], np.random.default_rng(115), duration_s=1.0)
+    problem = Problem.build(x, SimConfig(cwru_like_base()))
+    fit = fit_candidate(problem, "waviness", {}, refine_evals=14)
+    assert fit.params["effects.waviness.order"] == truth["parameters"]["effects.waviness.order"] == 22
+    _ok(truth["parameters"], fit)
 
 
 def test_nothing_hidden_concludes_none():
