@@ -1,8 +1,8 @@
 """Reduced but honest hidden-effect tests of the discrepancy workflow (full version: bench/bench_discrepancy.py).
 
-Short (1 s) records: one draw each of three single effects, a waviness order fit, one pair and a nothing-hidden case; the same
-thresholds as the issue: the hidden effects named, their parameters within 20 % (or inside the reported
-range), the gap halved.
+Short (1 s) records: one draw each of three single effects, a waviness order fit, one pair and a nothing-hidden
+case; the same thresholds as the issue: the hidden effects named, their parameters within 20 % (or inside the
+reported range), the gap halved.
 """
 
 from __future__ import annotations

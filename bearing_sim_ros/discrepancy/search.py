@@ -157,11 +157,14 @@ class Problem:
         changes.update({k: v for k, v in params.items() if not k.startswith("_")})
         return self.base.replace(changes)
 
+    def feature_sigma(self, sim_std: np.ndarray) -> np.ndarray:
+        """Each feature's residual scale: measured and simulated bootstrap errors and the model-error floor."""
+        floors = np.array([floor_of(n) for n in self.meas.names])
+        return np.sqrt(np.nan_to_num(self.meas.std) ** 2 + np.nan_to_num(sim_std) ** 2 + floors**2)
+
     def residuals(self, feats: FeatureSet) -> np.ndarray:
         m, s = self.meas.values, feats.values
-        floors = np.array([floor_of(n) for n in self.meas.names])
-        sig = np.sqrt(np.nan_to_num(self.meas.std) ** 2 + np.nan_to_num(feats.std) ** 2 + floors**2)
-        r = (m - s) / sig
+        r = (m - s) / self.feature_sigma(feats.std)
         # a feature the measurement has but the simulation cannot produce counts as a large residual
         r = np.where(np.isfinite(m) & ~np.isfinite(s), 10.0, r)
         r = np.where(np.isfinite(m), r, 0.0)
@@ -430,9 +433,8 @@ def _profiled_line_chi2(problem: Problem, lines: np.ndarray, ev_a: Evaluation, e
     a, b = ev_a.features.values[lines], ev_b.features.values[lines]
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return float("inf"), 0.5
-    floors = np.array([floor_of(problem.meas.names[i]) for i in lines])
-    sd = np.sqrt(np.nan_to_num(problem.meas.std[lines]) ** 2 + floors ** 2
-                 + 0.5 * (np.nan_to_num(ev_a.features.std[lines]) ** 2 + np.nan_to_num(ev_b.features.std[lines]) ** 2))
+    sim_var = 0.5 * (np.nan_to_num(ev_a.features.std) ** 2 + np.nan_to_num(ev_b.features.std) ** 2)
+    sd = problem.feature_sigma(np.sqrt(sim_var))[lines]
     us = np.linspace(0.0, 1.0, n_grid)
     s = a + (b - a) * ((us - u_a) / (u_b - u_a))[:, None]
     chi2 = np.sum(soft((m - s) / sd) ** 2, axis=1)
