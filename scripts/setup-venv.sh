@@ -16,3 +16,12 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install --quiet --no-deps -e .
   echo "$want" > "$stamp"
 fi
+# The real ROS 2 command line and launch system (ros2 run/launch/param/topic, launch_testing): not on PyPI;
+# installed from the Jazzy sources in ../shared/ros2cli when that folder is there (its own stamp: idempotent).
+ros2cli="$(cd .. && pwd)/shared/ros2cli"
+if [ -f "$ros2cli/install.sh" ]; then
+  bash "$ros2cli/install.sh" .venv/bin/python
+elif [ -n "${CI:-}" ]; then
+  echo "setup-venv: $ros2cli/install.sh not found; CI needs the ros2 CLI for the ROS command-line tests" >&2
+  exit 1
+fi

@@ -22,3 +22,21 @@ def shared_data() -> Path:
     if not path.is_dir():
         pytest.skip(f"real bearing data not found at {path} (set BEARING_DATA_DIR)")
     return path
+
+
+@pytest.fixture(scope="session")
+def ros2_ws(tmp_path_factory):
+    """This package built with ``colcon build`` into a scratch workspace (see ``test/ros2_cli.py``).
+
+    Skips without the real ros2 CLI, except under CI, where that is a failure."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from ros2_cli import Ros2Workspace, require_ros2
+
+    require_ros2()
+    ws = Ros2Workspace(tmp_path_factory.mktemp("ros2_ws"))
+    try:
+        yield ws
+    finally:
+        ws.close()
