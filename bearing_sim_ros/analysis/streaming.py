@@ -15,12 +15,11 @@ import numpy as np
 from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
 from bearing_sim_ros.analysis.envelope import check_band, squared_envelope_spectrum
 from bearing_sim_ros.analysis.faults import diagnose, fault_band_metrics
+from bearing_sim_ros.analysis.health import fault_kind
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
 from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
 
 __all__ = ["MonitorResult", "StreamingMonitor", "analyze_window", "auto_band_limits", "select_band"]
-
-_FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
 
 
 @dataclass
@@ -105,7 +104,7 @@ def analyze_window(
     decision, conf, scores = diagnose(metrics, ff, f, ses, tolerance=tolerance)
     damp = None
     if damping and decision != "none":
-        f1 = metrics[_FAULT_OF[decision]]["harmonics"][0]["frequency_hz"]
+        f1 = metrics[fault_kind(decision).key]["harmonics"][0]["frequency_hz"]
         try:
             # Ring-downs are measured around the dominant structural resonance, not in the kurtogram's
             # band: the latter can sit where only the band-pass filter's own ringing is seen.
