@@ -9,8 +9,13 @@
   ``metadata`` JSON string with ``speed_rpm`` and ``bearing``);
 * ``.csv`` with a header and columns ``t`` (s) and ``accel`` (m/s^2), after optional ``#`` comment
   lines (``bearing-sim simulate`` writes ``# ... metadata={json}``, read for rpm and bearing);
-* ``.mcap`` via ``bearing_sim_ros.io.rosbag.read_acceleration_mcap`` (owned by the ROS side;
-  rpm and bearing from its metadata record; ``channel`` is the topic).
+* ``.mcap`` files and rosbag2 bag *directories* (``metadata.yaml`` + ``*.mcap``, as ``bearing_recorder`` and
+  ``ros2 bag record`` write them) via ``bearing_sim_ros.io.rosbag.read_acceleration_mcap``: the ``accel/batch``
+  stream (``channel`` is the topic); rpm from the recorded ``speed`` topic (``sensor_msgs/JointState``
+  ``shaft``, rad/s, median) or else the ``bearing_sim`` metadata record; bearing from that record. A bag cut
+  off by a crash (no footer) is read up to its last complete chunk, with a ``warning:`` line on stderr saying
+  what was recovered; a stream that restarts (sensor restarted, sample index back to 0) is split into
+  segments and the longest is used, with a warning.
 
 Every problem is reported as a one-line :class:`RecordingError` (a ``ValueError``).
 """
@@ -250,6 +255,8 @@ def _read_mcap(path: str, channel: str | None) -> Recording:
         out = read_acceleration_mcap(path, channel) if channel is not None else read_acceleration_mcap(path)
     except RecordingError:
         raise
+    except ValueError as exc:  # BagReadError and the like: already one line naming the file
+        raise RecordingError(str(exc).splitlines()[0]) from None
     except Exception as exc:  # noqa: BLE001
         raise RecordingError(f"{path}: mcap reading failed ({type(exc).__name__}: {exc})") from None
     if isinstance(out, Recording):
@@ -276,7 +283,7 @@ def read_recording(
     fs: float | None = None,
     rpm: float | None = None,
 ) -> Recording:
-    """Read one acceleration channel from ``path`` (.mat, .npz, .csv, .mcap).
+    """Read one acceleration channel from ``path`` (.mat, .npz, .csv, .mcap, or a bag directory).
 
     ``channel`` selects the array (default: CWRU drive end ``X???_DE_time``, MFPT ``gs``,
     ``accel`` otherwise; CWRU shorthands ``DE``/``FE``/``BA`` work). ``fs`` (Hz) and ``rpm``
@@ -287,7 +294,10 @@ def read_recording(
     if not os.path.exists(path):
         raise RecordingError(f"{path}: no such file")
     if os.path.isdir(path):
-        raise RecordingError(f"{path}: is a directory, expected a recording file")
+        if not (os.path.isfile(os.path.join(path, "metadata.yaml"))
+                or any(n.endswith(".mcap") for n in os.listdir(path))):
+            raise RecordingError(f"{path}: is a directory but not a bag (no metadata.yaml, no .mcap file)")
+        return _finish(_read_mcap(path, channel), fs, rpm)
     ext = os.path.splitext(path)[1].lower()
     readers = {".mat": _read_mat, ".npz": _read_npz, ".csv": _read_csv, ".mcap": _read_mcap}
     if ext not in readers:
