@@ -18,6 +18,7 @@ SUBCOMMANDS = (
     "paper_figures",
     "effects",
     "discrepancy",
+    "bag",             # bearing_sim_ros.cli.bag (inspect / reindex bags)
 )
 
 
