@@ -9,7 +9,7 @@ by ``ros2 launch bearing_sim_ros bearing_sim.launch.py record:=true`` (the real 
 ``python -m`` processes instead (no ros2 CLI needed).
 
 Prints: samples/s received, lost samples (must be 0), CPU per node (from /proc/<pid>/stat), the monitor's
-latency from its window's last sample to the published result (receive time of monitor/fault_metrics minus
+latency from its window's last sample to the published result (receive time of monitor/indicators minus
 its stamp), the sensor's real-time headroom (model real-time factor and publish lag from its
 /diagnostics) and, with the recorder, the samples in the bag against those the sensor published.
 """
@@ -49,7 +49,7 @@ def main() -> int:
 
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import PointCloud2
+    from sensor_msgs.msg import JointState, PointCloud2
 
     domain = (pick_domain_id() + 50) % 100 + 1
     probe = Probe(domain, "bench_probe")
@@ -71,7 +71,7 @@ def main() -> int:
             counter["t1"] = now
 
         probe.subscribe(PointCloud2, M.TOPIC_BATCH, on_batch, qos=qos, keep=False)
-        metrics = probe.subscribe(PointCloud2, M.TOPIC_METRICS)
+        metrics = probe.subscribe(JointState, M.TOPIC_INDICATORS)
         diag = probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         if args.python_m:
             monitor = NodeProcess("bearing_sim_ros.nodes.monitor", {"publish_rate_hz": 2.0}, domain,

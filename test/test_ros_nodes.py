@@ -49,8 +49,7 @@ class Pipeline:
         self.batches = self.probe.subscribe(PointCloud2, M.TOPIC_BATCH, qos=qos)
         self.speed = self.probe.subscribe(JointState, M.TOPIC_SPEED)
         self.spectra = self.probe.subscribe(PointCloud2, M.TOPIC_SPECTRUM)
-        self.metrics = self.probe.subscribe(PointCloud2, M.TOPIC_METRICS)
-        self.damping = self.probe.subscribe(PointCloud2, M.TOPIC_DAMPING)
+        self.indicators = self.probe.subscribe(JointState, M.TOPIC_INDICATORS)
         self.diag = self.probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         self.recorder = self._start("bearing_sim_ros.nodes.recorder",
                                     {"output": str(self.bag), "discovery_period_s": 0.05})
@@ -85,18 +84,14 @@ class Pipeline:
     def results_after(self, stamp_ns: int) -> list[dict]:
         """Monitor results whose analysed window ended after ``stamp_ns``."""
         with self.probe.lock:
-            metrics, damping = list(self.metrics), list(self.damping)
-        damp = {M.stamp_ns(m.header.stamp): M.table_from_msg(m)[1] for _, m in damping}
+            indicators = list(self.indicators)
         out = []
-        for _, msg in metrics:
-            stamp, rows = M.table_from_msg(msg)
-            if stamp <= stamp_ns or stamp not in damp:
+        for _, msg in indicators:
+            stamp, v = M.stamp_ns(msg.header.stamp), M.indicators_from_msg(msg)
+            if stamp <= stamp_ns:
                 continue
-            r = rows[(rows["fault"] == M.FAULT_CODES["bpfo"]) & (rows["order"] == 1)]
-            d = damp[stamp]
-            out.append({"stamp": stamp, "bpfo_hz": float(r["frequency_hz"][0]),
-                        "amplitude": float(r["amplitude"][0]), "zeta": float(d["zeta"][0]),
-                        "zeta_std": float(d["zeta_std"][0])})
+            out.append({"stamp": stamp, "bpfo_hz": v["bpfo_line_hz"], "amplitude": v["bpfo_1x_amplitude"],
+                        "zeta": v["damping_ratio"], "zeta_std": v["damping_ratio_std"]})
         return out
 
     def monitor_status(self):

@@ -19,7 +19,8 @@ from bearing_sim_ros.analysis.health import fault_kind
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
 from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
 
-__all__ = ["MonitorResult", "StreamingMonitor", "analyze_window", "auto_band_limits", "select_band"]
+__all__ = ["MonitorResult", "StreamingMonitor", "analyze_window", "auto_band_limits", "select_band",
+           "window_statistics"]
 
 
 @dataclass
@@ -37,6 +38,24 @@ class MonitorResult:
     damping: DampingEstimate | None
     scores: dict | None = None       # per-fault decision scores (dB above detection threshold)
     kurtogram: Kurtogram | None = None
+    rms: float = float("nan")        # of the window, mean removed (m/s^2)
+    kurtosis: float = float("nan")   # 4th standardised moment of the window (3 for Gaussian noise)
+    crest_factor: float = float("nan")  # max |x - mean| / rms
+
+
+def window_statistics(x: np.ndarray) -> tuple[float, float, float]:
+    """``(rms, kurtosis, crest_factor)`` of ``x`` with its mean removed: RMS in the unit of ``x`` (m/s^2),
+    kurtosis the 4th standardised moment (3 for Gaussian noise, not the excess), crest factor peak / RMS.
+    NaN for an empty or constant window."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    d = x - x.mean()
+    m2 = float(np.mean(d * d))
+    if not m2 > 0:
+        return 0.0, float("nan"), float("nan")
+    rms = float(np.sqrt(m2))
+    return rms, float(np.mean(d ** 4) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
 
 
 def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3, n_sidebands: int = 2) -> tuple[float, float]:
@@ -113,11 +132,12 @@ def analyze_window(
                 damp = None  # fit collapsed onto the zero-damping bound: no usable estimate
         except (ValueError, np.linalg.LinAlgError):
             damp = None
+    rms, kurt, crest = window_statistics(x)
     return MonitorResult(
         window_end_index=int(x.size - 1 if window_end_index is None else window_end_index),
         frequencies_hz=f, envelope_spectrum=ses, band_hz=(float(band[0]), float(band[1])),
         fault_frequencies=ff, metrics=metrics, decision=decision, confidence=conf, damping=damp,
-        scores=scores, kurtogram=kurtogram,
+        scores=scores, kurtogram=kurtogram, rms=rms, kurtosis=kurt, crest_factor=crest,
     )
 
 

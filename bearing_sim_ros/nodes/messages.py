@@ -42,25 +42,49 @@ frame, z = ``accel_z + g`` (reads +9.80665 m/s^2 at rest), x = y = 0 (not measur
 are not reported: element 0 of their covariances is -1. Limited to low rates: at 20 kHz a Python subscriber
 cannot keep up (see ``/work/shared/ROS2_PIP.md``); the batch stream is the primary output.
 
-Monitor outputs -- ``sensor_msgs/msg/PointCloud2`` tables
----------------------------------------------------------
-The same "stamped table" encoding (height 1, width = rows, FLOAT64 fields, little-endian, dense), ``header.stamp``
-= time of the LAST sample of the analysed window, ``frame_id`` = the batch stream's frame:
+Monitor outputs (topics relative to the monitor's namespace, all stamped with the time of the LAST sample of the
+analysed window, ``frame_id`` = the batch stream's frame)
+-----------------------------------------------------------------------------------------------------------------
+``monitor/indicators`` -- ``sensor_msgs/msg/JointState`` used as a stamped name -> value list
+    ``name[i]`` is the indicator's name, ``position[i]`` its value (``velocity``/``effort`` empty), so
+    ``ros2 topic echo`` shows the names and the numbers, PlotJuggler plots ``<ns>/monitor/indicators/<name>/position``
+    by name and Foxglove/rqt_plot ``position[i]``. The list is the same, in the same order, in every message of a
+    run (:func:`indicator_names`); a value not available in a window is NaN. Names (:func:`indicators_from_result`):
 
-* ``monitor/envelope_spectrum``: fields ``frequency_hz`` (Hz), ``amplitude`` (squared-envelope spectrum of
-  the band-passed acceleration, (m/s^2)^2); one row per frequency bin, so the frequency axis is explicit.
-* ``monitor/fault_metrics``: one row per (fault, harmonic order): ``fault`` (code, :data:`FAULT_CODES`:
-  0 bpfo, 1 bpfi, 2 bsf, 3 ftf, 4 2bsf (twice the ball spin, a ball defect's line)), ``order``,
-  ``frequency_hz``, ``amplitude`` (squared-envelope spectrum amplitude, (m/s^2)^2), ``band_power``,
-  ``snr_db`` (the fault's band power and SNR repeated on each of its rows).
-* ``monitor/damping``: one row ``zeta``, ``zeta_std`` (1 sigma), ``ringing_hz``, ``n_events``; NaN and 0 events
-  when no estimate is available.
+    * per fault line ``F`` in ``bpfo``, ``bpfi``, ``bsf``, ``2bsf`` (twice the ball spin: a ball defect's line),
+      ``ftf``: ``F_hz`` (kinematic fault frequency, Hz), ``F_line_hz`` (measured frequency of the tallest bin
+      near it: slip puts real lines 0.5-2 % off, Hz), ``F_Kx_amplitude`` for the harmonics K = 1..
+      ``n_harmonics`` (squared-envelope amplitude of the tallest bin near K F, (m/s^2)^2), ``F_snr_db`` (line SNR
+      over the harmonics, dB);
+    * ``decision_outer_race``, ``decision_inner_race``, ``decision_ball``, ``decision_cage``: 1 for the decided
+      fault, 0 otherwise (all 0: no fault); ``confidence`` (0..1); ``health_level`` (the /diagnostics level:
+      0 OK, 1 WARN, 2 ERROR, 3 STALE);
+    * ``damping_ratio``, ``damping_ratio_std`` (1 sigma), ``ringing_hz`` (Hz), ``damping_events`` (ring-downs
+      used): NaN and 0 events without an estimate;
+    * ``rms`` (m/s^2), ``kurtosis`` (4th standardised moment, 3 for Gaussian noise), ``crest_factor`` (peak / RMS)
+      of the analysed window; ``shaft_hz`` (Hz), ``band_low_hz``, ``band_high_hz`` (demodulation band, Hz),
+      ``data_age_s`` (clock minus the window's last sample, s).
 
-The decision (most likely fault) and its confidence are in the monitor's ``/diagnostics`` status.
+``monitor/envelope_spectrum`` -- ``sensor_msgs/msg/PointCloud2`` table
+    The "stamped table" encoding above (height 1, width = bins, FLOAT64 fields, little-endian, dense): fields
+    ``frequency_hz`` (Hz) and ``amplitude`` (squared-envelope spectrum of the band-passed acceleration,
+    (m/s^2)^2), one row per bin, so the frequency axis travels with the values (``sensor_msgs_py.point_cloud2.
+    read_points`` or :func:`table_from_msg` read it).
+
+``/diagnostics`` -- ``diagnostic_msgs/msg/DiagnosticArray``
+    One status per monitor, ``name`` = ``<node's fully qualified name>: bearing <preset>`` (e.g.
+    ``/line1/b3/bearing_monitor: bearing 6204``), ``hardware_id`` = the ``hardware_id`` parameter or, when it is
+    empty, ``bearing_sim`` followed by the namespace (``bearing_sim/line1/b3``; ``bearing_sim`` at the root).
+    Level and message from :mod:`bearing_sim_ros.analysis.health`; key-values: the indicators above, the
+    decision by name (``decision``), stream counters and ``bad_messages`` / ``last_bad_message``.
+
+Malformed input: :func:`batch_from_msg` and :func:`shaft_hz_from_msg` raise :class:`MessageError` (a
+``ValueError``) naming what is wrong.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -72,17 +96,13 @@ FLOAT64 = 8  # sensor_msgs/PointField.FLOAT64
 BATCH_FIELDS = ("accel_z", "t", "index")
 BATCH_DTYPE = np.dtype([(name, "<f8") for name in BATCH_FIELDS])
 SPECTRUM_FIELDS = ("frequency_hz", "amplitude")
-METRIC_FIELDS = ("fault", "order", "frequency_hz", "amplitude", "band_power", "snr_db")
-DAMPING_FIELDS = ("zeta", "zeta_std", "ringing_hz", "n_events")
-FAULT_CODES = {"bpfo": 0, "bpfi": 1, "bsf": 2, "ftf": 3, "2bsf": 4}
-FAULT_NAMES = {v: k for k, v in FAULT_CODES.items()}
+LINE_KEYS = ("bpfo", "bpfi", "bsf", "2bsf", "ftf")  # fault lines reported in monitor/indicators
 
 TOPIC_BATCH = "accel/batch"
 TOPIC_IMU = "imu"
 TOPIC_SPEED = "speed"
 TOPIC_SPECTRUM = "monitor/envelope_spectrum"
-TOPIC_METRICS = "monitor/fault_metrics"
-TOPIC_DAMPING = "monitor/damping"
+TOPIC_INDICATORS = "monitor/indicators"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 
 TYPE_POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
@@ -145,41 +165,86 @@ def point_fields_spec(names: Sequence[str]) -> list[dict]:
     return [{"name": name, "offset": 8 * k, "datatype": FLOAT64, "count": 1} for k, name in enumerate(names)]
 
 
+class MessageError(ValueError):
+    """A received message that does not follow the encoding documented in this module."""
+
+
+_DATATYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+_MAX_INDEX = float(2 ** 53)
+
+
 def _fields_dtype(fields: Sequence[Any], point_step: int, bigendian: bool) -> np.dtype:
     names, formats, offsets = [], [], []
-    code = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
     for f in fields:
+        name = str(f.name)
         if int(f.count) != 1:
-            raise ValueError(f"field {f.name!r}: count {f.count} not supported")
-        names.append(str(f.name))
-        formats.append((">" if bigendian else "<") + code[int(f.datatype)])
+            raise MessageError(f"field {name!r}: count {f.count} not supported (1 expected)")
+        code = _DATATYPES.get(int(f.datatype))
+        if code is None:
+            raise MessageError(f"field {name!r}: unknown PointField datatype {int(f.datatype)}")
+        size = int(code[1])
+        if int(f.offset) < 0 or int(f.offset) + size > int(point_step):
+            raise MessageError(f"field {name!r}: offset {f.offset} + {size} bytes outside point_step {point_step}")
+        if name in names:
+            raise MessageError(f"field {name!r} appears twice")
+        names.append(name)
+        formats.append((">" if bigendian else "<") + code)
         offsets.append(int(f.offset))
     return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": int(point_step)})
 
 
 def table_from_msg(msg: Any) -> tuple[int, np.ndarray]:
-    """A PointCloud2 table -> (header stamp in ns, structured numpy array of its rows). Zero-copy view."""
-    dtype = _fields_dtype(msg.fields, msg.point_step, bool(msg.is_bigendian))
+    """A PointCloud2 table -> (header stamp in ns, structured numpy array of its rows). Zero-copy view.
+
+    Raises :class:`MessageError` when the layout is inconsistent (unknown datatype, a field outside
+    ``point_step``, ``data`` shorter than ``width * height * point_step``)."""
+    point_step = int(msg.point_step)
+    if point_step <= 0:
+        raise MessageError(f"point_step {point_step} must be > 0")
+    dtype = _fields_dtype(msg.fields, point_step, bool(msg.is_bigendian))
     n = int(msg.width) * int(msg.height)
     data = msg.data
     if isinstance(data, (list, tuple)):
         data = np.asarray(data, dtype=np.uint8)
+    size = len(data)
+    if size < n * point_step:
+        raise MessageError(f"data holds {size} bytes, width {msg.width} x height {msg.height} x point_step "
+                           f"{point_step} needs {n * point_step}")
     rows = np.frombuffer(data, dtype=dtype, count=n)
     return stamp_ns(msg.header.stamp), rows
 
 
 def batch_from_msg(msg: Any) -> Batch:
-    """Decode an ``accel/batch`` PointCloud2 (rclpy, rosbags or mcap_ros2 object)."""
+    """Decode an ``accel/batch`` PointCloud2 (rclpy, rosbags or mcap_ros2 object).
+
+    Raises :class:`MessageError` naming the problem when the message does not follow the batch encoding:
+    layout (see :func:`table_from_msg`), a missing field, fewer than 2 samples, ``t`` not increasing (e.g. all
+    equal: no sample rate), non-finite accelerations, an index that is not a non-negative whole number."""
     stamp, rows = table_from_msg(msg)
+    names = rows.dtype.names or ()
+    for name in BATCH_FIELDS:
+        if name not in names:
+            raise MessageError(f"no field {name!r} (a batch has fields {', '.join(BATCH_FIELDS)})")
     n = rows.size
     if n < 2:
-        raise ValueError("batch with fewer than 2 samples")
-    span = float(rows["t"][-1] - rows["t"][0])
+        raise MessageError(f"batch with {n} samples (at least 2 carry the sample rate)")
+    t = rows["t"].astype(np.float64)
+    span = float(t[-1] - t[0])
+    if not (np.isfinite(span) and span > 0 and np.all(np.diff(t) > 0)):
+        raise MessageError(f"field 't' not increasing (from {t[0]:g} to {t[-1]:g} s): no sample rate")
     fs = (n - 1) / span
     # Rates are set in the sensor as a decimal number; remove the float round-off of (N-1)/t.
     fs = float(np.round(fs, 6))
-    return Batch(stamp, int(rows["index"][0]), fs, np.ascontiguousarray(rows["accel_z"]),
-                 str(getattr(msg.header, "frame_id", "")))
+    if not (np.isfinite(fs) and fs > 0):
+        raise MessageError(f"sample rate {fs:g} Hz from field 't' is not a positive number")
+    first = float(rows["index"][0])
+    if not (np.isfinite(first) and 0 <= first < _MAX_INDEX and first == int(first)):
+        raise MessageError(f"field 'index' starts at {first:g}, not a whole number in [0, 2^53)")
+    accel = np.ascontiguousarray(rows["accel_z"], dtype=np.float64)
+    bad = int(np.count_nonzero(~np.isfinite(accel)))
+    if bad:
+        raise MessageError(f"field 'accel_z' holds {bad} non-finite values")
+    return Batch(stamp, int(first), fs, accel, str(getattr(msg.header, "frame_id", "")))
 
 
 # ------------------------------------------------------------------------------- ROS message builders
@@ -243,6 +308,101 @@ def speed_from_msg(msg: Any) -> float | None:
     if len(msg.velocity) <= k:
         return None
     return float(msg.velocity[k]) / (2.0 * np.pi)
+
+
+def shaft_hz_from_msg(msg: Any) -> float:
+    """Shaft speed in Hz (>= 0, the sign of the rotation dropped) from a tachometer JointState.
+
+    Raises :class:`MessageError` when there is no 'shaft' entry with a finite velocity."""
+    names = list(msg.name)
+    if "shaft" not in names:
+        raise MessageError(f"speed message without a 'shaft' entry (names {names[:5]})")
+    k = names.index("shaft")
+    if len(msg.velocity) <= k:
+        raise MessageError(f"speed message: 'shaft' is name {k} but velocity has {len(msg.velocity)} entries")
+    omega = float(msg.velocity[k])
+    if not math.isfinite(omega):
+        raise MessageError(f"speed message: shaft velocity {omega} rad/s")
+    return abs(omega) / (2.0 * math.pi)
+
+
+# ------------------------------------------------------------------------------------- monitor indicators
+def indicator_names(n_harmonics: int = 3) -> list[str]:
+    """The names of ``monitor/indicators``, in their order (see the module docstring for units)."""
+    from ..analysis.health import FAULT_KINDS
+
+    names = []
+    for key in LINE_KEYS:
+        names += [f"{key}_hz", f"{key}_line_hz"]
+        names += [f"{key}_{k}x_amplitude" for k in range(1, int(n_harmonics) + 1)]
+        names.append(f"{key}_snr_db")
+    names += [f"decision_{k.decision}" for k in FAULT_KINDS]
+    names += ["confidence", "health_level", "damping_ratio", "damping_ratio_std", "ringing_hz", "damping_events",
+              "rms", "kurtosis", "crest_factor", "shaft_hz", "band_low_hz", "band_high_hz", "data_age_s"]
+    return names
+
+
+def indicators_from_result(result: Any, shaft_hz: float, n_harmonics: int = 3, health_level: int = 0,
+                           data_age_s: float = float("nan")) -> dict[str, float]:
+    """The ``monitor/indicators`` values of one analysed window (a
+    :class:`~bearing_sim_ros.analysis.streaming.MonitorResult`), keyed and ordered by :func:`indicator_names`;
+    NaN where the window has no value. ``shaft_hz`` in Hz, ``data_age_s`` in s."""
+    from ..analysis.health import FAULT_KINDS
+
+    nan = float("nan")
+    out = dict.fromkeys(indicator_names(n_harmonics), nan)
+    ff = result.fault_frequencies
+    ffd = ff.to_dict() if hasattr(ff, "to_dict") else dict(ff)
+    for key in LINE_KEYS:
+        base = key[1:] if key == "2bsf" else key
+        if base in ffd:
+            out[f"{key}_hz"] = float(ffd[base]) * (2.0 if key == "2bsf" else 1.0)
+        m = result.metrics.get(key)
+        if not m:
+            continue
+        for h in m.get("harmonics", []):
+            name = f"{key}_{h['order']}x_amplitude"
+            if name in out:
+                out[name] = float(h["amplitude"])
+            if h["order"] == 1:
+                out[f"{key}_line_hz"] = float(h["frequency_hz"])
+        out[f"{key}_snr_db"] = float(m.get("snr_db", nan))
+    for k in FAULT_KINDS:
+        out[f"decision_{k.decision}"] = 1.0 if result.decision == k.decision else 0.0
+    out["confidence"] = float(result.confidence)
+    out["health_level"] = float(health_level)
+    d = result.damping
+    out["damping_events"] = 0.0
+    if d is not None:
+        out.update({"damping_ratio": float(d.zeta), "damping_ratio_std": float(d.zeta_std),
+                    "ringing_hz": float(d.ringing_hz), "damping_events": float(d.n_events)})
+    out["rms"] = float(getattr(result, "rms", nan))
+    out["kurtosis"] = float(getattr(result, "kurtosis", nan))
+    out["crest_factor"] = float(getattr(result, "crest_factor", nan))
+    out["shaft_hz"] = float(shaft_hz)
+    if result.band_hz is not None:
+        out["band_low_hz"], out["band_high_hz"] = float(result.band_hz[0]), float(result.band_hz[1])
+    out["data_age_s"] = float(data_age_s)
+    return out
+
+
+def indicators_msg(values: Mapping[str, float], stamp_ns_: int, frame_id: str = ""):
+    """``monitor/indicators``: a ``sensor_msgs/JointState`` with ``name`` = the keys, ``position`` = the values."""
+    from sensor_msgs.msg import JointState
+
+    msg = JointState()
+    msg.header = _header(stamp_ns_, frame_id)
+    msg.name = [str(k) for k in values]
+    msg.position = [float(v) for v in values.values()]
+    return msg
+
+
+def indicators_from_msg(msg: Any) -> dict[str, float]:
+    """``monitor/indicators`` message -> {name: value}."""
+    names, values = list(msg.name), list(msg.position)
+    if len(names) != len(values):
+        raise MessageError(f"indicators: {len(names)} names but {len(values)} values")
+    return {str(k): float(v) for k, v in zip(names, values)}
 
 
 def imu_msgs(accel: np.ndarray, first_index: int, sample_rate_hz: float, start_ns: int, frame_id: str,
