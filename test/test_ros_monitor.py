@@ -276,7 +276,7 @@ def test_stale_data_is_reported_stale_not_error(bearings):
 
 @pytest.mark.parametrize("param, names", [
     ("window_s:=0.0", ("window_s", "[0.05, 60]")),
-    ("publish_rate_hz:=0", ("publish_rate_hz", "[0.05, 50]")),
+    ("publish_rate_hz:=0.01", ("publish_rate_hz", "[0.05, 50]")),
     ("max_data_age_s:=-1.0", ("max_data_age_s", "[0, 86400]")),
     ("stale_timeout_s:=0.0", ("stale_timeout_s", "[0.1, 3600]")),
     ("n_harmonics:=0", ("n_harmonics", "[1, 20]")),

@@ -75,3 +75,89 @@ def test_cross_checks_raise_config_error():
         monitor.check_cross({**p, "window_s": 0.05}, 2000.0)  # 100 samples
     with pytest.raises(ConfigError, match="Nyquist"):
         monitor.check_cross({**p, "band_mode": "fixed", "band_low_hz": 100.0, "band_high_hz": 12000.0}, 20000.0)
+
+
+def _batch(n=100, fs=1000.0, first=5):
+    import numpy as np
+
+    from bearing_sim_ros.nodes import messages as M
+
+    return M.batch_msg(np.linspace(-1, 1, n), first, fs, 1_000_000_000, "f")
+
+
+def test_batch_validation_names_what_is_wrong():
+    import numpy as np
+    from sensor_msgs.msg import PointField
+
+    from bearing_sim_ros.nodes import messages as M
+
+    b = M.batch_from_msg(_batch())
+    assert (b.first_index, b.sample_rate_hz, b.n) == (5, 1000.0, 100)
+
+    def rows_changed(field, value):
+        def change(msg):
+            rows = np.frombuffer(bytes(msg.data), dtype=M.BATCH_DTYPE).copy()
+            rows[field] = value(rows[field])
+            msg.data = rows.tobytes()
+        return change
+
+    def field_replaced(k, **kw):
+        def change(msg):
+            f = msg.fields[k]
+            args = {"name": f.name, "offset": f.offset, "datatype": f.datatype, "count": f.count}
+            args.update(kw)
+            msg.fields = [PointField(**args) if i == k else g for i, g in enumerate(msg.fields)]
+        return change
+
+    def nan_at_3(a):
+        a = a.copy()
+        a[3] = np.nan
+        return a
+
+    cases = {
+        "no field 't'": lambda m: setattr(m, "fields", [f for f in m.fields if f.name != "t"]),
+        "needs 4800": lambda m: setattr(m, "width", 200),  # data shorter than width says
+        "unknown PointField datatype 9": field_replaced(0, datatype=9),
+        "not increasing": rows_changed("t", lambda t: 0.0 * t),  # all t equal
+        "not a whole number": rows_changed("index", lambda i: i + 0.5),
+        "non-finite": rows_changed("accel_z", nan_at_3),
+        "count 2": field_replaced(2, count=2),
+        "outside point_step": lambda m: setattr(m, "point_step", 16),
+    }
+    for text, change in cases.items():
+        msg = _batch()
+        change(msg)
+        with pytest.raises(M.MessageError, match=text):
+            M.batch_from_msg(msg)
+    assert issubclass(M.MessageError, ValueError)
+
+
+def test_speed_validation():
+    import math
+
+    from sensor_msgs.msg import JointState
+
+    from bearing_sim_ros.nodes import messages as M
+
+    assert M.shaft_hz_from_msg(M.speed_msg(25.0, 0)) == pytest.approx(25.0)
+    assert M.shaft_hz_from_msg(M.speed_msg(-25.0, 0)) == pytest.approx(25.0)  # direction dropped
+    for msg, text in ((JointState(name=["motor"], velocity=[1.0]), "'shaft'"),
+                      (JointState(name=["shaft"], velocity=[]), "velocity has 0"),
+                      (JointState(name=["shaft"], velocity=[math.nan]), "nan")):
+        with pytest.raises(M.MessageError, match=text):
+            M.shaft_hz_from_msg(msg)
+
+
+def test_indicators_message_round_trip():
+    import math
+
+    from bearing_sim_ros.nodes import messages as M
+
+    values = dict.fromkeys(M.indicator_names(2), 1.5)
+    values["damping_ratio"] = math.nan
+    msg = M.indicators_msg(values, 2_000_000_001, "f")
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 1)
+    assert list(msg.name) == M.indicator_names(2) and not msg.velocity and not msg.effort
+    back = M.indicators_from_msg(msg)
+    assert list(back) == list(values) and back["bpfo_2x_amplitude"] == 1.5 and math.isnan(back["damping_ratio"])
+    assert "bpfo_3x_amplitude" not in back and "decision_outer_race" in back

@@ -1,5 +1,6 @@
 """The streaming monitor (the ROS monitor's library) fed by the simulator, chunk by chunk."""
 
+import numpy as np
 import pytest
 
 from bearing_sim_ros.analysis.streaming import StreamingMonitor
@@ -53,3 +54,26 @@ def test_speed_change_moves_reported_fault_frequency():
     result, _ = run_monitor({"speed_rpm": 1200.0}, band=None)
     assert result.fault_frequencies.bpfo == pytest.approx(92.188 * 1200 / 1800, rel=1e-4)
     assert abs(result.metrics["bpfo"]["harmonics"][0]["frequency_hz"] - result.fault_frequencies.bpfo) <= 1.0
+
+
+def test_window_statistics_rms_kurtosis_crest():
+    from scipy.stats import kurtosis
+
+    from bearing_sim_ros.analysis.streaming import window_statistics
+
+    rng = np.random.default_rng(3)
+    x = 2.0 + rng.normal(0.0, 0.5, 20000)  # an offset does not count
+    rms, kurt, crest = window_statistics(x)
+    assert rms == pytest.approx(np.std(x), rel=1e-12)
+    assert kurt == pytest.approx(kurtosis(x, fisher=False), rel=1e-12)
+    assert crest == pytest.approx(np.max(np.abs(x - x.mean())) / np.std(x), rel=1e-12)
+    assert 2.9 < kurt < 3.1  # Gaussian
+    sine = np.sin(2 * np.pi * np.arange(10000) / 100)
+    assert window_statistics(sine)[1] == pytest.approx(1.5, rel=1e-3)
+    assert window_statistics(sine)[2] == pytest.approx(np.sqrt(2), rel=1e-3)
+    assert window_statistics(np.ones(10))[0] == 0.0 and np.isnan(window_statistics(np.ones(10))[1])
+
+
+def test_analysed_window_carries_its_statistics():
+    result, _ = run_monitor({})
+    assert result.rms > 0 and result.kurtosis > 3.0 and result.crest_factor > 3.0  # impulsive outer-race fault
