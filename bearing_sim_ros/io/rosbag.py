@@ -211,6 +211,9 @@ class BagWriteError(OSError):
     """Writing the bag failed (e.g. the disk is full); the message is one line. What was flushed before stays
     readable (and ``bearing-sim bag reindex`` completes it)."""
 
+    def __str__(self) -> str:
+        return self.strerror or super().__str__()
+
 
 class _YamlDumper(yaml.SafeDumper):
     """PyYAML dumper writing null as ``~`` (as yaml-cpp does in rosbag2's metadata.yaml)."""
