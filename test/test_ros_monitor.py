@@ -236,7 +236,7 @@ def test_stale_data_is_reported_stale_not_error(bearings):
     from bearing_sim_ros.model.simulator import BearingSimulator
 
     fs, n = 20000.0, 1000
-    samples = BearingSimulator(SimConfig({"sample_rate_hz": fs})).advance(int(3 * fs))
+    samples = BearingSimulator(SimConfig({"sample_rate_hz": fs})).advance(int(6 * fs))  # no loop seam in use
     bearings.start("bearing_monitor", NS_STALE, {"publish_rate_hz": 2.0, "max_data_age_s": 5.0})
     pub = bearings.probe.node.create_publisher(PointCloud2, f"{NS_STALE}/{M.TOPIC_BATCH}", 10)
     _wait_subscribed(bearings.probe, pub, timeout=60)
