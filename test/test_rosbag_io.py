@@ -127,3 +127,48 @@ def test_ros2msg_definition_of_other_types():
     text = ros2msg_definition("diagnostic_msgs/msg/DiagnosticArray")
     assert "MSG: diagnostic_msgs/DiagnosticStatus" in text and "MSG: diagnostic_msgs/KeyValue" in text
     assert "MSG: std_msgs/Header" in text
+
+
+def test_flushed_messages_survive_without_close(tmp_path: Path):
+    """What a kill -9 leaves: the file as it is after the last flush (copied while the writer is open), read
+    by the streaming fallback with a warning; metadata.yaml already counts the flushed messages."""
+    import shutil
+
+    x = _signal(10_000)
+    bag = tmp_path / "bag"
+    w = BagWriter(bag, custom_data={"k": "v"}, flush_period_s=0.0)  # period 0: every write is flushed
+    w.add_topic("/accel/batch", "sensor_msgs/msg/PointCloud2")
+    for k in range(6):
+        a = k * 1000
+        w.write("/accel/batch", _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000,
+                                                 M.encode_batch_payload(x[a:a + 1000], a, FS)), a * 50_000)
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    w.close()
+    info = yaml.safe_load((copy / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 6
+    warnings: list[str] = []
+    y, _fs, meta = read_acceleration_mcap(copy, warn=warnings.append)
+    np.testing.assert_array_equal(y, x[:6000])
+    assert meta["k"] == "v" and len(warnings) == 1 and "truncated bag: no footer; recovered 6 messages" in warnings[0]
+    y2, _fs, _meta = read_acceleration_mcap(bag, warn=warnings.append)  # the closed one: complete, no warning
+    assert len(warnings) == 1 and np.array_equal(y2, x[:6000])
+
+
+def test_writer_overwrite_semantics(tmp_path: Path):
+    f = tmp_path / "x.mcap"
+    f.write_bytes(b"old")
+    with pytest.raises(FileExistsError):
+        BagWriter(f, overwrite=False)
+    assert f.read_bytes() == b"old"
+    BagWriter(f).close()  # default for a .mcap file: replaced (bearing-sim simulate --out)
+    assert f.read_bytes()[:8] == b"\x89MCAP0\r\n"
+    d = tmp_path / "bagdir"
+    BagWriter(d).close()
+    with pytest.raises(FileExistsError):
+        BagWriter(d)  # default for a directory: refused
+    BagWriter(d, overwrite=True).close()  # a bag directory may be replaced
+    (d / "notes.txt").write_text("mine")
+    with pytest.raises(FileExistsError, match="holds more than a bag"):
+        BagWriter(d, overwrite=True)
+    assert (d / "notes.txt").read_text() == "mine"
