@@ -8,11 +8,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 
 import numpy as np
 
 from bearing_sim_ros.io.jsonable import to_jsonable
+
+from .common import (OneLineParser, add_force_arg, check_output_file, float_range, int_range, plot_suffixes,
+                     positive_float)
+from .errors import UserError
 
 _FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
 
@@ -20,17 +26,18 @@ _FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage":
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("file", help="recording: .mat (CWRU/MFPT), .npz, .csv, .mcap")
     p.add_argument("--channel", default=None, help="channel name (CWRU: DE, FE, BA or X???_DE_time)")
-    p.add_argument("--fs", type=float, default=None, help="sampling rate override (Hz)")
-    p.add_argument("--rpm", type=float, default=None, help="shaft speed override (r/min)")
+    p.add_argument("--fs", type=positive_float(1e7, "Hz"), default=None, help="sampling rate override (Hz)")
+    p.add_argument("--rpm", type=positive_float(None, "r/min"), default=None, help="shaft speed override (r/min)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bearing", default=None, help="geometry preset (6204, 6205, 6203, mfpt)")
     g.add_argument("--geometry", default=None, help="YAML file with a custom geometry")
-    p.add_argument("--band", type=float, nargs=2, metavar=("LOW", "HIGH"), default=None,
+    p.add_argument("--band", type=float_range(0.0, 1e7, "Hz"), nargs=2, metavar=("LOW", "HIGH"), default=None,
                    help="demodulation band in Hz (default: fast kurtogram)")
-    p.add_argument("--harmonics", type=int, default=3, help="harmonics per fault (default 3)")
+    p.add_argument("--harmonics", type=int_range(1, 20), default=3, help="harmonics per fault (default 3; 1 to 20)")
     p.add_argument("--prewhiten", action="store_true", help="cepstrum pre-whitening first")
     p.add_argument("--json", dest="json_out", default=None, help="write the full result as JSON")
     p.add_argument("--plot", default=None, help="write a PNG with signal, kurtogram, envelope spectrum")
+    add_force_arg(p)
     return p
 
 
@@ -43,27 +50,69 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+_GEOMETRY_KEYS = ("name", "n_balls", "ball_diameter_m", "ball_diameter_mm", "pitch_diameter_m", "pitch_diameter_mm",
+                  "contact_angle_rad", "contact_angle_deg", "groove_ratio_inner", "groove_ratio_outer", "width_m",
+                  "width_mm")
+
+
+def _read_geometry_file(path: str):
+    """A custom geometry from ``--geometry FILE`` (a mapping, optionally under ``bearing:``); ValueError with
+    one line ``FILE: ...`` for any problem."""
+    from bearing_sim_ros.model.config import ConfigError, clip, read_yaml_file
+    from bearing_sim_ros.model.geometry import bearing_from_dict
+
+    name = clip(path, 120)
+    try:
+        data = read_yaml_file(path, "--geometry")
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{name}: expected a mapping (n_balls, ball_diameter_mm, pitch_diameter_mm, ...), "
+                         f"found {type(data).__name__}")
+    data = data["bearing"] if isinstance(data.get("bearing"), dict) else data
+    unknown = [str(k) for k in data if k not in _GEOMETRY_KEYS]
+    if unknown:
+        raise ValueError(f"{name}: unknown geometry key {clip(unknown[0], 60)!r}; allowed: {', '.join(_GEOMETRY_KEYS)}")
+    values: dict = {}
+    for key, value in data.items():
+        if key == "name":
+            values[key] = str(value)
+            continue
+        try:
+            number = float(value) if not isinstance(value, bool) else math.nan
+        except (TypeError, ValueError):
+            number = math.nan
+        if not math.isfinite(number):
+            raise ValueError(f"{name}: {key}: expected a finite number, got {clip(repr(value), 60)}")
+        if key == "n_balls" and number != int(number):
+            raise ValueError(f"{name}: n_balls: expected an integer, got {clip(repr(value), 60)}")
+        values[key] = int(number) if key == "n_balls" else number
+    data = values
+    try:
+        return bearing_from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: {exc}") from None
+
+
 def _geometry(args, rec):
-    from bearing_sim_ros.model.geometry import bearing_from_dict, get_bearing
+    from bearing_sim_ros.model.geometry import get_bearing
 
     if args.geometry:
-        import yaml
-
-        try:
-            with open(args.geometry, encoding="utf-8") as fh:
-                data = yaml.safe_load(fh)
-        except OSError as exc:
-            raise ValueError(f"geometry: cannot read {args.geometry}: {exc.strerror}") from None
-        except yaml.YAMLError:
-            raise ValueError(f"geometry: {args.geometry} is not valid YAML") from None
-        if not isinstance(data, dict):
-            raise ValueError(f"geometry: {args.geometry} must hold a mapping")
-        data = data.get("bearing", data) if isinstance(data.get("bearing"), dict) else data
-        return bearing_from_dict(data)
+        return _read_geometry_file(args.geometry)
     name = args.bearing or rec.bearing_hint
     if name is None:
         raise ValueError("bearing: unknown for this file; give --bearing or --geometry")
     return get_bearing(name)
+
+
+def check_fault_frequencies(ff, fs: float, rpm: float) -> None:
+    """Refuse fault lines the recording cannot show: each fundamental (BPFO, BPFI, 2xBSF, FTF) must lie
+    below the Nyquist frequency ``fs / 2`` (Hz); ``rpm`` (r/min) is named in the message."""
+    nyquist = 0.5 * fs
+    for label, f in (("BPFO", ff.bpfo), ("BPFI", ff.bpfi), ("2xBSF", 2.0 * ff.bsf), ("FTF", ff.ftf)):
+        if not f < nyquist:
+            raise ValueError(f"{label} {f:.6g} Hz at {rpm:g} r/min is above the Nyquist frequency {nyquist:g} Hz "
+                             f"(fs {fs:g} Hz): this recording cannot show it; check --rpm and --fs")
 
 
 def _plot(path, rec, res, kg):
@@ -97,6 +146,16 @@ def _plot(path, rec, res, kg):
     plt.close(fig)
 
 
+def check_outputs(args) -> None:
+    """Check ``--json`` and ``--plot`` before reading and analysing the recording (UserError)."""
+    if args.json_out:
+        check_output_file(args.json_out, "--json", args.force, (".json",))
+    if args.plot:
+        check_output_file(args.plot, "--plot", args.force, plot_suffixes())
+        if args.json_out and os.path.abspath(args.plot) == os.path.abspath(args.json_out):
+            raise UserError(f"--plot {args.plot}: the same file as --json")
+
+
 def run(args) -> int:
     """Run the analysis for parsed ``args``; returns 0, or 2 on bad input."""
     from bearing_sim_ros.analysis.damping import estimate_damping
@@ -104,6 +163,13 @@ def run(args) -> int:
     from bearing_sim_ros.io.recordings import check_recording, read_recording
 
     try:
+        check_outputs(args)
+    except UserError as exc:
+        print(f"bearing-sim analyze: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        if args.band and not args.band[0] < args.band[1]:
+            raise ValueError(f"--band {args.band[0]:g} {args.band[1]:g}: LOW must be below HIGH")
         rec = read_recording(args.file, args.channel, args.fs, args.rpm)
         if rec.rpm is None:
             raise ValueError(f"{args.file}: shaft speed unknown; give --rpm")
@@ -112,6 +178,9 @@ def run(args) -> int:
         check_recording(rec, band_hz=band, resolution_hz=1.0)
         if args.harmonics < 1:
             raise ValueError("--harmonics must be >= 1")
+        from bearing_sim_ros.model.geometry import fault_frequencies
+
+        check_fault_frequencies(fault_frequencies(geom, rec.shaft_hz), rec.sample_rate_hz, rec.rpm)
         res = analyze_window(rec.signal, rec.sample_rate_hz, geom, rec.shaft_hz, band, args.harmonics,
                              prewhiten=args.prewhiten)
     except (ValueError, OSError) as exc:
@@ -146,9 +215,11 @@ def run(args) -> int:
                 "band_from_kurtogram": band is None, "metrics": res.metrics, "scores": res.scores,
                 "decision": res.decision, "confidence": res.confidence, "damping": damping,
             }
+            os.makedirs(os.path.dirname(os.path.abspath(args.json_out)), exist_ok=True)
             with open(args.json_out, "w", encoding="utf-8") as fh:
                 json.dump(to_jsonable(out), fh, indent=1)
         if args.plot:
+            os.makedirs(os.path.dirname(os.path.abspath(args.plot)), exist_ok=True)
             _plot(args.plot, rec, res, res.kurtogram)
     except OSError as exc:
         print(f"bearing-sim analyze: error: cannot write output: {exc.strerror}: {exc.filename}", file=sys.stderr)
@@ -157,7 +228,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    p = _configure(argparse.ArgumentParser(prog="bearing-sim analyze"))
+    p = _configure(OneLineParser(prog="bearing-sim analyze"))
     return run(p.parse_args(argv))
 
 

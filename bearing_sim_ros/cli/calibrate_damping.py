@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 
-from .common import add_config_args, config_from_args
+from .common import (add_config_args, add_force_arg, check_output_file, config_from_args, float_range,
+                     positive_float)
 from .errors import UserError
 
 
@@ -24,24 +26,26 @@ def add_parser(subparsers) -> None:
         "calibrate-damping", help="find the ball-raceway damping c_b that reproduces a damping ratio",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument("--target-zeta", type=float, metavar="Z", help="target damping ratio, e.g. 0.03")
+    src.add_argument("--target-zeta", type=positive_float(1.0), metavar="Z", help="target damping ratio, e.g. 0.03")
     src.add_argument("--measured", metavar="FILE", help="recording (.mat/.npz/.csv/.mcap) to take zeta from")
     src.add_argument("--table", action="store_true", help="print the figure-9 table (c_b per grease and "
                      "working point, from the grease model, each entry verified by simulation)")
     parser.add_argument("--channel", help="channel of the recording")
-    parser.add_argument("--fs", type=float, metavar="HZ", help="sampling rate of the recording (override)")
-    parser.add_argument("--rpm", type=float, help="shaft speed of the recording (override)")
+    parser.add_argument("--fs", type=positive_float(None, "Hz"), metavar="HZ", help="sampling rate of the recording (override)")
+    parser.add_argument("--rpm", type=positive_float(None, "r/min"), help="shaft speed of the recording (override)")
     parser.add_argument("--bearing-of-recording", metavar="PRESET",
                         help="bearing of the recording (for its BPFO impact spacing); default: file hint")
-    parser.add_argument("--band", type=float, nargs=2, metavar=("LO", "HI"),
+    parser.add_argument("--band", type=float_range(0.0, 1e7, "Hz"), nargs=2, metavar=("LO", "HI"),
                         help="estimation band for the recording (Hz); default: around its spectral peak")
     parser.add_argument("--method", choices=("fit", "log_decrement"), default="fit",
                         help="damping estimator (default: the robust damped-sinusoid fit)")
-    parser.add_argument("--duration", type=float, default=0.5, metavar="S",
-                        help="simulated seconds per evaluation (default 0.5)")
-    parser.add_argument("--rtol", type=float, default=0.01, help="relative tolerance on zeta (default 0.01)")
+    parser.add_argument("--duration", type=positive_float(60.0, "s"), default=0.5, metavar="S",
+                        help="simulated seconds per evaluation (default 0.5; (0, 60])")
+    parser.add_argument("--rtol", type=positive_float(0.5), default=0.01,
+                        help="relative tolerance on zeta (default 0.01; (0, 0.5])")
     parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
     add_config_args(parser)
+    add_force_arg(parser)
     parser.set_defaults(func=run)
 
 
@@ -84,6 +88,10 @@ def run(args) -> int:
     config = config_from_args(args)
     if args.duration <= 0 or not math.isfinite(args.duration):
         raise UserError("--duration must be a positive number of seconds")
+    if args.json:
+        check_output_file(args.json, "--json", args.force, (".json",))
+    if args.band and not args.band[0] < args.band[1]:
+        raise UserError(f"--band {args.band[0]:g} {args.band[1]:g}: LO must be below HI")
     if args.table:
         table = figure9_table(config, method=args.method)
         print(f"{'grease':7s} {'load N':>7s} {'r/min':>6s} {'c_b N s/m':>10s} {'zeta':>7s}  estimator")
@@ -118,6 +126,7 @@ def run(args) -> int:
             out["measured"] = measured
     if args.json:
         try:
+            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
             with open(args.json, "w") as fh:
                 json.dump(out, fh, indent=2, default=float)
         except OSError as exc:

@@ -8,7 +8,14 @@ from pathlib import Path
 
 from ..io.recordings import RecordingError, read_recording
 from ..model.config import ConfigError
+from ..model.effects import EFFECTS
+from .common import add_force_arg, check_output_dir, float_range, int_range, positive_float
 from .errors import UserError
+
+#: Files ``write_outputs`` writes into ``--out`` (and the figures again with a ``holdout<i>_`` prefix per
+#: held-out record).
+FIGURES = ("spectra.png", "feature_gap.png")
+OUTPUT_FILES = ("report.json", "report.md", "model.yaml") + FIGURES
 
 
 def add_parser(subparsers) -> None:
@@ -20,19 +27,24 @@ def add_parser(subparsers) -> None:
     p.add_argument("--channel", help="channel in the file (CWRU: DE, FE, BA)")
     p.add_argument("--conditions", metavar="YAML", help="operating conditions with the model's parameter names "
                    "(speed_rpm, load_n, sample_rate_hz, bearing, defect.*, ...)")
-    p.add_argument("--rpm", type=float, help="shaft speed (r/min); default: from the file")
-    p.add_argument("--load", type=float, help="radial load (N); unknown -> fitted as a nuisance")
-    p.add_argument("--fs", type=float, help="sampling rate (Hz); default: from the file")
+    p.add_argument("--rpm", type=positive_float(None, "r/min"), help="shaft speed (r/min); default: from the file")
+    p.add_argument("--load", type=float_range(0.0, 5000.0, "N"),
+                   help="radial load (N); unknown -> fitted as a nuisance")
+    p.add_argument("--fs", type=positive_float(None, "Hz"), help="sampling rate (Hz); default: from the file")
     p.add_argument("--bearing", help="bearing preset (6204, 6205, 6203, mfpt)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="extra condition, e.g. --set defect.angle_deg=90")
     p.add_argument("--baseline-config", metavar="YAML", help="baseline model (default: the schema defaults)")
     p.add_argument("--holdout", action="append", default=[], metavar="FILE",
                    help="held-out record: effect parameters kept, conditions from the file (rpm) and nuisances refitted")
-    p.add_argument("--duration", type=float, default=2.0, metavar="S",
-                   help="use the first S seconds of each record (default 2)")
-    p.add_argument("--max-effects", type=int, default=2)
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--duration", type=positive_float(3600.0, "s"), default=2.0, metavar="S",
+                   help="use the first S seconds of each record (default 2; (0, 3600])")
+    p.add_argument("--max-effects", type=int_range(1, len(EFFECTS)), default=2,
+                   help=f"most effects added to the model (default 2; 1 to {len(EFFECTS)})")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: report.json, report.md, model.yaml, spectra.png, feature_gap.png; "
+                   "existing ones are kept unless --force")
+    add_force_arg(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -67,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
     from ..discrepancy.report import evaluate_holdout, run_discrepancy, write_outputs
 
     log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
+    names = list(OUTPUT_FILES) + [f"holdout{i + 1}_{f}" for i in range(len(args.holdout)) for f in FIGURES]
+    check_output_dir(args.out, "--out", args.force, names)
     try:
         cond = _conditions(args)
         rec, x = _read(args.measured, args.channel, cond, args.duration)
@@ -79,17 +93,20 @@ def run(args: argparse.Namespace) -> int:
             cond["bearing"] = rec.bearing_hint
         fit_load = "load_n" not in cond
         base = baseline_config(args.baseline_config, cond)
-        log(f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
-            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N"))
-        result = run_discrepancy(x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects,
-                                 progress=not args.quiet, log=log)
+        # every held-out record is read and checked before the fit, not after it
+        holdouts = []
         for path in args.holdout:
             hrec, hx = _read(path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"},
                              args.duration, holdout=True)
             hcond = dict(cond)
             if hrec.rpm is not None:
                 hcond["speed_rpm"] = hrec.rpm
-            hbase = baseline_config(args.baseline_config, hcond)
+            holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
+        log(f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
+            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N"))
+        result = run_discrepancy(x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects,
+                                 progress=not args.quiet, log=log)
+        for path, hx, hbase in holdouts:
             h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load)
             log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
             result.holdouts.append(h)

@@ -7,6 +7,8 @@ import argparse
 import importlib
 import sys
 
+from ..model.config import ConfigError
+from .common import OneLineParser
 from .errors import UserError
 
 SUBCOMMANDS = (
@@ -22,8 +24,14 @@ SUBCOMMANDS = (
 )
 
 
+class MissingSubcommand(RuntimeError):
+    """A subcommand listed in :data:`SUBCOMMANDS` has no module (a broken installation or checkout)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``bearing-sim`` parser with every subcommand of :data:`SUBCOMMANDS`; raises
+    :class:`MissingSubcommand` if one's module is missing (it is never skipped silently)."""
+    parser = OneLineParser(
         prog="bearing-sim",
         description="Virtual defective-bearing vibration sensor: simulate, analyse, calibrate, compare.",
     )
@@ -35,18 +43,29 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as exc:
             if exc.name != f"bearing_sim_ros.cli.{name}":
                 raise
-            continue
+            raise MissingSubcommand(f"subcommand {name!r} is listed but its module bearing_sim_ros.cli.{name} "
+                                    "is missing (broken installation?)") from None
         module.add_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run ``bearing-sim`` with ``argv``; returns the exit code (0 ok, 2 bad input with one line on stderr,
+    1 a broken installation, 130 interrupted)."""
+    try:
+        parser = build_parser()
+    except MissingSubcommand as exc:
+        print(f"bearing-sim: error: {exc}", file=sys.stderr)
+        return 1
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already reported on one line
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"bearing-sim {args.command}: error: {exc}", file=sys.stderr)
+    except (UserError, ConfigError) as exc:
+        print(f"bearing-sim {args.command}: error: {' '.join(str(exc).split()) or type(exc).__name__}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -21,10 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_config_args, config_from_args
+from .common import add_config_args, add_force_arg, check_output_dir, config_from_args, float_range
 from .errors import UserError
 
 GREASE_PAIR = ("LGHP2", "LGEV2")
+#: The files ``paper-figures`` writes into ``--out``.
+OUTPUT_FILES = ("fig10_contact_forces.png", "fig11_contact_force_greases.png", "fig12_spectra.png",
+                "fig13_orbits.png", "trends.json")
 #: Figure 13's working points (load N, speed r/min).
 ORBIT_POINTS = ((23.0, 1800.0), (42.6, 1800.0), (42.6, 1200.0))
 
@@ -33,9 +36,10 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("paper-figures", help="the paper's figures 10-13 from the model, with trends",
                                    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
-    parser.add_argument("--duration", type=float, default=1.0, metavar="S",
-                        help="simulated seconds per working point (default 1.0; spectra resolution 1/S)")
+    parser.add_argument("--duration", type=float_range(0.2, 20.0, "s"), default=1.0, metavar="S",
+                        help="simulated seconds per working point (default 1.0, 0.2 to 20; spectra resolution 1/S)")
     add_config_args(parser)
+    add_force_arg(parser)
     parser.set_defaults(func=run)
 
 
@@ -352,6 +356,7 @@ def run(args) -> int:
     config = config_from_args(args)
     if not (math.isfinite(args.duration) and 0.2 <= args.duration <= 20.0):
         raise UserError("--duration: expected 0.2 to 20 seconds")
+    check_output_dir(args.out, "--out", args.force, OUTPUT_FILES)
     try:
         os.makedirs(args.out, exist_ok=True)
     except OSError as exc:

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
 from bearing_sim_ros.analysis.faults import fault_band_metrics
 from bearing_sim_ros.analysis.kurtogram import fast_kurtogram
-from bearing_sim_ros.model.config import ConfigError, SimConfig, flatten, load_config, param_specs
+from bearing_sim_ros.model.config import (ConfigError, SimConfig, check_values, clip, describe_yaml, flatten,
+                                         load_config, param_specs, read_yaml_file)
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 
 __all__ = ["InputError", "read_conditions", "baseline_config", "check_signal", "check_fault_line"]
@@ -25,26 +24,33 @@ class InputError(ValueError):
 
 
 def read_conditions(path: str | None) -> dict:
+    """The operating conditions of ``--conditions FILE`` as flat, checked model parameters (``{}`` without a
+    file); a missing, huge, binary or malformed file, an alias bomb, a top level that is not a mapping or an
+    unknown name raises :class:`InputError` with one line ``FILE: what is wrong``."""
     if path is None:
         return {}
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"--conditions: no such file {path!r}")
-    data = yaml.safe_load(p.read_text()) or {}
-    if not isinstance(data, dict):
-        raise InputError(f"--conditions {path}: expected a mapping of parameter names")
-    flat = flatten(data)
-    unknown = [k for k in flat if k not in param_specs()]
-    if unknown:
-        raise InputError(f"--conditions {path}: unknown parameter {unknown[0]!r} (use the model's names: "
-                         "speed_rpm, load_n, sample_rate_hz, bearing, ...)")
-    return flat
+    try:
+        data = read_yaml_file(path, "--conditions")
+        if data is None:
+            return {}
+        if not isinstance(data, dict):
+            raise InputError(f"{clip(path, 120)}: expected a mapping of parameter names at the top level "
+                             f"(speed_rpm, load_n, sample_rate_hz, bearing, ...), found {describe_yaml(data)}")
+        flat = flatten(data)
+        unknown = [k for k in flat if k not in param_specs()]
+        if unknown:
+            raise InputError(f"{clip(path, 120)}: unknown parameter {clip(repr(unknown[0]), 80)} (use the "
+                             "model's names: speed_rpm, load_n, sample_rate_hz, bearing, ...)")
+        checked = check_values({k: v for k, v in flat.items() if v is not None}, clip(path, 120))
+        return {k: checked.get(k) for k in flat}
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
 
 
 def baseline_config(baseline_yaml: str | None, conditions: dict) -> SimConfig:
     """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions."""
     try:
-        base = load_config(baseline_yaml)
+        base = load_config(baseline_yaml, option="--baseline-config")
         return base.replace({k: v for k, v in conditions.items() if v is not None})
     except ConfigError as exc:
         raise InputError(str(exc)) from None

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import reprlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +24,133 @@ from .geometry import PRESETS, get_bearing
 
 class ConfigError(ValueError):
     """An invalid parameter: the message names the field and the allowed values."""
+
+
+#: Longest echo of user content (a value, a key, a YAML problem) inside one error message (characters).
+MAX_ECHO = 200
+#: Largest parameter / conditions / geometry YAML file read (bytes).
+MAX_YAML_BYTES = 1 << 20
+#: Largest number of YAML nodes a file may expand to, counting every alias at each place it is used.
+MAX_YAML_NODES = 10_000
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = MAX_ECHO
+_REPR.maxother = MAX_ECHO
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxlevel = 3
+
+
+def clip(text: str, limit: int = MAX_ECHO) -> str:
+    """``text`` on one line, at most ``limit`` characters (an ellipsis marks a cut)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def show(value: Any) -> str:
+    """A short ``repr`` of a user-given value for an error message (nested values cut, at most
+    :data:`MAX_ECHO` characters), cheap even for a huge value."""
+    return clip(_REPR.repr(value))
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """One line from a PyYAML error: the problem and where (line, column, 1-based)."""
+    problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    if getattr(exc, "position", None) is not None and not where:
+        where = f" at byte {exc.position}"
+    hint = "; YAML cannot be indented with tabs, use spaces" if "'\\t'" in str(problem) else ""
+    return f"{clip(problem, 120)}{where}{hint}"
+
+
+def _expanded_nodes(root: yaml.Node, limit: int) -> int:
+    """Number of nodes ``root`` expands to when every alias is copied out (stops counting past ``limit``);
+    raises :class:`ValueError` for a recursive alias."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        key = id(node)
+        if children_done:
+            active.discard(key)
+            if isinstance(node, yaml.MappingNode):
+                kids = [n for pair in node.value for n in pair]
+            elif isinstance(node, yaml.SequenceNode):
+                kids = list(node.value)
+            else:
+                kids = []
+            sizes[key] = min(limit + 1, 1 + sum(sizes[id(k)] for k in kids))
+            continue
+        if key in sizes:
+            continue
+        if key in active:
+            raise ValueError("a recursive alias (a node that contains itself)")
+        active.add(key)
+        stack.append((node, True))
+        if isinstance(node, yaml.MappingNode):
+            stack.extend((n, False) for pair in node.value for n in pair if id(n) not in sizes)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend((n, False) for n in node.value if id(n) not in sizes)
+    return sizes[id(root)]
+
+
+def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
+    """Read a small YAML file given by the user through ``option``; raise :class:`ConfigError` with one
+    line ``PATH: what is wrong`` for a missing, unreadable, huge, binary or malformed file.
+
+    At most :data:`MAX_YAML_BYTES` bytes are read; aliases are allowed, but a document expanding to more
+    than :data:`MAX_YAML_NODES` nodes (an alias bomb) is refused before any Python object is built."""
+    name = clip(os.fspath(path), 120)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise ConfigError(f"{name}: no such file (given to {option})") from None
+    except OSError as exc:
+        raise ConfigError(f"{name}: cannot read ({exc.strerror}; given to {option})") from None
+    import stat as _stat
+
+    if _stat.S_ISDIR(st.st_mode):
+        raise ConfigError(f"{name}: is a directory; {option} expects a YAML file")
+    if not _stat.S_ISREG(st.st_mode):
+        raise ConfigError(f"{name}: not a regular file; {option} expects a YAML file")
+    if st.st_size > MAX_YAML_BYTES:
+        raise ConfigError(f"{name}: {st.st_size} bytes is too large for a YAML file given to {option} "
+                          f"(at most {MAX_YAML_BYTES} bytes)")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_YAML_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"{name}: cannot read ({exc.strerror}; given to {option})") from None
+    if len(raw) > MAX_YAML_BYTES:
+        raise ConfigError(f"{name}: too large for a YAML file given to {option} (at most {MAX_YAML_BYTES} bytes)")
+    nul = raw.find(b"\0")
+    if nul >= 0:
+        raise ConfigError(f"{name}: a binary file (NUL byte at offset {nul}), not YAML text")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}), "
+                          "not a YAML file") from None
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        try:
+            n_nodes = _expanded_nodes(node, MAX_YAML_NODES)
+        except ValueError as exc:
+            raise ConfigError(f"{name}: not usable YAML: {exc}") from None
+        if n_nodes > MAX_YAML_NODES:
+            raise ConfigError(f"{name}: refused: its aliases expand to more than {MAX_YAML_NODES} YAML nodes "
+                              "(an alias bomb?); write the values out")
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{name}: not valid YAML: {_yaml_problem(exc)}") from None
+    except RecursionError:
+        raise ConfigError(f"{name}: not usable YAML: nested too deeply") from None
+    finally:
+        loader.dispose()
 
 
 @dataclass(frozen=True)
@@ -52,36 +181,36 @@ class ParamSpec:
                     return True
                 if low in ("false", "0", "no", "off"):
                     return False
-                raise ConfigError(f"{name}: {value!r} is not a boolean (true/false)")
+                raise ConfigError(f"{name}: {show(value)} is not a boolean (true/false)")
             if isinstance(value, (bool, int)) and value in (0, 1):
                 return bool(value)
-            raise ConfigError(f"{name}: {value!r} is not a boolean (true/false)")
+            raise ConfigError(f"{name}: {show(value)} is not a boolean (true/false)")
         if self.type is str:
             value = str(value)
             if self.choices is not None:
                 canon = {c.replace(" ", "").upper(): c for c in self.choices}
                 key = value.replace(" ", "").upper()
                 if key not in canon:
-                    raise ConfigError(f"{name}: unknown value {value!r}; allowed: {', '.join(self.choices)}")
+                    raise ConfigError(f"{name}: unknown value {show(value)}; allowed: {', '.join(self.choices)}")
                 value = canon[key]
             return value
         # numbers
         if isinstance(value, bool):
-            raise ConfigError(f"{name}: expected a number, got {value!r}")
+            raise ConfigError(f"{name}: expected a number, got {show(value)}")
         try:
             number = float(value)
         except (TypeError, ValueError):
-            raise ConfigError(f"{name}: expected a number{self._unit()}, got {value!r}") from None
+            raise ConfigError(f"{name}: expected a number{self._unit()}, got {show(value)}") from None
         if not math.isfinite(number):
-            raise ConfigError(f"{name}: {value!r} is not a finite number; allowed {self.range_text()}")
+            raise ConfigError(f"{name}: {show(value)} is not a finite number; allowed {self.range_text()}")
         if self.type is int:
             if number != int(number):
-                raise ConfigError(f"{name}: expected an integer, got {value!r}")
+                raise ConfigError(f"{name}: expected an integer, got {show(value)}")
             number = int(number)
         low_bad = self.min is not None and (number <= self.min if self.min_exclusive else number < self.min)
         high_bad = self.max is not None and number > self.max
         if low_bad or high_bad:
-            raise ConfigError(f"{name}: {value!r} is out of range; allowed {self.range_text()}")
+            raise ConfigError(f"{name}: {show(value)} is out of range; allowed {self.range_text()}")
         return number
 
     def _unit(self) -> str:
@@ -209,7 +338,7 @@ class SimConfig(Mapping):
         merged = {name: spec.default for name, spec in specs.items()}
         for name, value in (values or {}).items():
             if name not in specs:
-                raise ConfigError(f"{name}: unknown parameter{_suggest(name, specs)}")
+                raise ConfigError(f"{clip(name, 80)}: unknown parameter{_suggest(name, specs)}")
             if value is None and name == "damping_ns_per_m":
                 value = 0.0
             merged[name] = specs[name].check(value)
@@ -279,11 +408,16 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
 def parse_assignment(text: str) -> tuple[str, Any]:
     """Parse one ``--set key=value``; the value is read as YAML (numbers, true/false, strings)."""
     if "=" not in text:
-        raise ConfigError(f"--set {text!r}: expected key=value")
+        raise ConfigError(f"--set {show(text)}: expected key=value")
     key, raw = text.split("=", 1)
     key = key.strip()
+    if not key:
+        raise ConfigError(f"--set {show(text)}: empty parameter name; expected key=value")
     if key not in param_specs():
-        raise ConfigError(f"{key}: unknown parameter{_suggest(key, param_specs())}")
+        raise ConfigError(f"--set {clip(key, 80)}: unknown parameter{_suggest(key, param_specs())}")
+    if len(raw) > MAX_ECHO * 5:
+        raise ConfigError(f"--set {key}: the value is {len(raw)} characters long; a parameter value is a "
+                          "number, true/false or a name")
     try:
         value = yaml.safe_load(raw) if raw.strip() else raw
     except yaml.YAMLError:
@@ -291,29 +425,69 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> SimConfig:
+def check_values(values: Mapping[str, Any], where: str, sep: str = ": ") -> dict[str, Any]:
+    """Check every name and value of ``values`` (flat names) on its own; a problem raises
+    :class:`ConfigError` ``WHERE: name: what is wrong`` (``sep`` between them). Returns the coerced values."""
+    specs = param_specs()
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        name = str(name)
+        if name not in specs:
+            raise ConfigError(f"{where}{sep}{clip(name, 80)}: unknown parameter{_suggest(name, specs)} "
+                              "(bearing-sim params lists them)")
+        if value is None and name == "damping_ns_per_m":
+            value = 0.0
+        try:
+            out[name] = specs[name].check(value)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}{sep}{exc}") from None
+    return out
+
+
+def read_parameter_file(path: str | os.PathLike, option: str = "--config") -> dict[str, Any]:
+    """The flat, checked parameters of a YAML parameter file (flat or nested names, or a ROS
+    ``node: ros__parameters:`` file); one-line :class:`ConfigError` ``PATH: ...`` for any problem."""
+    name = clip(os.fspath(path), 120)
+    data = read_yaml_file(path, option)
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{name}: expected a mapping of parameter names at the top level, found "
+                          f"{describe_yaml(data)}")
+    data = _strip_ros_wrapper(data, name)
+    return check_values(flatten(data), name)
+
+
+def describe_yaml(data: Any) -> str:
+    """What a YAML value is, for an error message: "a list", "the text ...", "int 5"."""
+    if isinstance(data, list):
+        return "a list"
+    if isinstance(data, str):
+        return f"the text {show(data)}"
+    return f"{type(data).__name__} {show(data)}"
+
+
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = (), option: str = "--config"
+                ) -> SimConfig:
     """Read a YAML config (flat or nested names, or a ROS ``node: ros__parameters:`` file) and apply
-    ``key=value`` overrides; returns a validated :class:`SimConfig`."""
+    ``key=value`` overrides; returns a validated :class:`SimConfig`. ``option`` names the file's
+    command-line option in error messages."""
     values: dict[str, Any] = {}
     if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"--config: no such file {str(path)!r}")
-        with path.open() as fh:
-            data = yaml.safe_load(fh) or {}
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"--config {path}: expected a mapping of parameter names")
-        values = flatten(_strip_ros_wrapper(data))
+        values = read_parameter_file(path, option)
     for text in overrides:
         key, value = parse_assignment(text)
-        values[key] = value
+        values.update(check_values({key: value}, "--set", " "))
     return SimConfig(values)
 
 
-def _strip_ros_wrapper(data: Mapping[str, Any]) -> Mapping[str, Any]:
+def _strip_ros_wrapper(data: Mapping[str, Any], where: str = "") -> Mapping[str, Any]:
     """Accept a ROS 2 parameter file (``node_name: {ros__parameters: {...}}``): take the model's keys."""
     for value in data.values():
         if isinstance(value, Mapping) and "ros__parameters" in value:
-            params = flatten(value["ros__parameters"])
+            inner = value["ros__parameters"]
+            if not isinstance(inner, Mapping):
+                raise ConfigError(f"{where}: ros__parameters must hold a mapping, found {describe_yaml(inner)}")
+            params = flatten(inner)
             return {k: v for k, v in params.items() if k in param_specs()}
     return data

@@ -211,13 +211,26 @@ class BearingSimulator:
         # the grease film alone, a real eigenvalue near -decay.
         limit = min(2.5 / w_ball, 2.7 / decay)
         if self.step_s > limit:
-            source = "damping_ns_per_m" if self.config["damping_ns_per_m"] else (
-                f"the grease model: {self.config['grease']} at {self.config['speed_rpm']:g} r/min, "
-                f"{self.config['temperature_c']:g} degC")
+            cfg = self.config
+            if cfg["damping_ns_per_m"]:
+                source = "set by damping_ns_per_m"
+                fix = "lower damping_ns_per_m"
+            else:
+                source = (f"from the grease model: {cfg['grease']} at temperature_c = {cfg['temperature_c']:g} degC, "
+                          f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N")
+                fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
+            if 2.7 / decay <= 2.5 / w_ball:
+                cause = (f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
+                         f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s")
+            else:
+                cause = (f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m "
+                         f"{source})")
+                fix = "the step must shrink"
             raise ConfigError(
-                f"solver.step_s: the step {self.step_s:.3g} s is too large for stability of the ball mode "
-                f"({w_ball / 2 / math.pi:.0f} Hz, damping rate 2 c_b / m_b = {decay:.3g} 1/s with "
-                f"c_b = {d.ball_damping:.0f} N s/m from {source}); allowed up to {limit:.3g} s")
+                f"solver.step_s: the RK4 step in use, {self.step_s:.3g} s (solver.step_s = {cfg['solver.step_s']:g} s "
+                f"at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for stability: {cause}, "
+                f"stable only up to {limit:.3g} s; {fix}, or give a smaller solver.step_s "
+                f"(allowed up to {limit:.3g} s)")
 
     # ------------------------------------------------------------------ state
     def _static_equilibrium(self) -> np.ndarray:
