@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def add_parser(subparsers) -> None:
@@ -54,7 +55,7 @@ def run_info(args: argparse.Namespace) -> int:
     from ..io.rosbag import _mcap_files, inspect_mcap, iter_bag_messages
 
     try:
-        states = [inspect_mcap(f) for f in _mcap_files(__import__("pathlib").Path(args.bag))]
+        states = [inspect_mcap(f) for f in _mcap_files(Path(args.bag))]
         counts: Counter = Counter()
         qos: dict[str, str] = {}
         types: dict[str, str] = {}

@@ -866,7 +866,8 @@ def read_acceleration_segments(path: str | os.PathLike, topic: str | None = None
     except BagReadError:
         raise
     except Exception as exc:  # noqa: BLE001 - a damaged record or undecodable message: one line
-        raise BagReadError(f"{path}: cannot read ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise BagReadError(f"{path}: cannot read ({type(exc).__name__}: {detail})") from None
     meta: dict[str, Any] = {k: _json_load(v) for k, v in report.metadata.get(METADATA_NAME, {}).items()}
     meta["warnings"] = list(report.warnings)
     if not batches:
