@@ -379,6 +379,32 @@ def test_hostile_input_is_one_line(tmp_path, capsys, no_work, command, args, fra
     assert not no_work
 
 
+def _bad_recording(tmp_path: Path, kind: str) -> Path:
+    if kind == "empty csv":  # numpy warns on it (two more lines on stderr before)
+        path = tmp_path / "empty.csv"
+        path.write_text("")
+    elif kind == "text samples":  # a ValueError of the reader, a traceback before
+        path = tmp_path / "text.npz"
+        np.savez(path, accel=np.array(["a"] * 30000), sample_rate_hz=20000.0)
+    else:  # a negative speed in the file
+        path = tmp_path / "negative.npz"
+        np.savez(path, accel=np.random.default_rng(0).normal(size=30000), sample_rate_hz=20000.0,
+                 metadata=json.dumps({"speed_rpm": -1800.0, "bearing": "6204"}))
+    return path
+
+
+@pytest.mark.parametrize("kind, fragment", [("empty csv", "empty"), ("text samples", "cannot read"),
+                                            ("negative speed", "-1800 r/min, is not a positive number")])
+@pytest.mark.parametrize("command", ["analyze", "discrepancy", "calibrate-damping"])
+def test_unusable_recording_is_one_line_naming_the_file(tmp_path, capsys, no_work, command, kind, fragment):
+    path = _bad_recording(tmp_path, kind)
+    args = {"analyze": ["analyze", str(path)],
+            "discrepancy": ["discrepancy", "--measured", str(path), "--out", str(tmp_path / "o")],
+            "calibrate-damping": ["calibrate-damping", "--measured", str(path)]}[command]
+    one_line_error(capsys, main(args), command, f"{path}: ", fragment)
+    assert not no_work
+
+
 def test_usage_errors_are_one_line(capsys):
     one_line_error(capsys, main(["simulate", "--out", "x.npz"]), "simulate", "--duration", "required")
     err = capsys.readouterr().err

@@ -17,7 +17,7 @@ import numpy as np
 from bearing_sim_ros.io.jsonable import to_jsonable
 
 from .common import (OneLineParser, add_force_arg, check_output_file, float_range, int_range, plot_suffixes,
-                     positive_float)
+                     positive_float, read_input_recording)
 from .errors import UserError
 
 _FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
@@ -160,7 +160,7 @@ def run(args) -> int:
     """Run the analysis for parsed ``args``; returns 0, or 2 on bad input."""
     from bearing_sim_ros.analysis.damping import estimate_damping
     from bearing_sim_ros.analysis.streaming import analyze_window
-    from bearing_sim_ros.io.recordings import check_recording, read_recording
+    from bearing_sim_ros.io.recordings import check_recording
 
     try:
         check_outputs(args)
@@ -170,7 +170,7 @@ def run(args) -> int:
     try:
         if args.band and not args.band[0] < args.band[1]:
             raise ValueError(f"--band {args.band[0]:g} {args.band[1]:g}: LOW must be below HIGH")
-        rec = read_recording(args.file, args.channel, args.fs, args.rpm)
+        rec = read_input_recording(args.file, args.channel, args.fs, args.rpm)
         if rec.rpm is None:
             raise ValueError(f"{args.file}: shaft speed unknown; give --rpm")
         geom = _geometry(args, rec)
@@ -183,7 +183,7 @@ def run(args) -> int:
         check_fault_frequencies(fault_frequencies(geom, rec.shaft_hz), rec.sample_rate_hz, rec.rpm)
         res = analyze_window(rec.signal, rec.sample_rate_hz, geom, rec.shaft_hz, band, args.harmonics,
                              prewhiten=args.prewhiten)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, UserError) as exc:
         print(f"bearing-sim analyze: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     damping = {}

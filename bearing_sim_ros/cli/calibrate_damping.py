@@ -17,7 +17,7 @@ import math
 import os
 
 from .common import (add_config_args, add_force_arg, check_output_file, config_from_args, float_range,
-                     positive_float)
+                     positive_float, read_input_recording)
 from .errors import UserError
 
 
@@ -51,11 +51,11 @@ def add_parser(subparsers) -> None:
 
 def _measured_target(args) -> tuple[float, dict]:
     from ..analysis.calibration import measured_damping
-    from ..io.recordings import RecordingError, check_recording, read_recording
+    from ..io.recordings import RecordingError, check_recording
     from ..model.geometry import fault_frequencies, get_bearing
 
+    rec = read_input_recording(args.measured, channel=args.channel, fs=args.fs, rpm=args.rpm)
     try:
-        rec = read_recording(args.measured, channel=args.channel, fs=args.fs, rpm=args.rpm)
         band = tuple(args.band) if args.band else None
         check_recording(rec, band_hz=band)
     except RecordingError as exc:

@@ -9,7 +9,9 @@ import argparse
 import math
 import os
 import shutil
+import sys
 import tempfile
+import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -78,6 +80,31 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
         return load_config(args.config, args.overrides)
     except ConfigError as exc:
         raise UserError(str(exc)) from None
+
+
+# ------------------------------------------------------------------------------------------ recordings
+def read_input_recording(path: str | os.PathLike, channel: str | None = None, fs: float | None = None,
+                         rpm: float | None = None):
+    """:func:`~bearing_sim_ros.io.recordings.read_recording` for a file named by the user: any problem is
+    one :class:`UserError` naming the file; a shaft speed from the file that is not positive is refused;
+    the reader's warnings are printed as one line each if the file is usable (dropped if it is not)."""
+    from ..io.recordings import RecordingError, read_recording
+
+    name = _show_path(path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            rec = read_recording(path, channel=channel, fs=fs, rpm=rpm)
+        except RecordingError as exc:
+            raise UserError(" ".join(str(exc).split())) from None
+        except (ValueError, TypeError, KeyError, IndexError, OSError) as exc:
+            raise UserError(f"{name}: cannot read ({type(exc).__name__}: {clip(str(exc), 150)})") from None
+    for w in caught:
+        print(f"bearing-sim: warning: {name}: {clip(str(w.message), 200)}", file=sys.stderr)
+    if rec.rpm is not None and not (math.isfinite(rec.rpm) and rec.rpm > 0):
+        raise UserError(f"{name}: the shaft speed in the file, {rec.rpm:g} r/min, is not a positive number; "
+                        "give --rpm")
+    return rec
 
 
 # ------------------------------------------------------------------------------------------ outputs

@@ -6,10 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..io.recordings import RecordingError, read_recording
+from ..io.recordings import RecordingError
 from ..model.config import ConfigError
 from ..model.effects import EFFECTS
-from .common import add_force_arg, check_output_dir, float_range, int_range, positive_float
+from .common import add_force_arg, check_output_dir, float_range, int_range, positive_float, read_input_recording
 from .errors import UserError
 
 #: Files ``write_outputs`` writes into ``--out`` (and the figures again with a ``holdout<i>_`` prefix per
@@ -67,7 +67,7 @@ def _conditions(args) -> dict:
 def _read(path: str, channel, cond: dict, duration: float, holdout: bool = False):
     fs = cond.get("sample_rate_hz")
     rpm = None if holdout else cond.get("speed_rpm")
-    rec = read_recording(path, channel=channel, fs=fs, rpm=rpm)
+    rec = read_input_recording(path, channel=channel, fs=fs, rpm=rpm)
     if fs is not None and abs(rec.sample_rate_hz - float(fs)) > 1e-6 * float(fs):
         raise UserError(f"{path}: the file says {rec.sample_rate_hz:g} Hz but the conditions say {fs:g} Hz")
     n = int(round(duration * rec.sample_rate_hz))
