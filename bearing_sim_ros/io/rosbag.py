@@ -14,9 +14,11 @@ What is written follows ROS 2 Jazzy's rosbag2 (``rosbag2_storage_mcap/src/mcap_s
 * a bag *directory* also gets ``metadata.yaml`` (version 9, key ``rosbag2_bagfile_information``, every field,
   ``offered_qos_profiles`` as a YAML sequence, ``custom_data``, ``ros_distro: jazzy``).
 
-Deliberate differences: the library string names this package; chunk CRCs are written (rosbag2 sets
-``noChunkCRC``), so a torn chunk is detected when a bag is recovered; the publish time is the publisher's
-source timestamp when known (rosbag2 Jazzy's storage plugin writes the receive time in both fields).
+Deliberate differences: the library string names this package (rosbag2's is the mcap C++ library's default);
+chunk CRCs are written (rosbag2 sets ``noChunkCRC``), so a torn chunk is detected when a bag is recovered. The
+log time is the receive time, the publish time the publisher's source timestamp when known (the plugin
+version read for this writes the receive time in both; Jazzy's recorder also keeps a send timestamp -- no
+reader relies on the publish time).
 
 Crash safety (:class:`BagWriter`): the open chunk is closed, written, flushed and fsync'ed whichever comes first
 of :data:`DEFAULT_CHUNK_SIZE` bytes or ``flush_period_s`` (1 s), and a bag directory's ``metadata.yaml`` is
