@@ -181,7 +181,12 @@ def test_malformed_messages_counted_reported_and_survived(bearings):
     pub_speed = node.create_publisher(JointState, f"{NS1}/{M.TOPIC_SPEED}", 10)
     _wait_subscribed(bearings.probe, pub_batch)
     _wait_subscribed(bearings.probe, pub_speed)
-    _, _, _, before = bearings.status(NS1)
+    # thresholds above the line's SNR: the fault signature is OK, so the malformed messages alone give WARN
+    (r,) = bearings.probe.set_parameters(f"{NS1.lstrip('/')}/bearing_monitor",
+                                         {"warn_snr_db": 150.0, "error_snr_db": 150.0})
+    assert r.successful, r.reason
+    level, message, _, before = bearings.wait_status(NS1, lambda lv, m, v: lv == 0, timeout=30)
+    assert "below thresholds" in message
     assert int(before["bad_messages"]) == 0
     analyses0 = int(before["analyses"])
     sent = 0
@@ -189,16 +194,19 @@ def test_malformed_messages_counted_reported_and_survived(bearings):
                                     [(v, (pub_speed, "speed")) for v in _bad_speeds()]:
         pub.publish(msg)
         sent += 1
-        _, message, _, values = bearings.wait_status(
+        level, message, _, values = bearings.wait_status(
             NS1, lambda lv, m, v, k=sent: int(v.get("bad_messages", 0)) >= k, timeout=20)
         print(f"{what}: {values['last_bad_message']}")
         assert int(values["bad_messages"]) == sent, what
         assert values["last_bad_message"].startswith(kind), (what, values["last_bad_message"])
+        assert level == 1 and "malformed messages received" in message, message  # WARN, not OK
         assert bearings.monitor1.alive(), bearings.logs()
     assert "no field 't'" in bearings.monitor1.log()  # logged (throttled)
     level, message, _, values = bearings.status(NS1)
     assert (int(values["bad_batch_messages"]), int(values["bad_speed_messages"])) == (4, 2)
-    assert level >= 1 and "malformed messages received" in message
+    (r,) = bearings.probe.set_parameters(f"{NS1.lstrip('/')}/bearing_monitor",
+                                         {"warn_snr_db": 6.0, "error_snr_db": 12.0})
+    assert r.successful, r.reason
     # still analysing the good stream, still seeing the outer-race fault, nothing lost from the real sensor
     level, message, _, values = bearings.wait_status(
         NS1, lambda lv, m, v: int(v.get("analyses", 0)) >= analyses0 + 4, timeout=60)
