@@ -206,6 +206,28 @@ def test_simulate_output_problems_are_found_before_simulating(tmp_path, a_file, 
     assert not no_work
 
 
+@pytest.mark.parametrize("command, option, args", [
+    ("simulate", "--out", ["--duration", "0.1"]),
+    ("simulate", "--plot", ["--duration", "0.1", "--out", "{tmp}/x.npz"]),
+    ("discrepancy", "--out", ["--measured", "{tmp}/m.npz"]),
+    ("paper-figures", "--out", []),
+    ("analyze", "--json", ["{tmp}/m.npz"]),
+])
+@pytest.mark.parametrize("bad, fragment", [("a\0b.npz", "NUL byte"), ("x" * 5000 + ".png", "invalid path")],
+                         ids=["nul byte", "name too long"])
+def test_invalid_output_paths_are_one_line(tmp_path, capsys, no_work, command, option, args, bad, fragment):
+    _npz(tmp_path / "m.npz")
+    name = str(tmp_path / bad)
+    if option in ("--out", "--plot") and command == "simulate":
+        name = name.replace(".png", ".npz") if option == "--out" else name
+    if option == "--json":
+        name = name.replace(".png", ".json").replace(".npz", ".json")
+    rc = main([command, *[a.format(tmp=tmp_path) for a in args], option, name])
+    err = one_line_error(capsys, rc, command, option, fragment)
+    assert len(err) < 500
+    assert not no_work
+
+
 def test_simulate_never_overwrites_without_force(tmp_path, capsys):
     out = tmp_path / "x.npz"
     out.write_bytes(b"precious")

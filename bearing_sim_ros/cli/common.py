@@ -96,7 +96,7 @@ def read_input_recording(path: str | os.PathLike, channel: str | None = None, fs
         try:
             rec = read_recording(path, channel=channel, fs=fs, rpm=rpm)
         except RecordingError as exc:
-            raise UserError(" ".join(str(exc).split())) from None
+            raise UserError(clip(str(exc), 400)) from None
         except (ValueError, TypeError, KeyError, IndexError, OSError) as exc:
             raise UserError(f"{name}: cannot read ({type(exc).__name__}: {clip(str(exc), 150)})") from None
     for w in caught:
@@ -138,6 +138,26 @@ def _check_can_write_in(directory: Path, option: str, target: str | os.PathLike)
                         f"({exc.strerror})") from None
 
 
+def _guard_path(check: Callable) -> Callable:
+    """Turn an invalid path (a NUL byte, a name too long for the file system) into one :class:`UserError`."""
+    import functools
+
+    @functools.wraps(check)
+    def wrapper(path, option, *args, **kwargs):
+        if "\0" in os.fspath(path):
+            raise UserError(f"{option} {_show_path(path)!r}: a path cannot contain a NUL byte")
+        if not os.fspath(path).strip():
+            raise UserError(f"{option}: empty path")
+        try:
+            return check(path, option, *args, **kwargs)
+        except (OSError, ValueError) as exc:
+            raise UserError(f"{option} {_show_path(path)}: invalid path "
+                            f"({getattr(exc, 'strerror', None) or exc})") from None
+
+    return wrapper
+
+
+@_guard_path
 def check_output_file(path: str | os.PathLike, option: str, force: bool,
                       suffixes: Iterable[str] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written: a known suffix (if ``suffixes``), not a
@@ -161,6 +181,7 @@ def check_output_file(path: str | os.PathLike, option: str, force: bool,
     return p
 
 
+@_guard_path
 def check_output_dir(path: str | os.PathLike, option: str, force: bool, names: Iterable[str]) -> Path:
     """Check, before any work, that directory ``path`` can hold the files ``names``: it is a directory or
     can be created, is writable, and holds none of ``names`` unless ``force``."""
@@ -183,6 +204,7 @@ def check_output_dir(path: str | os.PathLike, option: str, force: bool, names: I
 BAG_FILE_SUFFIXES = (".mcap", ".yaml")
 
 
+@_guard_path
 def check_output_bag_dir(path: str | os.PathLike, option: str, force: bool) -> Path:
     """A rosbag2 directory output: must not exist, or (with ``force``) be a bag directory
     (``metadata.yaml`` and ``.mcap`` files only), which :func:`remove_bag_dir` then removes."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import time
 from pathlib import Path
 
@@ -81,9 +82,9 @@ def check_outputs(args: argparse.Namespace) -> tuple[Path, str]:
     if suffix in (".csv", ".npz") and args.samples_per_message is not None:
         raise UserError(f"--samples-per-message applies to .mcap and bag-directory outputs, not to {suffix}")
     if args.plot:
-        if Path(args.plot).resolve() == out.resolve():
-            raise UserError(f"--plot {args.plot}: the same file as --out")
         check_output_file(args.plot, "--plot", args.force, plot_suffixes())
+        if os.path.abspath(args.plot) == os.path.abspath(out):
+            raise UserError(f"--plot {args.plot}: the same file as --out")
     return out, suffix
 
 

@@ -102,6 +102,8 @@ def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
     At most :data:`MAX_YAML_BYTES` bytes are read; aliases are allowed, but a document expanding to more
     than :data:`MAX_YAML_NODES` nodes (an alias bomb) is refused before any Python object is built."""
     name = clip(os.fspath(path), 120)
+    if "\0" in os.fspath(path):
+        raise ConfigError(f"{name!r}: a path cannot contain a NUL byte (given to {option})")
     try:
         st = os.stat(path)
     except FileNotFoundError:
