@@ -32,10 +32,7 @@ from pathlib import Path
 from . import messages as M
 from .params import declare, node_spec
 
-# the monitor's output topics by whichever names nodes/messages.py defines (they are being renamed)
-DEFAULT_TOPICS = [M.TOPIC_BATCH, M.TOPIC_SPEED, M.TOPIC_SPECTRUM,
-                  *(getattr(M, n) for n in ("TOPIC_INDICATORS", "TOPIC_METRICS", "TOPIC_DAMPING") if hasattr(M, n)),
-                  M.TOPIC_DIAGNOSTICS]
+DEFAULT_TOPICS = [M.TOPIC_BATCH, M.TOPIC_SPEED, M.TOPIC_SPECTRUM, M.TOPIC_INDICATORS, M.TOPIC_DIAGNOSTICS]
 
 NODE_PARAMS = (
     node_spec("output", str, "", "Bag directory to create, or a .mcap file (empty: bearing_bag_<YYYYmmdd_HHMMSS>);"
