@@ -44,8 +44,8 @@ def run_reindex(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         return _fail("reindex", exc)
     state = "rewritten" if out["rewritten"] else "already complete"
-    print(f"{args.bag}: {state}; {out['message_count']} messages: "
-          + ", ".join(f"{k}={v}" for k, v in out["topics"].items()))
+    per_topic = ", ".join(f"{k}={v}" for k, v in out["topics"].items())
+    print(f"{args.bag}: {state}; {out['message_count']} messages" + (f": {per_topic}" if per_topic else ""))
     return 0
 
 
