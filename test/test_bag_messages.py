@@ -136,3 +136,23 @@ def test_analyze_bag_directory_takes_rpm_from_the_speed_topic(tmp_path):
     not_a_bag.mkdir()
     with pytest.raises(RecordingError, match="is a directory but not a bag"):
         read_recording(not_a_bag)
+
+
+def test_bag_info_says_complete_or_truncated(tmp_path):
+    bag = tmp_path / "bag"
+    _write_runs(bag, [(T0, _signal(20 * N), 25.0)], chunk_size=64 * 1024)
+
+    def info() -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "bag", "info", str(bag)], cwd=REPO,
+                              capture_output=True, text=True, timeout=120)
+
+    res = info()
+    assert res.returncode == 0, res.stderr
+    assert ": complete," in res.stdout and "/accel/batch [sensor_msgs/msg/PointCloud2] 20 messages" in res.stdout
+    assert "offered QoS: reliable, volatile" in res.stdout
+    (f,) = bag.glob("*.mcap")
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2])
+    res = info()
+    assert res.returncode == 0, res.stderr
+    assert "TRUNCATED (no footer)" in res.stdout and "truncated bag: no footer; recovered" in res.stderr
