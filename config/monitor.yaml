@@ -1,6 +1,7 @@
 # Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node parameters).
 # Regenerate: python -c "from bearing_sim_ros.nodes.params import write_config_files; write_config_files()"
-bearing_monitor:
+# Parameters of bearing_monitor (wildcard key: any namespace)
+/**:
   ros__parameters:
     # Bearing preset being monitored (geometry for the fault frequencies); allowed one of 6203, 6204, 6205, mfpt
     bearing: "6204"
@@ -28,7 +29,9 @@ bearing_monitor:
     error_amplitude: 0.0
     # STALE when no batch arrived for this long [s]; allowed [0.1, 3600] s
     stale_timeout_s: 2.0
+    # STALE when the analysed window's last sample is older than this (node clock minus the sample's stamp; a stream far behind after CPU starvation); 0 = never [s]; allowed [0, 86400] s
+    max_data_age_s: 5.0
     # accel/batch subscription depth (best effort, KEEP_LAST); allowed [1, 10000]; fixed while running (restart the node to change)
     queue_depth: 100
-    # hardware_id of the /diagnostics status; fixed while running (restart the node to change)
-    hardware_id: "bearing_sim"
+    # hardware_id of the /diagnostics status (empty: bearing_sim followed by the node's namespace, e.g. bearing_sim/line1/b3, so that each bearing's status is distinct); fixed while running (restart the node to change)
+    hardware_id: ""

@@ -1,6 +1,7 @@
 # Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node parameters).
 # Regenerate: python -c "from bearing_sim_ros.nodes.params import write_config_files; write_config_files()"
-bearing_sensor:
+# Parameters of bearing_sensor (wildcard key: any namespace)
+/**:
   ros__parameters:
     # Bearing preset; allowed one of 6203, 6204, 6205, mfpt; fixed while running (restart the node to change)
     bearing: "6204"
@@ -92,7 +93,7 @@ bearing_sensor:
     effects.transmission.gain: 1.0
     # Transmission-path gain and sensor noise: Added white noise [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
     effects.transmission.noise_stddev: 0.0
-    # Accelerometer samples per accel/batch message; allowed [2, 100000]
+    # Accelerometer samples per accel/batch message (at most 500 messages/s: at least sample_rate_hz / 500); allowed [2, 100000]
     samples_per_message: 1000
     # Frame of the accelerometer (z = measuring axis, up); fixed while running (restart the node to change)
     frame_id: "bearing_accel"
@@ -104,6 +105,8 @@ bearing_sensor:
     realtime: true
     # A batch published later than this after its last sample's time counts as late [s]; allowed [0, 60] s
     late_tolerance_s: 0.02
+    # Largest lag behind the wall clock (realtime): further behind, the stream skips ahead (a marked gap in the sample index, counted in /diagnostics) [s]; allowed [0.01, 3600] s
+    max_lag_s: 1.0
     # Start streaming only once accel/batch has this many subscribers (so a recorder gets sample 0); 0 = start at once; allowed [0, 1000]; fixed while running (restart the node to change)
     wait_for_subscribers: 0
     # Start anyway after waiting this long for subscribers [s]; allowed [0, 3600] s; fixed while running (restart the node to change)

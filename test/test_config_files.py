@@ -18,7 +18,7 @@ def test_ros_parameter_files_match_the_schema(tmp_path):
 
 
 def test_sensor_defaults_are_the_model_defaults():
-    params = yaml.safe_load((REPO / "config" / "sensor.yaml").read_text())["bearing_sensor"]["ros__parameters"]
+    params = yaml.safe_load((REPO / "config" / "sensor.yaml").read_text())["/**"]["ros__parameters"]
     flat = flatten(params)
     model = SimConfig().to_dict()
     assert {k: flat[k] for k in model} == model

@@ -5,10 +5,12 @@ Importing this package does not import rclpy; each node module imports ROS only 
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
+import textwrap
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 
@@ -35,14 +37,83 @@ def init_without_signal_handlers(rclpy, args=None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
 
 
+def _cli_args(args: list[str] | None) -> list[str]:
+    """The command-line words before ``--ros-args`` (the node's own options)."""
+    words = list(sys.argv[1:] if args is None else args)
+    return words[:words.index("--ros-args")] if "--ros-args" in words else words
+
+
+def _type_name(spec) -> str:
+    return {bool: "bool", int: "integer", float: "double", str: "string", list: "double[]"}.get(spec.type,
+                                                                                              str(spec.type))
+
+
+def _default_text(spec) -> str:
+    value = spec.default
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
+    """The ``--help`` text of a node executable: what it does and its topics (the module docstring), then
+    every parameter with type, default, unit, allowed range and whether it changes at run time."""
+    lines = [f"usage: ros2 run bearing_sim_ros {program} [-h] [--ros-args -p NAME:=VALUE ... "
+             f"--params-file FILE -r __ns:=/NAMESPACE]", ""]
+    if doc:
+        text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", textwrap.dedent(doc).strip())
+        lines += [text.replace("``", ""), ""]
+    specs = list(specs)
+    if specs:
+        rows = [("NAME", "TYPE", "DEFAULT", "ALLOWED", "CHANGE")]
+        for spec in specs:
+            unit = f" {spec.unit}" if spec.unit else ""
+            bounded = spec.choices is not None or spec.min is not None or spec.max is not None
+            rows.append((spec.name, _type_name(spec), _default_text(spec) + unit,
+                         spec.range_text() if bounded else "any", "run time" if spec.runtime else "restart"))
+        widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        lines.append("parameters (ros2 param describe <node> <name> tells the same):")
+        for i, row in enumerate(rows):
+            lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[4])
+            if i:
+                lines.append("      " + specs[i - 1].description)
+        lines.append("")
+        lines.append("A whole number is accepted for a double parameter and a number for a string one; a bad "
+                     "value at start-up is one line and exit code 2. 'run time' parameters change with ros2 "
+                     "param set; 'restart' ones only at start-up (setting one to its current value is a no-op).")
+    return "\n".join(lines) + "\n"
+
+
 def run_node(program: str, make_node: Callable[[], Any], args=None, *, until: Callable[[Any], bool] | None = None,
-             drain_s: float = 0.0, close: Callable[[Any], None] | None = None) -> int:
+             drain_s: float = 0.0, close: Callable[[Any], None] | None = None, doc: str | None = None,
+             specs: Iterable[Any] | None = None) -> int:
     """The life of one node process: init, build, spin until SIGINT/SIGTERM (or ``until(node)``), take what is
     still queued for ``drain_s`` seconds, ``close(node)`` while the context is valid, destroy, shut down.
 
-    A :class:`~bearing_sim_ros.model.config.ConfigError` while building is printed as one line; exit code 2.
+    ``-h`` / ``--help`` before ``--ros-args`` prints :func:`usage_text` (``doc`` and ``specs``; by default the
+    docstring and ``NODE_PARAMS`` of the module that defines ``make_node``) and returns 0 without creating a
+    node; another word before ``--ros-args`` is refused (exit 2). A bad parameter at start-up -- a
+    :class:`~bearing_sim_ros.model.config.ConfigError` (it names the parameter and its range) or rclpy's own
+    parameter exceptions -- is printed as one line ``program: invalid parameter: ...``; exit code 2.
     """
+    words = _cli_args(args)
+    if "-h" in words or "--help" in words:
+        module = sys.modules.get(getattr(make_node, "__module__", ""), None)
+        if doc is None:
+            doc = getattr(module, "__doc__", None)
+        if specs is None:
+            specs = getattr(module, "NODE_PARAMS", ())
+        sys.stdout.write(usage_text(program, doc, specs))
+        return 0
+    if words:
+        print(f"{program}: unknown argument {words[0]!r} (parameters go after --ros-args: "
+              f"{program} --ros-args -p NAME:=VALUE; {program} --help lists them)", file=sys.stderr)
+        return 2
+
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     from ..model.config import ConfigError
@@ -52,8 +123,8 @@ def run_node(program: str, make_node: Callable[[], Any], args=None, *, until: Ca
     try:
         try:
             node = make_node()
-        except ConfigError as exc:
-            print(f"{program}: invalid parameter: {exc}", file=sys.stderr)
+        except (ConfigError, ParameterException) as exc:
+            print(f"{program}: invalid parameter: {one_line(exc)}", file=sys.stderr)
             return 2
         spin_until_signal(node, rclpy, until=None if until is None else (lambda: until(node)))
         deadline = time.monotonic() + drain_s
@@ -71,3 +142,8 @@ def run_node(program: str, make_node: Callable[[], Any], args=None, *, until: Ca
         if rclpy.ok():
             rclpy.shutdown()
     return 0
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (rclpy's parameter exceptions span several)."""
+    return " ".join(str(exc).split())

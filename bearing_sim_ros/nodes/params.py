@@ -10,6 +10,7 @@ how to restart. Node-only parameters use the same :class:`ParamSpec` type.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Callable, Iterable, Mapping
 
 from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
@@ -80,13 +81,127 @@ def descriptor(spec: ParamSpec):
     return d
 
 
+def coerce(spec: ParamSpec, value: Any) -> Any:
+    """A value as a ROS user means it, in the parameter's declared type where that loses nothing.
+
+    ``-p speed_rpm:=1500`` and ``ros2 param set ... load_n 23`` arrive as INTEGER: a double parameter takes
+    them as 1500.0 / 23.0. ``-p bearing:=6205`` arrives as INTEGER (YAML reads it as a number): a string
+    parameter takes its text, "6205". An integer parameter takes a whole double (1000.0 -> 1000); a
+    double-array parameter takes integers. Anything else is returned unchanged (and then refused for its
+    type, with the reason). A text that reads as a number (``"5e-06"``: YAML 1.1 reads an exponent without a
+    dot as text) is taken as that number for a numeric parameter."""
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if spec.type in (float, int) and isinstance(value, str):
+        value = _number_from_text(value)
+        is_number = isinstance(value, (int, float))
+    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.type is str and is_number:
+        return str(value) if isinstance(value, int) else repr(float(value))
+    if spec.type is int and isinstance(value, float) and value.is_integer():
+        return int(value)
+    if spec.type is list and isinstance(value, (list, tuple)) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
+
+
+def _number_from_text(text: str) -> Any:
+    """``"5e-06"`` -> 5e-06, ``"23"`` -> 23 (a parameters file's number that YAML read as text); other text
+    unchanged."""
+    t = text.strip()
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        number = float(t)
+    except ValueError:
+        return text
+    return number if math.isfinite(number) else text
+
+
+def check_value(spec: ParamSpec, value: Any) -> Any:
+    """``spec.check`` after :func:`coerce`, with a reason that always names the parameter and its range.
+
+    Raises :class:`ConfigError`."""
+    value = coerce(spec, value)
+    if spec.type is list:
+        if not isinstance(value, list):
+            raise ConfigError(f"{spec.name}: expected a list of numbers, got {value!r}")
+        return value
+    try:
+        return spec.check(value)
+    except ConfigError as exc:
+        text = str(exc)
+        if "allowed" not in text and (spec.choices is not None or spec.min is not None or spec.max is not None):
+            text += f"; allowed {spec.range_text()}"
+        raise ConfigError(text) from None
+
+
+def coercer(specs: Mapping[str, ParamSpec]):
+    """An ``add_pre_set_parameters_callback`` callback: each parameter of ``specs`` in a set request (``ros2
+    param set``/``load``, a parameter service call) is converted by :func:`coerce` before rclpy checks its
+    type, so ``ros2 param set /bearing_sensor load_n 23`` sets 23.0."""
+    from rclpy.parameter import Parameter
+
+    def callback(parameters):
+        out = []
+        for p in parameters:
+            spec = specs.get(p.name)
+            if spec is not None and p.type_ != Parameter.Type.NOT_SET:
+                value = coerce(spec, p.value)
+                if spec.choices is not None and isinstance(value, str):
+                    try:
+                        value = spec.check(value)  # the canonical spelling ("lgev2" -> "LGEV2")
+                    except ConfigError:
+                        pass  # refused with the reason by the on-set validator
+                if value is not p.value:
+                    p = Parameter(p.name, value=value)
+            out.append(p)
+        return out
+
+    return callback
+
+
+def _overrides(node) -> Mapping[str, Any]:
+    """The node's parameter overrides (``-p``, ``--params-file``, launch ``parameters=``) by name.
+
+    rclpy has no public accessor; ``Node._parameter_overrides`` is what rclpy itself reads in
+    ``declare_parameter`` and for ``automatically_declare_parameters_from_overrides`` (read here, never
+    written)."""
+    return getattr(node, "_parameter_overrides", None) or {}
+
+
 def declare(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
-    """Declare each spec on ``node`` (defaults from the spec; overrides from YAML / ``-p`` apply) and return
-    the values ROS holds, by name. Values are not validated here (use :class:`SimConfig` / ``spec.check``)."""
+    """Declare each spec on ``node`` and return the values ROS holds, by name.
+
+    The value is the override (``-p``, parameters file, launch) if there is one, else the spec's default.
+    An override is first converted as a ROS user means it (:func:`coerce`: a whole number for a double, a
+    number for a string) and checked against its spec (:func:`check_value`); the parameter is then declared
+    in its own type with its descriptor (``ros2 param describe`` shows type and range) and
+    ``ignore_override=True``, so rclpy never sees the raw override. A bad override raises
+    :class:`ConfigError` naming the parameter and its range (``run_node`` prints it as one line, exit 2).
+
+    Also registers one pre-set callback per node (:func:`coercer`, over the specs of every ``declare`` call on
+    that node), so that run-time sets get the same conversion. (rclpy concatenates what several pre-set
+    callbacks return, so a node using ``declare`` must not add a pre-set callback of its own.) Cross-parameter checks are the caller's (e.g. :class:`SimConfig`)."""
+    specs = list(specs)
+    overrides = _overrides(node)
     values = {}
     for spec in specs:
-        p = node.declare_parameter(spec.name, ros_value(spec, spec.default), descriptor(spec))
+        if spec.name in overrides:
+            value = check_value(spec, overrides[spec.name].value)
+        else:
+            value = spec.default
+        p = node.declare_parameter(spec.name, ros_value(spec, value), descriptor(spec), ignore_override=True)
         values[spec.name] = p.value
+    registry = getattr(node, "_coerced_parameter_specs", None)
+    if registry is None:
+        # rclpy concatenates the lists that several pre-set callbacks return: one callback per node
+        registry = node._coerced_parameter_specs = {}
+        node.add_pre_set_parameters_callback(coercer(registry))
+    registry.update({s.name: s for s in specs})
     return values
 
 
@@ -103,12 +218,18 @@ def changes_from(parameters) -> dict[str, Any]:
     return {p.name: p.value for p in parameters}
 
 
-def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], None]):
+def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], None],
+              current: Callable[[str], Any] | None = None):
     """An ``add_on_set_parameters_callback`` callback: all-or-nothing.
 
-    Each changed parameter is checked against its spec; a non-runtime one is refused with a reason naming the
-    restart; then ``apply(changes)`` runs (it must validate everything before changing anything and raise
-    ``ConfigError``/``ValueError`` with the reason). Parameters not in ``specs`` are accepted untouched.
+    Each parameter of ``specs`` is checked against its spec (:func:`check_value`). With ``current`` (name ->
+    value the node holds now, e.g. ``lambda n: node.get_parameter(n).value``) a parameter set to its current
+    value is a no-op and accepted -- also a fixed one, so ``ros2 param dump`` then ``ros2 param load``
+    reloads cleanly; only an actual change of a fixed (non-runtime) parameter is refused, with a reason
+    naming the restart. Then ``apply(changes)`` runs with the actual changes only (possibly empty): it must
+    validate everything before changing anything and raise ``ConfigError``/``ValueError`` with the reason.
+    It must be cheap (it runs in the parameter service's callback). Parameters not in ``specs`` are
+    accepted untouched.
     """
     from rcl_interfaces.msg import SetParametersResult
 
@@ -119,17 +240,29 @@ def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], 
                 spec = specs.get(p.name)
                 if spec is None:
                     continue
+                value = check_value(spec, p.value)
+                if current is not None and _same(value, current(p.name)):
+                    continue  # no change: accepted, whatever the runtime flag
                 if not spec.runtime:
                     raise ConfigError(
                         f"{p.name}: cannot change while running; restart the node with "
                         f"-p {p.name}:=<value> (or set it in the parameters file)")
-                changes[p.name] = spec.check(p.value)
+                changes[p.name] = value
             apply(changes)
         except (ConfigError, ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     return callback
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
+        try:
+            return len(a) == len(b) and all(x == y for x, y in zip(a, b))
+        except TypeError:
+            return False
+    return type(a) is type(b) and a == b
 
 
 def node_spec(name: str, type_: type, default: Any, description: str, unit: str = "", min: float | None = None,
@@ -140,8 +273,13 @@ def node_spec(name: str, type_: type, default: Any, description: str, unit: str 
 
 
 def params_yaml(node_name: str, specs: Iterable[ParamSpec]) -> str:
-    """A ROS 2 parameters file (``node: ros__parameters:``) with every spec at its default, commented."""
-    lines = [f"{node_name}:", "  ros__parameters:"]
+    """A ROS 2 parameters file with every spec at its default, commented.
+
+    Keyed by the wildcard ``/**`` (any node name in any namespace), so the file also applies under ``-r
+    __ns:=/line1/b3`` or a launch ``namespace:=``; a file keyed ``bearing_sensor:`` would match only the
+    node ``/bearing_sensor`` and be ignored silently in a namespace. ``node_name`` only titles the file:
+    each file is meant for one node (``--params-file`` / launch ``parameters=`` of that node)."""
+    lines = [f"# Parameters of {node_name} (wildcard key: any namespace)", "/**:", "  ros__parameters:"]
     for spec in specs:
         value = ros_value(spec, spec.default)
         if isinstance(value, bool):

@@ -3,8 +3,11 @@
 Parameters: every simulator parameter of :func:`bearing_sim_ros.model.config.param_specs` under its own name
 (runtime ones -- ``load_n``, ``speed_rpm``, ``grease``, ``temperature_c``, ``damping_ns_per_m``,
 ``noise_stddev`` -- change while running, all others need a restart), plus the node-only ones in
-:data:`NODE_PARAMS`. A change is validated as a whole through ``SimConfig`` / ``BearingSimulator.update``;
-a bad value is refused with the reason and changes nothing.
+:data:`NODE_PARAMS`. A whole number is accepted for a double parameter and a number for a string one. A
+change is validated as a whole (``SimConfig`` and the simulator's step-stability check on the candidate
+configuration) in the set-parameters callback, which answers at once; the stream thread applies accepted
+changes between two batches (several requests that arrive during one batch take effect together). A bad value
+is refused with the reason and changes nothing; setting a fixed parameter to its current value is a no-op.
 
 Topics (relative, so a namespace ``-r __ns:=/line1/bearing3`` moves them all; encodings in
 :mod:`bearing_sim_ros.nodes.messages`):
@@ -12,28 +15,50 @@ Topics (relative, so a namespace ``-r __ns:=/line1/bearing3`` moves them all; en
 * ``accel/batch`` ``sensor_msgs/PointCloud2`` -- batches of ``samples_per_message`` samples, system-default
   (reliable) QoS per REP 2003.
 * ``speed`` ``sensor_msgs/JointState`` -- tachometer, one per batch, stamped at the batch's first sample.
-* ``imu`` ``sensor_msgs/Imu`` -- one per sample, only with ``publish_imu`` (low rates only).
-* ``/diagnostics`` ``diagnostic_msgs/DiagnosticArray`` -- real-time factor, late messages, samples published,
-  model state.
+* ``imu`` ``sensor_msgs/Imu`` -- one per sample, only while ``publish_imu`` is true (low rates only); the
+  publisher exists only then (created / destroyed when the parameter changes).
+* ``/diagnostics`` ``diagnostic_msgs/DiagnosticArray`` -- real-time factor, late messages, skips, samples
+  published, model state.
 
 Timing: sample n is stamped ``start + n / fs`` exactly. With ``realtime`` (default) each batch is published as
-soon as the wall-clock time of its last sample has passed; when the model cannot keep up, the batches come
-late but complete (never dropped or duplicated): each late one is counted, logged (throttled) and reported in
-``/diagnostics``. ``realtime:=false`` produces as fast as possible (stamps stay on the stream's own time base).
+soon as the wall-clock time of its last sample has passed. When the model cannot keep up, batches come late
+(each late one is counted, logged (throttled) and reported in ``/diagnostics``), but the lag is bounded by
+``max_lag_s``: when the batch about to be computed would already be more than ``max_lag_s`` behind the wall
+clock, the stream skips ahead -- the sample index jumps to where the wall clock is (a gap that subscribers
+count as lost samples), logged as a WARN and counted in ``/diagnostics`` (``skips``, ``samples_skipped``).
+The model is not advanced through the skipped samples (that would cost the very computation it lacks); its
+time base is re-anchored instead: it continues from its state, so the signal stays physical, and the stream
+time runs ``samples_skipped / fs`` ahead of the model time (``model.simulated_time_s`` in ``/diagnostics``).
+``samples_per_message`` is bounded so that the stream needs at most 500 messages/s (per-message overhead, not
+the model, would otherwise set the pace). ``realtime:=false`` produces as fast as possible (stamps stay on
+the stream's own time base; no skips).
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
+from types import SimpleNamespace
+from typing import Any
 
-from ..model.config import param_specs
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState, PointCloud2
+
+from ..model.config import ConfigError, SimConfig, param_specs
+from ..model.simulator import BearingSimulator, derive, steps_per_sample
 from . import messages as M
 from .params import declare, declare_config, node_spec, validator
 
+#: Most accel/batch messages per second the stream may need (``sample_rate_hz / samples_per_message``).
+MAX_MESSAGES_PER_S = 500.0
+
 NODE_PARAMS = (
-    node_spec("samples_per_message", int, 1000, "Accelerometer samples per accel/batch message", "", 2, 100000),
+    node_spec("samples_per_message", int, 1000, "Accelerometer samples per accel/batch message (at most "
+              f"{MAX_MESSAGES_PER_S:g} messages/s: at least sample_rate_hz / {MAX_MESSAGES_PER_S:g})", "", 2,
+              100000),
     node_spec("frame_id", str, "bearing_accel", "Frame of the accelerometer (z = measuring axis, up)",
               runtime=False),
     node_spec("hardware_id", str, "bearing_sim", "hardware_id of the /diagnostics status", runtime=False),
@@ -42,6 +67,9 @@ NODE_PARAMS = (
               runtime=False),
     node_spec("late_tolerance_s", float, 0.02, "A batch published later than this after its last sample's time "
               "counts as late", "s", 0.0, 60.0),
+    node_spec("max_lag_s", float, 1.0, "Largest lag behind the wall clock (realtime): further behind, the "
+              "stream skips ahead (a marked gap in the sample index, counted in /diagnostics)", "s", 0.01,
+              3600.0),
     node_spec("wait_for_subscribers", int, 0, "Start streaming only once accel/batch has this many "
               "subscribers (so a recorder gets sample 0); 0 = start at once", "", 0, 1000, runtime=False),
     node_spec("wait_timeout_s", float, 30.0, "Start anyway after waiting this long for subscribers", "s", 0.0,
@@ -52,184 +80,288 @@ NODE_PARAMS = (
 
 
 def all_specs() -> dict:
+    """Simulator and node parameters of the sensor, by name."""
     specs = dict(param_specs())
     specs.update({s.name: s for s in NODE_PARAMS})
     return specs
 
 
-def _import_rclpy():
-    import rclpy
-    from rclpy.node import Node
+def check_message_rate(samples_per_message: int, sample_rate_hz: float) -> None:
+    """Refuse a batch size that needs more than :data:`MAX_MESSAGES_PER_S` messages/s; raise ConfigError."""
+    rate = sample_rate_hz / samples_per_message
+    if rate > MAX_MESSAGES_PER_S:
+        need = math.ceil(sample_rate_hz / MAX_MESSAGES_PER_S)
+        raise ConfigError(
+            f"samples_per_message: {samples_per_message} at sample_rate_hz {sample_rate_hz:g} Hz means "
+            f"{rate:.0f} messages/s; at most {MAX_MESSAGES_PER_S:g}/s (per-message overhead would set the "
+            f"pace): use samples_per_message >= {need}")
 
-    return rclpy, Node
+
+def check_config(config: SimConfig) -> None:
+    """The simulator's own step-stability check on a candidate configuration, without building (or touching)
+    a simulator; raises :class:`ConfigError` naming the parameters to change."""
+    fs = float(config["sample_rate_hz"])
+    probe = SimpleNamespace(config=config, derived=derive(config),
+                            step_s=1.0 / (fs * steps_per_sample(config)))
+    BearingSimulator._check_step_stability(probe)
 
 
-def make_node_class():
-    rclpy, Node = _import_rclpy()
-    from diagnostic_msgs.msg import DiagnosticArray
-    from sensor_msgs.msg import Imu, JointState, PointCloud2
+class SensorNode(Node):
+    """The sensor node: a simulator, a stream thread that paces and publishes its batches, parameters.
 
-    from ..model.simulator import BearingSimulator
+    Threads: the executor (parameter services, diagnostics timer) and the stream thread. They share only
+    ``_pending`` / ``_target`` (under ``_plock``, held for microseconds) and counters; the simulator is
+    touched by the stream thread alone (after construction), so a parameter request never waits for a batch.
+    """
 
-    class SensorNode(Node):
-        def __init__(self, **kwargs):
-            super().__init__("bearing_sensor", **kwargs)
-            self._node_values = declare(self, NODE_PARAMS)
-            for spec in NODE_PARAMS:
-                self._node_values[spec.name] = spec.check(self._node_values[spec.name])
-            config = declare_config(self)  # raises ConfigError with the reason
-            t0 = time.perf_counter()
-            self.sim = BearingSimulator(config)
-            self.get_logger().info(
-                f"simulator ready in {time.perf_counter() - t0:.1f} s: fs {self.sim.sample_rate_hz:g} Hz, "
-                f"{config['bearing']} at {config['speed_rpm']:g} r/min, grease {config['grease']}")
-            self.fs = float(self.sim.sample_rate_hz)
-            self.frame_id = self._node_values["frame_id"]
-            self._lock = threading.Lock()
-            self._stop = threading.Event()
-            self._fatal = ""
-            self.pub_batch = self.create_publisher(PointCloud2, M.TOPIC_BATCH, 50)
-            self.pub_speed = self.create_publisher(JointState, M.TOPIC_SPEED, 10)
-            self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000)
-            self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
-            self.add_on_set_parameters_callback(validator(all_specs(), self._apply))
-            # statistics
-            self.start_ns = 0
-            self.samples_published = 0
-            self.messages_published = 0
-            self.messages_late = 0
-            self.max_lag_s = 0.0
-            self.last_lag_s = 0.0
-            self.compute_s = 0.0
-            self.wall_start = None
-            self._late_in_period = 0
-            self.create_timer(self._node_values["diagnostics_period_s"], self._publish_diagnostics)
-            self._thread = threading.Thread(target=self._run, name="bearing_sensor_stream", daemon=True)
-            self._thread.start()
+    def __init__(self, **kwargs: Any):
+        super().__init__("bearing_sensor", **kwargs)
+        values = declare(self, NODE_PARAMS)  # raises ConfigError naming the parameter and its range
+        config = declare_config(self)
+        check_message_rate(values["samples_per_message"], float(config["sample_rate_hz"]))
+        t0 = time.perf_counter()
+        self.sim = BearingSimulator(config)  # ConfigError from the step-stability check: one line
+        self.get_logger().info(
+            f"simulator ready in {time.perf_counter() - t0:.1f} s: fs {self.sim.sample_rate_hz:g} Hz, "
+            f"{config['bearing']} at {config['speed_rpm']:g} r/min, grease {config['grease']}")
+        self.fs = float(self.sim.sample_rate_hz)
+        self.frame_id = values["frame_id"]
+        self._values = dict(values)  # node values as the stream thread uses them
+        self._plock = threading.Lock()
+        self._target = config  # configuration after every accepted change (applied or pending)
+        self._target_values = dict(values)
+        self._pending_sim: dict[str, Any] = {}
+        self._pending_node: dict[str, Any] = {}
+        self._accepted: tuple | None = None
+        self._stop = threading.Event()
+        self._fatal = ""
+        self.pub_batch = self.create_publisher(PointCloud2, M.TOPIC_BATCH, 50)
+        self.pub_speed = self.create_publisher(JointState, M.TOPIC_SPEED, 10)
+        self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000) if values["publish_imu"] else None
+        self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
+        self.add_on_set_parameters_callback(
+            validator(all_specs(), self._validate, current=lambda name: self.get_parameter(name).value))
+        self.add_post_set_parameters_callback(self._commit)
+        # statistics (written by the stream thread, read by the diagnostics timer)
+        self.start_ns = 0
+        self.samples_published = 0
+        self.messages_published = 0
+        self.messages_late = 0
+        self.skips = 0
+        self.samples_skipped = 0
+        self.max_lag_s = 0.0
+        self.last_lag_s = 0.0
+        self.compute_s = 0.0
+        self.changes_applied = 0
+        self.wall_start = None
+        self._late_in_period = 0
+        self._skips_in_period = 0
+        self._model_diag = self.sim.diagnostics()
+        self.create_timer(values["diagnostics_period_s"], self._publish_diagnostics)
+        self._thread = threading.Thread(target=self._run, name="bearing_sensor_stream", daemon=True)
+        self._thread.start()
 
-        # ---------------------------------------------------------------- parameters
-        def _apply(self, changes: dict) -> None:
-            sim_changes = {k: v for k, v in changes.items() if k in param_specs()}
-            node_changes = {k: v for k, v in changes.items() if k not in param_specs()}
-            with self._lock:
-                if sim_changes:
-                    self.sim.update(sim_changes)  # validates all first; raises ConfigError, changes nothing
-                self._node_values.update(node_changes)
-            if changes:
-                self.get_logger().info("parameters changed: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
+    # ---------------------------------------------------------------- parameters
+    def _validate(self, changes: dict) -> None:
+        """On-set callback body: validate the changes against everything accepted so far; cheap (no lock
+        held across a batch). Raises ConfigError with the reason; on success the changes wait for
+        :meth:`_commit` (rclpy calls it once the values are stored)."""
+        sim_changes = {k: v for k, v in changes.items() if k in param_specs()}
+        node_changes = {k: v for k, v in changes.items() if k not in param_specs()}
+        with self._plock:
+            target = self._target.replace(sim_changes) if sim_changes else self._target
+            values = {**self._target_values, **node_changes}
+        if sim_changes:
+            check_config(target)
+        check_message_rate(values["samples_per_message"], self.fs)
+        self._accepted = (target, sim_changes, node_changes)
 
-        # ---------------------------------------------------------------- streaming
-        def _run(self) -> None:
-            try:
-                self._stream()
-            except Exception as exc:  # a diverged model etc.: say so loudly, stop streaming
-                self.get_logger().fatal(f"stream stopped: {type(exc).__name__}: {exc}")
-                self._fatal = f"{type(exc).__name__}: {exc}"
+    def _commit(self, parameters) -> None:
+        """Post-set callback: queue the accepted changes for the stream thread (applied between batches)."""
+        accepted, self._accepted = self._accepted, None
+        if accepted is None:
+            return
+        target, sim_changes, node_changes = accepted
+        if not sim_changes and not node_changes:
+            return
+        with self._plock:
+            self._target = target
+            self._target_values.update(node_changes)
+            self._pending_sim.update(sim_changes)
+            self._pending_node.update(node_changes)
+        self.get_logger().info("parameters changed: " + ", ".join(
+            f"{k}={v}" for k, v in {**sim_changes, **node_changes}.items()))
 
-        def _stream(self) -> None:
-            fs = self.fs
-            realtime = self._node_values["realtime"]
-            want = self._node_values["wait_for_subscribers"]
-            if want > 0:
-                deadline = time.monotonic() + self._node_values["wait_timeout_s"]
-                while self.pub_batch.get_subscription_count() < want and time.monotonic() < deadline:
-                    if self._stop.wait(0.05):
-                        return
-                self.get_logger().info(f"{self.pub_batch.get_subscription_count()} subscribers; streaming")
-                self._stop.wait(0.5)  # let the subscribers' side of discovery complete as well
-            self.start_ns = time.time_ns()
-            self.wall_start = time.monotonic()
-            n_next = 0
-            while not self._stop.is_set():
-                with self._lock:
-                    n = int(self._node_values["samples_per_message"])
-                    c0 = time.perf_counter()
-                    accel = self.sim.advance(n)
-                    self.compute_s += time.perf_counter() - c0
-                    shaft_hz = float(self.sim.config["speed_rpm"]) / 60.0
-                    noise = float(self.sim.config["noise_stddev"])
-                    imu = bool(self._node_values["publish_imu"])
-                    tol_ns = int(self._node_values["late_tolerance_s"] * 1e9)
-                first = n_next
-                n_next += n
-                stamp = M.sample_time_ns(self.start_ns, first, fs)
-                due = M.sample_time_ns(self.start_ns, first + n - 1, fs)
-                if realtime:
+    def _apply_pending(self) -> None:
+        """In the stream thread, between batches: apply every change accepted since the last batch."""
+        with self._plock:
+            sim_changes, self._pending_sim = self._pending_sim, {}
+            node_changes, self._pending_node = self._pending_node, {}
+        if sim_changes:
+            self.sim.update(sim_changes)  # validated already; raises ConfigError and changes nothing if not
+        if node_changes:
+            self._values.update(node_changes)
+            if "publish_imu" in node_changes:
+                if self._values["publish_imu"] and self.pub_imu is None:
+                    self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000)
+                elif not self._values["publish_imu"] and self.pub_imu is not None:
+                    pub, self.pub_imu = self.pub_imu, None
+                    self.destroy_publisher(pub)
+        if sim_changes or node_changes:
+            self.changes_applied += 1
+
+    # ---------------------------------------------------------------- streaming
+    def _run(self) -> None:
+        try:
+            self._stream()
+        except Exception as exc:  # a diverged model etc.: say so loudly, stop streaming
+            self.get_logger().fatal(f"stream stopped: {type(exc).__name__}: {exc}")
+            self._fatal = f"{type(exc).__name__}: {exc}"
+
+    def _wait_for_subscribers(self) -> bool:
+        """Wait for ``wait_for_subscribers`` subscribers of accel/batch (at most ``wait_timeout_s``); False
+        when stopped meanwhile."""
+        want = self._values["wait_for_subscribers"]
+        if want <= 0:
+            return True
+        deadline = time.monotonic() + self._values["wait_timeout_s"]
+        while self.pub_batch.get_subscription_count() < want and time.monotonic() < deadline:
+            if self._stop.wait(0.05):
+                return False
+        self.get_logger().info(f"{self.pub_batch.get_subscription_count()} subscribers; streaming")
+        return not self._stop.wait(0.5)  # let the subscribers' side of discovery complete as well
+
+    def _stream(self) -> None:
+        fs = self.fs
+        realtime = self._values["realtime"]
+        if not self._wait_for_subscribers():
+            return
+        self.start_ns = time.time_ns()
+        self.wall_start = time.monotonic()
+        n_next = 0
+        while not self._stop.is_set():
+            self._apply_pending()
+            v = self._values
+            n = int(v["samples_per_message"])
+            if realtime:
+                n_next = self._skip_if_behind(n_next, n, v["max_lag_s"])
+            c0 = time.perf_counter()
+            accel = self.sim.advance(n)
+            self.compute_s += time.perf_counter() - c0
+            shaft_hz = float(self.sim.config["speed_rpm"]) / 60.0
+            noise = float(self.sim.config["noise_stddev"])
+            self._model_diag = self.sim.diagnostics()
+            first = n_next
+            n_next += n
+            stamp = M.sample_time_ns(self.start_ns, first, fs)
+            due = M.sample_time_ns(self.start_ns, first + n - 1, fs)
+            if realtime:
+                now = time.time_ns()
+                if now < due:
+                    if self._stop.wait((due - now) * 1e-9):
+                        break
                     now = time.time_ns()
-                    if now < due:
-                        if self._stop.wait((due - now) * 1e-9):
-                            break
-                        now = time.time_ns()
-                    lag = (now - due) * 1e-9
-                    self.last_lag_s = lag
-                    self.max_lag_s = max(self.max_lag_s, lag)
-                    if now - due > tol_ns:
-                        self.messages_late += 1
-                        self._late_in_period += 1
-                        self.get_logger().warn(
-                            f"cannot keep up: batch at sample {first} published {lag * 1e3:.1f} ms after its "
-                            f"last sample's time (model real-time factor {self.real_time_factor():.2f})",
-                            throttle_duration_sec=5.0)
-                msg = M.batch_msg(accel, first, fs, stamp, self.frame_id)
-                self.pub_speed.publish(M.speed_msg(shaft_hz, stamp, self.frame_id))
-                self.pub_batch.publish(msg)
-                if imu:
-                    for m in M.imu_msgs(accel, first, fs, self.start_ns, self.frame_id, noise):
-                        self.pub_imu.publish(m)
-                self.samples_published += n
-                self.messages_published += 1
+                lag = (now - due) * 1e-9
+                self.last_lag_s = lag
+                self.max_lag_s = max(self.max_lag_s, lag)
+                if lag > v["late_tolerance_s"]:
+                    self.messages_late += 1
+                    self._late_in_period += 1
+                    self.get_logger().warn(
+                        f"cannot keep up: batch at sample {first} published {lag * 1e3:.1f} ms after its "
+                        f"last sample's time (model real-time factor {self.real_time_factor():.2f})",
+                        throttle_duration_sec=5.0)
+            msg = M.batch_msg(accel, first, fs, stamp, self.frame_id)
+            self.pub_speed.publish(M.speed_msg(shaft_hz, stamp, self.frame_id))
+            self.pub_batch.publish(msg)
+            pub_imu = self.pub_imu
+            if pub_imu is not None:
+                for m in M.imu_msgs(accel, first, fs, self.start_ns, self.frame_id, noise):
+                    pub_imu.publish(m)
+            self.samples_published += n
+            self.messages_published += 1
 
-        def real_time_factor(self) -> float:
-            """Simulated seconds per second of model computation (> 1: faster than real time)."""
-            return (self.samples_published / self.fs) / self.compute_s if self.compute_s > 0 else float("nan")
+    def _skip_if_behind(self, n_next: int, n: int, max_lag_s: float) -> int:
+        """The lag policy: if the batch ``n_next .. n_next + n - 1`` is already more than ``max_lag_s`` behind
+        the wall clock, return the first index of a batch whose last sample is due now (the samples in
+        between are skipped: a gap in the index, counted, logged); else ``n_next``."""
+        now = time.time_ns()
+        behind_s = (now - M.sample_time_ns(self.start_ns, n_next + n - 1, self.fs)) * 1e-9
+        if behind_s <= max_lag_s:
+            return n_next
+        landing = math.ceil((now - self.start_ns) * 1e-9 * self.fs) - (n - 1)
+        skipped = max(0, landing - n_next)
+        if skipped == 0:
+            return n_next
+        self.skips += 1
+        self._skips_in_period += 1
+        self.samples_skipped += skipped
+        self.get_logger().warn(
+            f"{behind_s:.2f} s behind the wall clock (max_lag_s {max_lag_s:g}): skipped {skipped} samples "
+            f"({skipped / self.fs:.3f} s), index {n_next} -> {landing}; {self.skips} skips, "
+            f"{self.samples_skipped} samples skipped so far")
+        return landing
 
-        # ---------------------------------------------------------------- diagnostics
-        def _publish_diagnostics(self) -> None:
-            with self._lock:
-                model = self.sim.diagnostics()
-            rtf = self.real_time_factor()
-            wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
-            values = {
-                "samples_published": self.samples_published,
-                "messages_published": self.messages_published,
-                "messages_late": self.messages_late,
-                "sample_rate_hz": self.fs,
-                "samples_per_message": self._node_values["samples_per_message"],
-                "real_time_factor": rtf,
-                "stream_rate_ratio": (self.samples_published / self.fs) / wall if wall > 0 else float("nan"),
-                "last_lag_s": self.last_lag_s,
-                "max_lag_s": self.max_lag_s,
-                "realtime": self._node_values["realtime"],
-                "stream_start_ns": self.start_ns,
-            }
-            values.update({f"model.{k}": v for k, v in model.items()})
-            if self._fatal:
-                level, text = 2, "stream stopped: " + self._fatal
-            elif self._late_in_period:
-                level, text = 1, f"cannot keep up: {self._late_in_period} late batches (real-time factor {rtf:.2f})"
-            else:
-                level, text = 0, "streaming"
-            self._late_in_period = 0
-            status = M.diagnostic_status(f"{self.get_name()}: accelerometer stream", level, text,
-                                         self._node_values["hardware_id"], values)
-            self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
+    def real_time_factor(self) -> float:
+        """Simulated seconds per second of model computation (> 1: faster than real time)."""
+        return (self.samples_published / self.fs) / self.compute_s if self.compute_s > 0 else float("nan")
 
-        def stop(self) -> None:
-            self._stop.set()
-            self._thread.join(timeout=5.0)
+    # ---------------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        model = self._model_diag
+        rtf = self.real_time_factor()
+        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        values = {
+            "samples_published": self.samples_published,
+            "messages_published": self.messages_published,
+            "messages_late": self.messages_late,
+            "skips": self.skips,
+            "samples_skipped": self.samples_skipped,
+            "sample_rate_hz": self.fs,
+            "samples_per_message": self._values["samples_per_message"],
+            "real_time_factor": rtf,
+            "stream_rate_ratio": (self.samples_published / self.fs) / wall if wall > 0 else float("nan"),
+            "last_lag_s": self.last_lag_s,
+            "max_lag_s": self.max_lag_s,
+            "max_lag_bound_s": self._values["max_lag_s"],
+            "parameter_changes_applied": self.changes_applied,
+            "realtime": self._values["realtime"],
+            "stream_start_ns": self.start_ns,
+        }
+        values.update({f"model.{k}": v for k, v in model.items()})
+        if self._fatal:
+            level, text = 2, "stream stopped: " + self._fatal
+        elif self._skips_in_period:
+            level, text = 1, (f"fell behind: {self._skips_in_period} skips ahead this period, "
+                              f"{self.samples_skipped} samples skipped in all (real-time factor {rtf:.2f})")
+        elif self._late_in_period:
+            level, text = 1, f"cannot keep up: {self._late_in_period} late batches (real-time factor {rtf:.2f})"
+        else:
+            level, text = 0, "streaming"
+        self._late_in_period = 0
+        self._skips_in_period = 0
+        status = M.diagnostic_status(f"{self.get_name()}: accelerometer stream", level, text,
+                                     self._values["hardware_id"], values)
+        self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
 
-    return SensorNode
+    def stop(self) -> None:
+        """Stop the stream thread (at the end of the batch being computed)."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
 
 
-def main(args=None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``bearing_sensor`` (``ros2 run bearing_sim_ros bearing_sensor``); returns the exit code."""
     from . import run_node
 
-    def close(node) -> None:
+    def close(node: SensorNode) -> None:
         node.stop()
         print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
-              f"messages ({node.messages_late} late)", flush=True)
+              f"messages ({node.messages_late} late, {node.skips} skips, {node.samples_skipped} samples "
+              f"skipped)", flush=True)
 
-    return run_node("bearing_sensor", lambda: make_node_class()(), args, close=close)
+    return run_node("bearing_sensor", SensorNode, args, close=close, doc=__doc__,
+                    specs=list(all_specs().values()))
 
 
 if __name__ == "__main__":

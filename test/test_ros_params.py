@@ -1,0 +1,206 @@
+"""ROS parameter semantics of the nodes, through the real ``ros2`` command line (issue 10 items 1, 2, 4, 9;
+issue 11 item 6).
+
+* whole numbers for double parameters and numbers for string parameters, at start-up (``-p``) and at run time
+  (``ros2 param set``), shown afterwards in the declared type (``ros2 param get`` / ``describe``);
+* a bad value at start-up is one line naming the parameter and its range, non-zero exit, for every node;
+* ``ros2 param dump`` then ``ros2 param load`` reloads cleanly; an actual change of a fixed parameter is
+  refused with the restart reason;
+* the shipped parameter files apply under a namespace (``/**:`` keys);
+* ``--help`` of every executable: a usage, exit 0, no node.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from ros_harness import pick_domain_id  # noqa: E402
+
+pytestmark = [pytest.mark.ros]
+
+
+def domain(offset: int) -> int:
+    """This module's DDS domain: ``$BEARING_TEST_DOMAIN`` (a fixed base) or one from the pid, plus ``offset``."""
+    base = int(os.environ.get("BEARING_TEST_DOMAIN", pick_domain_id()))
+    return base + offset
+
+
+DOM = domain(0)
+
+
+def ros2(ws, *args: str, timeout: float = 60.0):
+    return ws.run(["ros2", *args], DOM, timeout=timeout)
+
+
+def error_lines(out: str) -> list[str]:
+    """What the node itself printed (ros2 run adds its own '[ros2run]: ...' line on failure)."""
+    return [line for line in out.splitlines() if line.strip() and not line.startswith("[ros2run]")]
+
+
+@pytest.fixture(scope="module")
+def sensor(ros2_ws):
+    """One sensor started as the README shows, with whole numbers for double parameters and a number for a
+    string one: ``-p speed_rpm:=1500`` (double), ``-p bearing:=6205`` (string preset), ``-p
+    sample_rate_hz:=10000`` (double)."""
+    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args",
+                          "-p", "speed_rpm:=1500", "-p", "bearing:=6205", "-p", "sample_rate_hz:=10000",
+                          "-p", "samples_per_message:=500"], DOM, name="params_sensor")
+    try:
+        if not proc.wait_for(r"simulator ready", timeout=120):
+            pytest.fail("the sensor did not start:\n" + proc.log()[-3000:])
+        yield proc
+    finally:
+        code = proc.stop()
+        print(proc.log()[-1500:])
+        assert code == 0, proc.log()[-3000:]
+
+
+def test_whole_numbers_and_numeric_strings_at_startup(ros2_ws, sensor):
+    assert sensor.alive(), sensor.log()[-3000:]
+    assert "Traceback" not in sensor.log() and "InvalidParameterTypeException" not in sensor.log()
+    for name, shown in (("speed_rpm", "Double value is: 1500.0"), ("bearing", "String value is: 6205"),
+                        ("sample_rate_hz", "Double value is: 10000.0"),
+                        ("samples_per_message", "Integer value is: 500")):
+        got = ros2(ros2_ws, "param", "get", "/bearing_sensor", name)
+        assert got.returncode == 0 and shown in got.stdout, (name, got.stdout, got.stderr)
+    described = ros2(ros2_ws, "param", "describe", "/bearing_sensor", "speed_rpm")
+    assert "Type: double" in described.stdout and "Max value: 20000.0" in described.stdout, described.stdout
+
+
+def test_whole_number_at_run_time(ros2_ws, sensor):
+    got = ros2(ros2_ws, "param", "set", "/bearing_sensor", "load_n", "23")
+    assert got.returncode == 0 and "Set parameter successful" in got.stdout, (got.stdout, got.stderr)
+    assert "Double value is: 23.0" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "load_n").stdout
+    # the canonical spelling of a preset name is stored
+    got = ros2(ros2_ws, "param", "set", "/bearing_sensor", "grease", "lgmt2")
+    assert "Set parameter successful" in got.stdout, (got.stdout, got.stderr)
+    assert "String value is: LGMT2" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "grease").stdout
+    # a bad run-time value: refused with the reason, nothing changes
+    bad = ros2(ros2_ws, "param", "set", "/bearing_sensor", "load_n", "-4")
+    assert "Setting parameter failed" in bad.stdout + bad.stderr and "load_n" in bad.stdout + bad.stderr
+    assert "Double value is: 23.0" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "load_n").stdout
+    described = ros2(ros2_ws, "param", "describe", "/bearing_sensor", "load_n")
+    assert "Type: double" in described.stdout and "Min value: 0.0" in described.stdout
+    assert "Max value: 5000.0" in described.stdout, described.stdout
+
+
+def test_dump_then_load_reloads_cleanly(ros2_ws, sensor, tmp_path):
+    dump = ros2(ros2_ws, "param", "dump", "/bearing_sensor")
+    assert dump.returncode == 0, dump.stderr
+    path = tmp_path / "bearing_sensor.yaml"
+    path.write_text(dump.stdout)
+    n_params = len(re.findall(r"^\s+[A-Za-z_.]+: ", dump.stdout, flags=re.M))
+    loaded = ros2(ros2_ws, "param", "load", "/bearing_sensor", str(path))
+    lines = [ln for ln in (loaded.stdout + loaded.stderr).splitlines() if ln.startswith("Set parameter")]
+    failed = [ln for ln in lines if "successful" not in ln]
+    print(f"{len(lines)} lines, {len(failed)} failed: {failed}")
+    assert len(lines) >= 50
+    # rclpy's own start_type_description_service is read-only on every Jazzy node (C++ ones too): ROS
+    # refuses to set it before any callback of ours runs. Every one of our parameters reloads.
+    assert all("start_type_description_service" in ln for ln in failed), failed
+    assert len(lines) - len(failed) >= n_params - 1
+    # an actual change of a fixed parameter is still refused, with the restart reason
+    changed = ros2(ros2_ws, "param", "set", "/bearing_sensor", "seed", "7")
+    assert "Setting parameter failed" in changed.stdout + changed.stderr
+    assert "restart" in changed.stdout + changed.stderr
+    same = ros2(ros2_ws, "param", "set", "/bearing_sensor", "sample_rate_hz", "10000")  # its current value
+    assert "Set parameter successful" in same.stdout, (same.stdout, same.stderr)
+    assert sensor.alive()
+
+
+def test_samples_per_message_bounded_at_run_time(ros2_ws, sensor):
+    bad = ros2(ros2_ws, "param", "set", "/bearing_sensor", "samples_per_message", "10")  # 1000 messages/s
+    out = bad.stdout + bad.stderr
+    assert "Setting parameter failed" in out and "samples_per_message" in out and ">= 20" in out, out
+    assert "Integer value is: 500" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "samples_per_message").stdout
+
+
+@pytest.mark.parametrize("exe, args, names", [
+    ("bearing_sensor", ["-p", "load_n:=-4.0"], ["load_n", "[0, 5000]"]),
+    ("bearing_sensor", ["-p", "load_n:=-1.0"], ["load_n", "[0, 5000]"]),
+    ("bearing_sensor", ["-p", "speed_rpm:=fast"], ["speed_rpm", "(0, 20000]"]),
+    ("bearing_sensor", ["-p", "grease:=WD40"], ["grease", "LGEV2"]),
+    ("bearing_sensor", ["-p", "samples_per_message:=2"], ["samples_per_message", ">= 40"]),
+    ("bearing_sensor", ["-p", "damping_ns_per_m:=5000"], ["damping_ns_per_m", "solver.step_s"]),
+    ("bearing_monitor", ["-p", "window_s:=0.0"], ["window_s", "[0.05, 60]"]),
+])
+def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
+    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", exe, "--ros-args", *args], DOM + 1, timeout=120)
+    out = got.stdout + got.stderr
+    lines = error_lines(out)
+    print(out)
+    assert got.returncode != 0
+    assert "Traceback" not in out
+    assert len(lines) == 1 and lines[0].startswith(f"{exe}: "), lines
+    for name in names:
+        assert name in lines[0], (name, lines[0])
+
+
+def test_recorder_existing_output_is_one_line(ros2_ws, tmp_path):
+    existing = tmp_path / "bag"
+    existing.mkdir()
+    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p",
+                       f"output:={existing}"], DOM + 1, timeout=120)
+    out = got.stdout + got.stderr
+    lines = error_lines(out)
+    print(out)
+    assert got.returncode != 0 and "Traceback" not in out
+    assert len(lines) == 1 and lines[0].startswith("bearing_recorder: ") and "output" in lines[0], lines
+
+
+def _edited(src: Path, dst: Path, edits: dict[str, str]) -> Path:
+    text = src.read_text()
+    for key, value in edits.items():
+        text, n = re.subn(rf"^(\s+){re.escape(key)}: .*$", rf"\g<1>{key}: {value}", text, flags=re.M)
+        assert n == 1, key
+    dst.write_text(text)
+    return dst
+
+
+def test_shipped_parameter_file_applies_in_a_namespace(ros2_ws, tmp_path):
+    edited = _edited(ros2_ws.share_dir() / "config" / "sensor.yaml", tmp_path / "sensor.yaml",
+                     {"load_n": "31.5", "grease": '"LGEV2"', "samples_per_message": "400"})
+    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", "-r",
+                          "__ns:=/line1/b3", "--params-file", str(edited)], DOM + 2, name="ns_sensor")
+    try:
+        assert proc.wait_for(r"simulator ready", timeout=120), proc.log()[-3000:]
+        for name, shown in (("load_n", "Double value is: 31.5"), ("grease", "String value is: LGEV2"),
+                            ("samples_per_message", "Integer value is: 400")):
+            got = ros2_ws.run(["ros2", "param", "get", "/line1/b3/bearing_sensor", name], DOM + 2)
+            assert shown in got.stdout, (name, got.stdout, got.stderr)
+    finally:
+        assert proc.stop() == 0, proc.log()[-3000:]
+
+
+EXECUTABLES = {
+    # executable: words its usage must contain (what it does, a parameter with type/default/unit/range/when,
+    # a topic)
+    "bearing_sensor": ["usage:", "virtual accelerometer", "load_n", "double", "42.6 N", "[0, 5000] N", "run time",
+                       "sample_rate_hz", "restart", "max_lag_s", "accel/batch", "/diagnostics"],
+    "bearing_monitor": ["usage:", "window_s", "double", "[0.05, 60] s", "accel/batch", "/diagnostics"],
+    "bearing_recorder": ["usage:", "output", "string", "bag", "restart"],
+    "bearing_param": ["usage:", "get", "set", "describe"],
+}
+
+
+@pytest.mark.parametrize("exe", sorted(EXECUTABLES))
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_prints_usage_without_a_node(ros2_ws, tmp_path, exe, flag):
+    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", exe, flag], DOM + 3, timeout=60, cwd=tmp_path)
+    assert got.returncode == 0, (got.stdout, got.stderr)
+    for word in EXECUTABLES[exe]:
+        assert word in got.stdout, (word, got.stdout[:3000])
+    assert "[INFO]" not in got.stdout + got.stderr  # no node logged anything: none was created
+    assert list(tmp_path.iterdir()) == []  # the recorder did not start a bag in the current directory
+
+
+def test_run_all_help(ros2_ws, tmp_path):
+    got = ros2_ws.run([sys.executable, "-m", "bearing_sim_ros.nodes.run_all", "--help"], DOM + 3, cwd=tmp_path)
+    assert got.returncode == 0 and "usage:" in got.stdout and "--duration" in got.stdout, got.stderr
