@@ -19,7 +19,7 @@ from bearing_sim_ros.model.effects import EFFECTS
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: a 297-byte YAML "billion laughs": 9**8 (43 million) strings once the aliases are expanded
+#: a 309-byte YAML "billion laughs": 9**8 (43 million) strings once the aliases are expanded
 ALIAS_BOMB = "\n".join(
     ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
     + [f"{n}: &{n} [{','.join(['*' + p] * 9)}]" for p, n in zip("abcdef", "bcdefg")]
