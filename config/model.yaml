@@ -31,6 +31,8 @@ solver:
   damping_mode: always
   antialias_cutoff: 0.4
   settle_s: 0.05
+  scheme: rk4
+  exp_step_s: 1.0e-05
 effects:
   housing_resonance:
     enabled: false

@@ -232,6 +232,9 @@ def _p(*args, **kwargs) -> ParamSpec:
 
 
 GREASES = ("LGHP2", "LGMT2", "LGEV2")
+#: Default step of the exponential schemes (s): five steps per sample at 20 kHz, from the convergence study
+#: in docs/kernel.md (1 % agreement with fine-step RK4 at the defaults and the corner points).
+EXP_STEP_DEFAULT = 1.0e-5
 
 BASE_PARAMS: tuple[ParamSpec, ...] = (
     _p("bearing", str, "6204", "Bearing preset", choices=tuple(sorted(PRESETS))),
@@ -285,6 +288,14 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
        "Cut-off of the acquisition's anti-alias low-pass as a fraction of sample_rate_hz", "", 0.2, 0.48),
     _p("solver.settle_s", float, 0.05, "Simulated time discarded after start to let the start transient die out",
        "s", 0.0, 10.0),
+    _p("solver.scheme", str, "rk4",
+       "Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates "
+       "each ball's stiff radial damping exactly, krogstad_rk4 (recommended), etd_rk4 or lawson_rk4 "
+       "(step solver.exp_step_s; docs/kernel.md)",
+       choices=("rk4", "etd_rk4", "krogstad_rk4", "lawson_rk4")),
+    _p("solver.exp_step_s", float, EXP_STEP_DEFAULT,
+       "Largest step of the exponential schemes (solver.scheme other than rk4); the step used is "
+       "1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * exp_step_s)))", "s", 1e-8, 1e-3),
 )
 
 
@@ -399,6 +410,11 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
         raise ConfigError(
             f"defect.length_mm: {v['defect.length_mm']:g} mm is longer than the raceway is wide "
             f"({geom.width_m * 1e3:g} mm for bearing {geom.name}); allowed (0, {geom.width_m * 1e3:g}] mm"
+        )
+    if v["solver.scheme"] != "rk4" and v["solver.exp_step_s"] > 1.0 / v["sample_rate_hz"] * (1 + 1e-9):
+        raise ConfigError(
+            f"solver.exp_step_s: {v['solver.exp_step_s']:g} s is longer than one output sample "
+            f"(1/{v['sample_rate_hz']:g} Hz)"
         )
     if v["solver.step_s"] > 1.0 / v["sample_rate_hz"]:
         raise ConfigError(

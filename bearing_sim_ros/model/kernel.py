@@ -364,3 +364,389 @@ def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, 
             out_i += 1
         istate[I_STEP_MOD] = step_mod
     return STATUS_OK
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Exponential RK4 for the stiff ball mode (solver.scheme = etd_rk4 | lawson_rk4)
+# ---------------------------------------------------------------------------------------------------------
+#
+# What bounds the RK4 step is each ball's radial mode: its own viscous damping at its two contacts (rate
+# 2 c_b / m_b, up to 4.6e5 1/s) between its stiff Hertz springs. The kernel integrates exactly, per ball,
+# the linear block on the pair (rho_j, rho_j'), frozen over one step:
+#     L_j = [[0, 1], [0, -n_j c_b / m_b]]
+# the ball's free radial kinematics and its own viscous damping at the n_j (0, 1, 2) contacts whose total
+# normal force is non-zero at the step's start (there the damping term acts: each contact adds
+# -c_b rho' / m_b, its normal being the ball's radial direction to within the rings' micrometre offsets;
+# a contact whose force is clipped to zero, or gated off by damping_mode=contact, adds nothing). With
+# u = y - y_n (u(0) = 0) the ball's equations are u' = L_j u + N(u), N(u) = f(y_n + u) - L_j u: N holds
+# everything else -- the Hertz springs, centrifugal force, gravity, the ring-velocity part of the
+# deformation rates and any change of contact state within the step. The rings and the sensor mass have
+# no L and take the classical RK4 arithmetic unchanged. (Putting the linearised Hertz spring into L_j as
+# well was tried: it made the results worse at the light-load, thick-grease corner; docs/kernel.md.)
+#
+# Both schemes have the nodes 0, 1/2, 1/2, 1 of classical RK4. Per ball (2-vectors, 2x2 coefficients):
+#   U2 = y + A G1,  U3 = y + B G2,  U4 = y + C1 G1 + C3 G3,  y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4,
+#   G_k = f(U_k) - L (U_k - y)
+# and, as functions of M = hL (g(M) from its Cauchy integral, the trapezoidal rule on a circle enclosing
+# both eigenvalues: exact to rounding, no cancellation at small M; computed once per parameter change for
+# the whole table, never per step):
+#   etd_rk4 (Cox & Matthews 2002, J. Comput. Phys. 176, 430; exact for linear f with constant forcing):
+#       A = B = h (e^{M/2} - 1) / M,  C1 = A (e^{M/2} - 1),  C3 = 2 A,
+#       W1 = h f1(M), W2 = W3 = 2 h f2(M), W4 = h f3(M), with
+#       f1 = (-4 - M + e^M (4 - 3M + M^2)) / M^3, f2 = (2 + M + e^M (M - 2)) / M^3,
+#       f3 = (-4 - 3M - M^2 + e^M (4 - M)) / M^3;
+#   lawson_rk4 (Lawson 1967, integrating factor: classical RK4 on v = e^{-tL} u):
+#       A = h e^{M/2} / 2, B = h / 2, C1 = 0, C3 = h e^{M/2}, W1 = h e^M / 6, W2 = W3 = h e^{M/2} / 3,
+#       W4 = h / 6.
+# Lawson is not exact for constant forcing, so the quasi-static ball position under a slowly varying ring
+# motion is off at large |hL|: etd_rk4 is the recommended scheme, lawson_rk4 is kept for comparison.
+# See docs/kernel.md.
+
+# Coefficient table ``coef[n, c, e]``: n damping level (0..2), c the coefficient, e the 2x2 entry.
+C_A = 0
+C_B = 1
+C_C1 = 2
+C_C3 = 3
+C_W1 = 4
+C_W2 = 5
+C_W3 = 6
+C_W4 = 7
+C_B1 = 8
+N_COEF = 9
+E_RR = 0
+E_RV = 1
+E_VR = 2
+E_VV = 3
+
+EXP_SCHEMES = ("etd_rk4", "krogstad_rk4", "lawson_rk4")
+
+
+def _em1h(w):
+    return np.expm1(0.5 * w)
+
+
+_ETD_FUNS = (
+    lambda w: _em1h(w) / w,
+    lambda w: _em1h(w) / w,
+    lambda w: _em1h(w) ** 2 / w,
+    lambda w: 2.0 * _em1h(w) / w,
+    lambda w: (-4.0 - w + np.exp(w) * (4.0 - 3.0 * w + w * w)) / w**3,
+    lambda w: 2.0 * (2.0 + w + np.exp(w) * (w - 2.0)) / w**3,
+    lambda w: 2.0 * (2.0 + w + np.exp(w) * (w - 2.0)) / w**3,
+    lambda w: (-4.0 - 3.0 * w - w * w + np.exp(w) * (4.0 - w)) / w**3,
+    lambda w: 0.0 * w,
+)
+
+
+def _phi1(w):
+    return np.expm1(w) / w
+
+
+def _phi2(w):
+    return (np.expm1(w) - w) / w**2
+
+
+def _phi3(w):
+    return (np.expm1(w) - w - 0.5 * w * w) / w**3
+
+
+_KROGSTAD_FUNS = (
+    lambda w: 0.5 * _phi1(0.5 * w),
+    lambda w: _phi2(0.5 * w),
+    lambda w: _phi1(w) - 2.0 * _phi2(w),
+    lambda w: 2.0 * _phi2(w),
+    lambda w: _phi1(w) - 3.0 * _phi2(w) + 4.0 * _phi3(w),
+    lambda w: 2.0 * _phi2(w) - 4.0 * _phi3(w),
+    lambda w: 2.0 * _phi2(w) - 4.0 * _phi3(w),
+    lambda w: 4.0 * _phi3(w) - _phi2(w),
+    lambda w: 0.5 * _phi1(0.5 * w) - _phi2(0.5 * w),
+)
+_LAWSON_FUNS = (
+    lambda w: 0.5 * np.exp(0.5 * w),
+    lambda w: 0.5 + 0.0 * w,
+    lambda w: 0.0 * w,
+    lambda w: np.exp(0.5 * w),
+    lambda w: np.exp(w) / 6.0,
+    lambda w: np.exp(0.5 * w) / 3.0,
+    lambda w: np.exp(0.5 * w) / 3.0,
+    lambda w: 1.0 / 6.0 + 0.0 * w,
+    lambda w: 0.0 * w,
+)
+_SCHEME_FUNS = {"etd_rk4": _ETD_FUNS, "krogstad_rk4": _KROGSTAD_FUNS, "lawson_rk4": _LAWSON_FUNS}
+
+
+def matrix_functions(mats: np.ndarray, funs, m: int = 128) -> np.ndarray:
+    """``g(M)`` for each 2x2 real matrix ``mats[i]`` (shape (n, 2, 2)) and each entire function ``g`` in
+    ``funs`` (numpy ufunc-like, complex argument): shape (n, len(funs), 4), entries (00, 01, 10, 11).
+
+    Cauchy integral ``(1 / 2 pi i) contour g(w) (w I - M)^-1 dw`` by the trapezoidal rule on a circle about
+    the eigenvalues' mean, of radius ``r + max(1, r)`` (r: the eigenvalues' distance from it), so that no
+    cancellation occurs near M = 0 and the error falls as 2^-m."""
+    mats = np.asarray(mats, dtype=float)
+    tr = mats[:, 0, 0] + mats[:, 1, 1]
+    det = mats[:, 0, 0] * mats[:, 1, 1] - mats[:, 0, 1] * mats[:, 1, 0]
+    centre = 0.5 * tr
+    r = np.sqrt(np.abs(centre * centre - det))
+    radius = r + np.maximum(1.0, r)
+    theta = np.pi * (np.arange(1, m + 1) - 0.5) / m
+    w = centre[:, None] + radius[:, None] * np.exp(1j * theta)[None, :]      # (n, m)
+    dw = w - centre[:, None]
+    d = (w - mats[:, 0, 0, None]) * (w - mats[:, 1, 1, None]) - mats[:, 0, 1, None] * mats[:, 1, 0, None]
+    # (w I - M)^-1 = [[w - m11, m01], [m10, w - m00]] / d
+    res = np.stack([(w - mats[:, 1, 1, None]), mats[:, 0, 1, None] + 0 * w, mats[:, 1, 0, None] + 0 * w,
+                    (w - mats[:, 0, 0, None])], axis=-1) / d[..., None]       # (n, m, 4)
+    out = np.empty((mats.shape[0], len(funs), 4))
+    for c, fun in enumerate(funs):
+        out[:, c, :] = np.real(np.mean((fun(w) * dw)[..., None] * res, axis=1))
+    return out
+
+
+def exp_coefficients(c_b: float, m_b: float, h: float, scheme: str) -> np.ndarray:
+    """Coefficient table ``coef[n, c, e]`` (shape (3, N_COEF, 4)) of ``scheme`` for the ball blocks
+    ``[[0, 1], [0, -n c_b / m_b]]``, n = 0, 1, 2 (c_b in N s/m, m_b in kg), and the step ``h`` (s)."""
+    if scheme not in EXP_SCHEMES:
+        raise ValueError(f"exp_coefficients: unknown scheme {scheme!r}; allowed: {', '.join(EXP_SCHEMES)}")
+    funs = _SCHEME_FUNS[scheme]
+    mats = np.zeros((3, 2, 2))
+    mats[:, 0, 1] = h
+    mats[:, 1, 1] = -h * c_b / m_b * np.arange(3.0)
+    return matrix_functions(mats, funs) * h
+
+
+def exp_step_matrix(w_ball: float, decay: float, h: float, scheme: str) -> np.ndarray:
+    """The 2x2 matrix of one step of ``scheme`` on the linearised loaded ball ``x'' = -w_ball^2 x - decay x'``
+    (w_ball in rad/s, decay in 1/s, h in s), with the kinematics and damping in L and the spring in N, as in
+    the kernel."""
+    mats = np.array([[[0.0, h], [0.0, -decay * h]]])
+    funs = _SCHEME_FUNS[scheme]
+    cf = (matrix_functions(mats, funs) * h)[0].reshape(N_COEF, 2, 2)
+    lin = np.array([[0.0, 1.0], [0.0, -decay]])
+    jac = np.array([[0.0, 1.0], [-w_ball * w_ball, -decay]])
+    cols = []
+    for y in np.eye(2):
+        def g(u: np.ndarray) -> np.ndarray:   # G = f(U) - L (U - y)
+            return jac @ u - lin @ (u - y)
+        g1 = g(y)
+        g2 = g(y + cf[C_A] @ g1)
+        g3 = g(y + cf[C_B1] @ g1 + cf[C_B] @ g2)
+        g4 = g(y + cf[C_C1] @ g1 + cf[C_C3] @ g3)
+        cols.append(y + cf[C_W1] @ g1 + cf[C_W2] @ g2 + cf[C_W3] @ g3 + cf[C_W4] @ g4)
+    return np.array(cols).T
+
+
+def exp_stability_limit(decay: float, w_ball: float, w_other: float = 0.0, scheme: str = "etd_rk4",
+                        h_max: float = 1e-3) -> float:
+    """Largest step (s) for which ``scheme`` is stable on the linearised loaded ball (see
+    :func:`exp_step_matrix`; w_ball in rad/s, decay = 2 c_b / m_b in 1/s) and plain RK4 on any other undamped
+    mode ``w_other`` (rad/s, e.g. the sensor resonance: |w h| <= 2.5), with a margin of 10 %: the first step
+    from below at which the step matrix's spectral radius exceeds 1 (scan, then bisection)."""
+    def unstable(h: float) -> bool:
+        return float(np.max(np.abs(np.linalg.eigvals(exp_step_matrix(w_ball, decay, h, scheme))))) > 1.0 + 1e-9
+
+    grid = np.geomspace(1e-8, h_max, 120)
+    bad = next((i for i, h in enumerate(grid) if unstable(h)), None)
+    if bad is None:
+        lo = h_max
+    else:
+        lo, hi = (grid[bad - 1] if bad else 0.0), grid[bad]
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if unstable(mid):
+                hi = mid
+            else:
+                lo = mid
+    limit = 0.9 * lo
+    if w_other > 0.0:
+        limit = min(limit, 2.5 / w_other)
+    return limit
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
+                  out, rec_stride, rec_q, rec_f, coef):
+    """As :func:`integrate`, with an exponential RK4 step for each ball's (rho, rho') pair.
+
+    ``coef`` (:func:`exp_coefficients`) holds the step coefficients of the damping levels n = 0, 1, 2. Each
+    step, each ball takes the level n of its contacts carrying force at the step's start. The rings and the
+    sensor mass take the classical RK4 arithmetic. Returns a status."""
+    n = y.shape[0]
+    nq = 5 + nb
+    g1 = np.empty(n)
+    g2 = np.empty(n)
+    g3 = np.empty(n)
+    g4 = np.empty(n)
+    tmp = np.empty(n)
+    c0 = np.empty(nb)
+    s0 = np.empty(nb)
+    cm = np.empty(nb)
+    sm = np.empty(nb)
+    c1 = np.empty(nb)
+    s1 = np.empty(nb)
+    cb = np.empty(nb)
+    sb = np.empty(nb)
+    forces = np.zeros((2, nb))
+    work = np.zeros((12, nb))
+    ld = np.empty(nb)   # n_j c_b / m_b of the step (1/s)
+    cf = np.empty((nb, N_COEF, 4))
+    rate = p[P_CB] / p[P_MB]
+    r0 = 4
+    v0 = nq + 4
+    for j in range(nb):
+        cb[j] = math.cos(th_base[j])
+        sb[j] = math.sin(th_base[j])
+    n_fir = fir.shape[0]
+    w_c = p[P_WC]
+    w_s = p[P_WS]
+    ch = math.cos(0.5 * h * w_c)
+    sh = math.sin(0.5 * h * w_c)
+    res_on = p[P_RES_ON] > 0.5
+    acc_index = nq + 4 + nb if res_on else nq + 3
+    slip_std = p[P_SLIP_STD]
+    two_pi = 2.0 * math.pi
+    half_h = 0.5 * h
+    sixth_h = h / 6.0
+    total_steps = n_out * steps_per_out
+    out_i = 0
+    for _ in range(total_steps):
+        phi_c = phase[0]
+        phi_s = phase[1]
+        cp = math.cos(phi_c)
+        sp = math.sin(phi_c)
+        cpm = cp * ch - sp * sh
+        spm = sp * ch + cp * sh
+        cp1 = cpm * ch - spm * sh
+        sp1 = spm * ch + cpm * sh
+        for j in range(nb):
+            c0[j] = cp * cb[j] - sp * sb[j]
+            s0[j] = sp * cb[j] + cp * sb[j]
+            cm[j] = cpm * cb[j] - spm * sb[j]
+            sm[j] = spm * cb[j] + cpm * sb[j]
+            c1[j] = cp1 * cb[j] - sp1 * sb[j]
+            s1[j] = sp1 * cb[j] + cp1 * sb[j]
+        half_c = phi_c + 0.5 * h * w_c
+        half_s = phi_s + 0.5 * h * w_s
+        rhs(y, g1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
+
+        # The acceleration at the step's start feeds the anti-alias filter (rings: no L, g1 = f).
+        pos = istate[I_FIR_POS]
+        acc = g1[acc_index]
+        fir_buf[pos] = acc
+        fir_buf[pos + n_fir] = acc
+        pos += 1
+        if pos == n_fir:
+            pos = 0
+        istate[I_FIR_POS] = pos
+        if rec_stride > 0 and istate[I_STEP_MOD] % rec_stride == 0:
+            r = istate[I_REC_N]
+            if r < rec_q.shape[0]:
+                rec_q[r, 0] = y[0]
+                rec_q[r, 1] = y[1]
+                rec_q[r, 2] = y[2]
+                rec_q[r, 3] = y[3]
+                for j in range(nb):
+                    rec_f[r, j] = forces[0, j]
+                    rec_f[r, nb + j] = forces[1, j]
+                istate[I_REC_N] = r + 1
+
+        # L of this step, per ball, from its contact forces; G1 = f(y) (U1 - y = 0).
+        for j in range(nb):
+            nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
+            ld[j] = nd * rate
+            for c in range(N_COEF):
+                for e in range(4):
+                    cf[j, c, e] = coef[nd, c, e]
+        # Stage 2: U2 = y + A G1
+        for i in range(n):
+            tmp[i] = y[i] + half_h * g1[i]
+        for j in range(nb):
+            gr = g1[r0 + j]
+            gv = g1[v0 + j]
+            tmp[r0 + j] = y[r0 + j] + cf[j, C_A, E_RR] * gr + cf[j, C_A, E_RV] * gv
+            tmp[v0 + j] = y[v0 + j] + cf[j, C_A, E_VR] * gr + cf[j, C_A, E_VV] * gv
+        rhs(tmp, g2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+        for j in range(nb):  # G = f(U) - L (U - y)
+            dv = tmp[v0 + j] - y[v0 + j]
+            g2[r0 + j] -= dv
+            g2[v0 + j] += ld[j] * dv
+        # Stage 3: U3 = y + B1 G1 + B G2
+        for i in range(n):
+            tmp[i] = y[i] + half_h * g2[i]
+        for j in range(nb):
+            ar = g1[r0 + j]
+            av = g1[v0 + j]
+            gr = g2[r0 + j]
+            gv = g2[v0 + j]
+            tmp[r0 + j] = (y[r0 + j] + cf[j, C_B1, E_RR] * ar + cf[j, C_B1, E_RV] * av
+                           + cf[j, C_B, E_RR] * gr + cf[j, C_B, E_RV] * gv)
+            tmp[v0 + j] = (y[v0 + j] + cf[j, C_B1, E_VR] * ar + cf[j, C_B1, E_VV] * av
+                           + cf[j, C_B, E_VR] * gr + cf[j, C_B, E_VV] * gv)
+        rhs(tmp, g3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+        for j in range(nb):
+            dv = tmp[v0 + j] - y[v0 + j]
+            g3[r0 + j] -= dv
+            g3[v0 + j] += ld[j] * dv
+        # Stage 4: U4 = y + C1 G1 + C3 G3
+        for i in range(n):
+            tmp[i] = y[i] + h * g3[i]
+        for j in range(nb):
+            ar = g1[r0 + j]
+            av = g1[v0 + j]
+            cr = g3[r0 + j]
+            cv = g3[v0 + j]
+            tmp[r0 + j] = (y[r0 + j] + cf[j, C_C1, E_RR] * ar + cf[j, C_C1, E_RV] * av
+                           + cf[j, C_C3, E_RR] * cr + cf[j, C_C3, E_RV] * cv)
+            tmp[v0 + j] = (y[v0 + j] + cf[j, C_C1, E_VR] * ar + cf[j, C_C1, E_VV] * av
+                           + cf[j, C_C3, E_VR] * cr + cf[j, C_C3, E_VV] * cv)
+        rhs(tmp, g4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
+        for j in range(nb):
+            dv = tmp[v0 + j] - y[v0 + j]
+            g4[r0 + j] -= dv
+            g4[v0 + j] += ld[j] * dv
+        # Update: y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4 (balls into tmp first, then the RK4 rest)
+        for j in range(nb):
+            q1r = g1[r0 + j]
+            q1v = g1[v0 + j]
+            q2r = g2[r0 + j]
+            q2v = g2[v0 + j]
+            q3r = g3[r0 + j]
+            q3v = g3[v0 + j]
+            q4r = g4[r0 + j]
+            q4v = g4[v0 + j]
+            tmp[r0 + j] = y[r0 + j] + (cf[j, C_W1, E_RR] * q1r + cf[j, C_W1, E_RV] * q1v
+                                       + cf[j, C_W2, E_RR] * q2r + cf[j, C_W2, E_RV] * q2v
+                                       + cf[j, C_W3, E_RR] * q3r + cf[j, C_W3, E_RV] * q3v
+                                       + cf[j, C_W4, E_RR] * q4r + cf[j, C_W4, E_RV] * q4v)
+            tmp[v0 + j] = y[v0 + j] + (cf[j, C_W1, E_VR] * q1r + cf[j, C_W1, E_VV] * q1v
+                                       + cf[j, C_W2, E_VR] * q2r + cf[j, C_W2, E_VV] * q2v
+                                       + cf[j, C_W3, E_VR] * q3r + cf[j, C_W3, E_VV] * q3v
+                                       + cf[j, C_W4, E_VR] * q4r + cf[j, C_W4, E_VV] * q4v)
+        for i in range(n):
+            y[i] += sixth_h * (g1[i] + 2.0 * g2[i] + 2.0 * g3[i] + g4[i])
+        for j in range(nb):
+            y[r0 + j] = tmp[r0 + j]
+            y[v0 + j] = tmp[v0 + j]
+        phase[0] = phi_c + h * w_c
+        phase[1] = phi_s + h * w_s
+
+        if slip_std > 0.0:
+            for j in range(nb):
+                rev = math.floor((phase[0] + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
+                if rev != last_rev[j]:
+                    last_rev[j] = rev
+                    nominal = two_pi * j / nb
+                    th_base[j] = nominal + slip_std * np.random.standard_normal()
+                    cb[j] = math.cos(th_base[j])
+                    sb[j] = math.sin(th_base[j])
+
+        step_mod = istate[I_STEP_MOD] + 1
+        if step_mod >= steps_per_out:
+            step_mod = 0
+            acc_out = 0.0
+            for k in range(n_fir):
+                acc_out += fir[k] * fir_buf[pos + k]
+            if not math.isfinite(acc_out) or not math.isfinite(y[3]):
+                return STATUS_DIVERGED
+            out[out_i] = acc_out
+            out_i += 1
+        istate[I_STEP_MOD] = step_mod
+    return STATUS_OK

@@ -106,8 +106,31 @@ def derive(config: SimConfig) -> DerivedModel:
 
 
 def steps_per_sample(config: SimConfig) -> int:
-    """Internal RK4 steps per output sample: the smallest M with 1 / (fs M) <= solver.step_s."""
-    return max(1, math.ceil(1.0 / (config["sample_rate_hz"] * config["solver.step_s"]) - 1e-9))
+    """Internal RK4 steps per output sample: the smallest M with 1 / (fs M) <= solver.step_s
+    (solver.exp_step_s for the exponential schemes)."""
+    step = config["solver.step_s"] if config["solver.scheme"] == "rk4" else config["solver.exp_step_s"]
+    return max(1, math.ceil(1.0 / (config["sample_rate_hz"] * step) - 1e-9))
+
+
+def _check_exp_step_stability(sim: Any) -> None:
+    """The exponential schemes' step check (``sim`` needs ``config``, ``derived``, ``step_s``): the ball's
+    damping is integrated exactly, so it sets no bound alone; the contact spring (in N) still does, less so
+    the more the exact damping damps it (:func:`kernel.exp_stability_limit`), and so does the sensor resonance."""
+    d = sim.derived
+    cfg = sim.config
+    q_ref = max(5.0 * d.radial_load, 50.0)  # the same reference impact load as the RK4 check
+    k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
+    w_ball = math.sqrt(k_lin / d.ball_mass)
+    decay = 2.0 * d.ball_damping / d.ball_mass
+    w_other = (2.0 * math.pi * cfg["effects.housing_resonance.natural_frequency_hz"]
+               if cfg["effects.housing_resonance.enabled"] else 0.0)
+    limit = K.exp_stability_limit(decay, w_ball, w_other, cfg["solver.scheme"])
+    if sim.step_s > limit:
+        raise ConfigError(
+            f"solver.exp_step_s: the {cfg['solver.scheme']} step in use, {sim.step_s:.3g} s (solver.exp_step_s = "
+            f"{cfg['solver.exp_step_s']:g} s at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for "
+            f"stability of the loaded ball mode ({w_ball / 2 / math.pi:.0f} Hz, c_b = {d.ball_damping:.4g} N s/m) "
+            f"or the sensor resonance; give a smaller solver.exp_step_s (allowed up to {limit:.3g} s)")
 
 
 class BearingSimulator:
@@ -196,11 +219,15 @@ class BearingSimulator:
         p[K.P_SLIP_STD] = slip / 100.0 * 2.0 * math.pi / geom.n_balls
         p[K.P_SLIP_ANGLE] = d.defect.angle_rad + math.pi
         self._gain = config["effects.transmission.gain"] if config["effects.transmission.enabled"] else 1.0
+        if config["solver.scheme"] != "rk4":  # exponential RK4: L and its step coefficients, once per change
+            self._coef = K.exp_coefficients(d.ball_damping, d.ball_mass, self.step_s, config["solver.scheme"])
         extra = config["effects.transmission.noise_stddev"] if config["effects.transmission.enabled"] else 0.0
         self._noise = math.hypot(config["noise_stddev"], extra)
 
     def _check_step_stability(self) -> None:
         """Refuse a step beyond RK4's stability limit for the fastest mode (a ball between its raceways)."""
+        if self.config["solver.scheme"] != "rk4":
+            return _check_exp_step_stability(self)
         d = self.derived
         q_ref = max(5.0 * d.radial_load, 50.0)  # impact loads run to a few times the static load
         k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
@@ -316,9 +343,14 @@ class BearingSimulator:
             rec_q = np.zeros((1, 4))
             rec_f = np.zeros((1, 2 * self.n_balls))
         self._istate[K.I_REC_N] = 0
-        status = K.integrate(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
-                             self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
-                             self._istate, out, trace_stride, rec_q, rec_f)
+        if self.config["solver.scheme"] == "rk4":
+            status = K.integrate(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
+                                 self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
+                                 self._istate, out, trace_stride, rec_q, rec_f)
+        else:
+            status = K.integrate_exp(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
+                                     self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
+                                     self._istate, out, trace_stride, rec_q, rec_f, self._coef)
         self.steps_taken += n_out * self.steps_per_sample
         self._check_state(status)
         if trace_stride > 0:

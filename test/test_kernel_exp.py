@@ -1,0 +1,198 @@
+"""The exponential RK4 kernels (solver.scheme = krogstad_rk4 | etd_rk4 | lawson_rk4) against classical RK4.
+
+The stiff linear part of each ball (its kinematics and its own viscous damping at the contacts carrying
+force) is integrated exactly; the rest by the 4-stage exponential scheme (bearing_sim_ros/model/kernel.py,
+docs/kernel.md). Checked here: the coefficient tables against scipy's matrix exponential, the order of
+convergence (the scheme on a smooth model problem, and the kernel on the bearing), the agreement of the
+recommended scheme at its default step with RK4 at an eight times smaller step than RK4's own default, the
+scheme-aware step check and the validation of the new parameters.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from bearing_sim_ros.analysis.scheme_agreement import agreement
+from bearing_sim_ros.model import kernel as K
+from bearing_sim_ros.model.config import ConfigError, SimConfig
+from bearing_sim_ros.model.simulator import BearingSimulator, steps_per_sample
+
+FS = 20000.0
+CORNER = {"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0}  # the paper's stiffest corner
+M_B = 2.056e-3  # a 6204 ball (kg)
+
+
+def _phi_integrals(mat: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``int_0^h e^{sL} ds`` and ``int_0^{h/2} e^{sL} ds`` for a 2x2 L, from an augmented matrix exponential."""
+    out = []
+    for step in (h, 0.5 * h):
+        aug = np.zeros((4, 4))
+        aug[:2, :2] = mat * step
+        aug[:2, 2:] = np.eye(2) * step
+        out.append(expm(aug)[:2, 2:])
+    return out[0], out[1]
+
+
+@pytest.mark.parametrize("scheme", K.EXP_SCHEMES)
+@pytest.mark.parametrize("c_b", [0.0, 5.0, 192.0, 474.0, 2000.0])
+def test_coefficients_match_matrix_exponential(scheme: str, c_b: float) -> None:
+    """The weights of each damping level integrate a constant forcing exactly (sum of W = int e^{sL}), the first
+    stage's weight is int_0^{h/2} e^{sL} ds (etd/krogstad), and at h L -> 0 all reduce to RK4's."""
+    h = 1.0e-5
+    coef = K.exp_coefficients(c_b, M_B, h, scheme)
+    for level in range(3):
+        lin = np.array([[0.0, 1.0], [0.0, -level * c_b / M_B]])
+        full, half = _phi_integrals(lin, h)
+        cf = coef[level].reshape(K.N_COEF, 2, 2)
+        w_sum = cf[K.C_W1] + cf[K.C_W2] + cf[K.C_W3] + cf[K.C_W4]
+        if scheme != "lawson_rk4":
+            np.testing.assert_allclose(w_sum, full, rtol=1e-12, atol=1e-12 * np.abs(full).max())
+            np.testing.assert_allclose(cf[K.C_A], half, rtol=1e-12, atol=1e-12 * np.abs(half).max())
+    rk4_like = K.exp_coefficients(1e-9, M_B, h, scheme)[2].reshape(K.N_COEF, 2, 2)[:, 1, 1] / h
+    np.testing.assert_allclose(rk4_like[[K.C_A, K.C_B, K.C_C3, K.C_W1, K.C_W2, K.C_W3, K.C_W4]],
+                               [0.5, 0.5, 1.0, 1 / 6, 1 / 3, 1 / 3, 1 / 6], atol=1e-9)
+
+
+def _model_step(y: np.ndarray, t: float, h: float, coef: np.ndarray, decay: float) -> np.ndarray:
+    """One step of the kernel's scheme (same generic form) on x'' = -w^2 x - decay x' - b x^3 + F cos(W t)."""
+    w2, b, force, om = 4.0e9, 3.0e19, 50.0, 2.0 * math.pi * 3000.0
+    cf = coef.reshape(K.N_COEF, 2, 2)
+    lin = np.array([[0.0, 1.0], [0.0, -decay]])
+
+    def g(u: np.ndarray, tt: float) -> np.ndarray:
+        f = np.array([u[1], -w2 * u[0] - decay * u[1] - b * u[0] ** 3 + force * math.cos(om * tt)])
+        return f - lin @ (u - y)
+
+    g1 = g(y, t)
+    g2 = g(y + cf[K.C_A] @ g1, t + 0.5 * h)
+    g3 = g(y + cf[K.C_B1] @ g1 + cf[K.C_B] @ g2, t + 0.5 * h)
+    g4 = g(y + cf[K.C_C1] @ g1 + cf[K.C_C3] @ g3, t + h)
+    return y + cf[K.C_W1] @ g1 + cf[K.C_W2] @ g2 + cf[K.C_W3] @ g3 + cf[K.C_W4] @ g4
+
+
+@pytest.mark.parametrize("scheme", ["krogstad_rk4", "etd_rk4"])
+def test_scheme_is_fourth_order_on_a_smooth_problem(scheme: str) -> None:
+    """Error vs step on a smooth forced Duffing ball (damping in L, spring and cubic term in N): slope 4."""
+    c_b = 20.0
+    decay = 2.0 * c_b / M_B
+    t_end = 1.0e-3
+
+    def solve(n: int) -> np.ndarray:
+        h = t_end / n
+        coef = K.exp_coefficients(c_b, M_B, h, scheme)[2]
+        y = np.array([1.0e-6, 0.0])
+        for i in range(n):
+            y = _model_step(y, i * h, h, coef, decay)
+        return y
+
+    ref = solve(8192)
+    errs = [np.max(np.abs(solve(n) - ref) / np.abs(ref).max()) for n in (128, 256, 512)]
+    slopes = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(slopes > 3.7) and np.all(slopes < 4.5), (errs, slopes)
+
+
+def test_kernel_converges_at_high_order_on_the_bearing() -> None:
+    """The compiled kernel on the bearing itself (no defect, damping on contact, the thick grease), ring
+    positions after 0.5 ms vs step: errors fall at an observed order above 3 (the Hertz law's delta^1.5 and
+    the contact changes keep the model from being smooth enough for a clean 4) and far below RK4's own
+    error at its default step."""
+    over = {"grease": "LGEV2", "defect.enabled": False, "solver.damping_mode": "contact", "solver.settle_s": 0.0}
+
+    def final(scheme: str, m: int) -> np.ndarray:
+        key = "solver.step_s" if scheme == "rk4" else "solver.exp_step_s"
+        sim = BearingSimulator(SimConfig({**over, "solver.scheme": scheme, key: 1.0 / (FS * m)}))
+        sim._y[5 + sim.n_balls + 1] += 1e-4  # a small kick of the inner ring's vertical velocity (m/s)
+        sim.advance(10)
+        return sim._y[:4].copy()
+
+    ref = final("krogstad_rk4", 256)
+    errs = [np.max(np.abs(final("krogstad_rk4", m) - ref)) for m in (4, 8, 16)]
+    slopes = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(slopes > 3.0), (errs, slopes)
+    # and the fine reference agrees with a fine classical RK4 (same physics, m)
+    np.testing.assert_allclose(final("rk4", 256), ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("point", [{}, CORNER], ids=["defaults", "LGEV2-23N-1200"])
+def test_recommended_scheme_agrees_with_fine_rk4(point: dict) -> None:
+    """krogstad_rk4 at its default step vs classical RK4 at 1.25 us (8x finer than RK4's default) on 0.5 s:
+    RMS, BPFO envelope line, damping ratio and the band spectrum to 0.45 fs (energy-weighted, and each band
+    within 20 dB of the strongest) agree within 1 %."""
+    n = int(0.5 * FS)
+    ref = BearingSimulator(SimConfig({**point, "solver.step_s": 1.0 / (FS * 40)}))
+    x_ref = ref.advance(n)
+    sim = BearingSimulator(SimConfig({**point, "solver.scheme": "krogstad_rk4"}))
+    assert sim.step_s == pytest.approx(1.0e-5)
+    a = agreement(sim.advance(n), x_ref, FS, ref.fault_frequencies().bpfo)
+    assert a.rms < 0.01
+    assert a.bpfo_line < 0.01
+    assert a.zeta < 0.01
+    assert a.band_weighted < 0.01
+    assert a.band_top < 0.01
+
+
+def test_lawson_is_worse_than_krogstad_at_the_stiff_corner() -> None:
+    """Why Lawson is not the recommended scheme: at the stiff corner and the same step its BPFO line is
+    several times further from the fine reference (it is not exact for a constant forcing)."""
+    n = int(0.3 * FS)
+    ref = BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0 / (FS * 40)}))
+    x_ref = ref.advance(n)
+    bpfo = ref.fault_frequencies().bpfo
+    errs = {}
+    for scheme in ("krogstad_rk4", "lawson_rk4"):
+        sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": scheme, "solver.exp_step_s": 1.0e-5}))
+        errs[scheme] = agreement(sim.advance(n), x_ref, FS, bpfo).bpfo_line
+    assert errs["lawson_rk4"] > 3.0 * errs["krogstad_rk4"], errs
+
+
+def test_exponential_scheme_lifts_the_rk4_damping_bound() -> None:
+    """At the stiff corner RK4 at 10 us is refused (the ball's damping rate 2 c_b / m_b); the exponential
+    scheme at the same step runs, and the run-time damping change recomputes its coefficient table."""
+    with pytest.raises(ConfigError, match="solver.step_s"):
+        BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0e-5}))
+    sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "krogstad_rk4"}))
+    assert np.all(np.isfinite(sim.advance(200)))
+    before = sim._coef.copy()
+    sim.update({"damping_ns_per_m": 900.0})
+    np.testing.assert_array_equal(sim._coef, K.exp_coefficients(900.0, sim.derived.ball_mass, sim.step_s,
+                                                                 "krogstad_rk4"))
+    assert not np.array_equal(before, sim._coef)
+    assert np.all(np.isfinite(sim.advance(200)))
+
+
+def test_exponential_step_check_refuses_an_unstable_step() -> None:
+    """The contact spring still bounds the step: one internal step per sample (50 us) is refused with one
+    line naming solver.exp_step_s and the largest allowed step, which itself runs."""
+    with pytest.raises(ConfigError) as info:
+        BearingSimulator(SimConfig({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 5.0e-5}))
+    msg = str(info.value)
+    assert msg.startswith("solver.exp_step_s:") and "\n" not in msg
+    allowed = float(msg.rsplit("allowed up to ", 1)[1].rstrip(" s)"))
+    assert 1.0e-5 < allowed < 5.0e-5
+    sim = BearingSimulator(SimConfig({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": allowed}))
+    assert np.all(np.isfinite(sim.advance(400)))
+
+
+def test_scheme_parameters_validated() -> None:
+    """Bad values give one-line ConfigErrors naming the field and the allowed values."""
+    with pytest.raises(ConfigError) as info:
+        SimConfig({"solver.scheme": "euler"})
+    msg = str(info.value)
+    assert msg.startswith("solver.scheme:") and "rk4" in msg and "krogstad_rk4" in msg and "\n" not in msg
+    with pytest.raises(ConfigError, match=r"^solver.exp_step_s:"):
+        SimConfig({"solver.exp_step_s": -1.0})
+    with pytest.raises(ConfigError, match=r"^solver.exp_step_s: .* longer than one output sample"):
+        SimConfig({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 1.0e-4})
+    assert SimConfig()["solver.scheme"] == "rk4"  # the default stays the reference
+    assert SimConfig({"solver.scheme": "KROGSTAD_RK4"})["solver.scheme"] == "krogstad_rk4"
+
+
+def test_step_parameter_follows_the_scheme() -> None:
+    """solver.step_s sets the RK4 step only; solver.exp_step_s the exponential schemes' one."""
+    cfg = SimConfig({"solver.step_s": 1.0 / (FS * 7), "solver.exp_step_s": 1.0 / (FS * 3)})
+    assert steps_per_sample(cfg) == 7
+    assert steps_per_sample(cfg.replace({"solver.scheme": "etd_rk4"})) == 3
