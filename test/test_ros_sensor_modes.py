@@ -40,13 +40,10 @@ def run(tmp_path_factory):
         procs.append(NodeProcess("bearing_sim_ros.nodes.sensor", {
             "sample_rate_hz": FS, "samples_per_message": N_PER, "publish_imu": True, "realtime": False,
             "noise_stddev": 0.5, "wait_for_subscribers": 1}, domain, tmp_path_factory.mktemp("modes")))
-        if not probe.wait_for(lambda: len(batches) >= 30, timeout=90):
+        if not probe.wait_for(lambda: len(batches) >= 60, timeout=120):
             pytest.fail("too few batches\n" + procs[0].log())
-        t_wall = time.monotonic()
-        probe.wait_for(lambda: len(batches) >= 60, timeout=30)
-        wall = time.monotonic() - t_wall
         time.sleep(1.0)
-        yield batches, imus, wall
+        yield batches, imus
     finally:
         for p in procs:
             p.stop()
@@ -54,10 +51,14 @@ def run(tmp_path_factory):
 
 
 def test_as_fast_as_possible_runs_ahead_of_the_clock(run):
-    batches, _, wall = run
-    # 30 batches of 0.1 s of signal arrived in `wall` seconds: faster than real time.
-    assert 30 * N_PER / FS > 1.5 * wall
-    decoded = [M.batch_from_msg(m) for _, m in batches[:60]]
+    """The mode seen in the published data, not in wall time (no timing bound a loaded machine can break):
+    with realtime:=true a batch is never published before its last sample's stream time, so a batch that
+    arrives before that time proves the as-fast-as-possible mode (the figure, simulated seconds per wall
+    second, is bench/bench_sensor_rate.py's)."""
+    batches, _ = run
+    with_recv = [(t, M.batch_from_msg(m)) for t, m in batches[:60]]
+    assert any(t_recv < b.last_stamp_ns for t_recv, b in with_recv), "no batch ahead of its stream time"
+    decoded = [b for _, b in with_recv]
     first = np.array([b.first_index for b in decoded])
     np.testing.assert_array_equal(np.diff(first), N_PER)  # contiguous, nothing dropped
     stamps = np.array([b.stamp_ns for b in decoded])
@@ -65,7 +66,7 @@ def test_as_fast_as_possible_runs_ahead_of_the_clock(run):
 
 
 def test_imu_per_sample_follows_rep_145(run):
-    batches, imus, _ = run
+    batches, imus = run
     decoded = {M.batch_from_msg(m).first_index: M.batch_from_msg(m) for _, m in batches}
     batch = decoded[0]
     by_stamp = {M.stamp_ns(m.header.stamp): m for _, m in imus}

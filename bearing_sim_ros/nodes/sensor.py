@@ -152,7 +152,8 @@ class SensorNode(Node):
         self.max_lag_s = 0.0
         self.last_lag_s = 0.0
         self.compute_s = 0.0
-        self.changes_applied = 0
+        self.changes_committed = 0  # accepted parameter requests that changed something
+        self.changes_applied = 0  # batch boundaries at which the stream applied them (coalesced)
         self.wall_start = None
         self._late_in_period = 0
         self._skips_in_period = 0
@@ -185,6 +186,7 @@ class SensorNode(Node):
         if not sim_changes and not node_changes:
             return
         with self._plock:
+            self.changes_committed += 1
             self._target = target
             self._target_values.update(node_changes)
             self._pending_sim.update(sim_changes)
@@ -324,7 +326,8 @@ class SensorNode(Node):
             "last_lag_s": self.last_lag_s,
             "max_lag_s": self.max_lag_s,
             "max_lag_bound_s": self._values["max_lag_s"],
-            "parameter_changes_applied": self.changes_applied,
+            "parameter_changes": self.changes_committed,
+            "parameter_change_batches": self.changes_applied,
             "realtime": self._values["realtime"],
             "stream_start_ns": self.start_ns,
         }
@@ -358,7 +361,8 @@ def main(args: list[str] | None = None) -> int:
         node.stop()
         print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
               f"messages ({node.messages_late} late, {node.skips} skips, {node.samples_skipped} samples "
-              f"skipped)", flush=True)
+              f"skipped; {node.changes_committed} parameter changes applied at {node.changes_applied} batch "
+              f"boundaries)", flush=True)
 
     return run_node("bearing_sensor", SensorNode, args, close=close, doc=__doc__,
                     specs=list(all_specs().values()))
