@@ -1,12 +1,20 @@
-"""Benchmark of the streaming simulator (the RK4 hot loop).
+"""Benchmark of the streaming simulator (the RK4 hot loop and the exponential RK4 kernel).
 
-Prints:
-- real-time factor (simulated s per wall s, one core) of ``BearingSimulator.advance`` at the defaults;
+Prints, in one run:
+- real-time factor (simulated s per wall s, one core) of ``BearingSimulator.advance`` at the defaults with
+  the reference classical RK4 (``solver.scheme = rk4`` at ``solver.step_s``) and with the exponential
+  scheme (``--scheme``, default krogstad_rk4, at ``solver.exp_step_s``), side by side;
 - the same model written plainly (numpy right-hand side, ``scipy.integrate.solve_ivp``), measured in
-  the same run, and the ratio of the two;
-- time to first sample of a fresh process with the compiled kernels cached.
+  the same run, and the ratios;
+- the agreement of both kernels with classical RK4 at a much smaller step (``--ref-steps`` steps per
+  sample, default 40: 1.25 us at 20 kHz) at the defaults and at the paper's corner points: relative
+  differences of the RMS, the BPFO line of the squared envelope spectrum, the damping ratio and the band
+  levels up to 0.45 fs (:mod:`bearing_sim_ros.analysis.scheme_agreement`);
+- with ``--convergence 2,3,4,5``: the same agreement of the exponential scheme at those steps per sample;
+- time to first sample of a fresh process with the compiled kernels cached;
+- the machine's load average before and after (the CPU may be shared).
 
-Run: ``python bench/bench_simulator.py [--seconds 5]``.
+Run: ``python bench/bench_simulator.py [--seconds 5] [--scheme krogstad_rk4] [--convergence 3,4,5]``.
 """
 
 from __future__ import annotations
@@ -21,9 +29,18 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from bearing_sim_ros.analysis.scheme_agreement import agreement
 from bearing_sim_ros.model import kernel as K
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.simulator import BearingSimulator
+
+#: The defaults and the paper's corner points (grease, load N, speed r/min).
+POINTS = {
+    "defaults (LGHP2, 42.6 N, 1800 r/min)": {},
+    "LGEV2, 23 N, 1200 r/min": {"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0},
+    "LGHP2, 23 N, 1200 r/min": {"grease": "LGHP2", "load_n": 23.0, "speed_rpm": 1200.0},
+    "LGEV2, 42.6 N, 1800 r/min": {"grease": "LGEV2", "load_n": 42.6, "speed_rpm": 1800.0},
+}
 
 
 def plain_rhs_factory(sim: BearingSimulator):
@@ -97,25 +114,72 @@ def time_to_first_sample() -> float:
     return float(out.stdout.strip())
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds for the RTF")
-    parser.add_argument("--ivp-seconds", type=float, default=0.01, help="simulated seconds for solve_ivp")
-    args = parser.parse_args()
-
-    config = SimConfig()
+def real_time_factor(config: SimConfig, seconds: float) -> tuple[float, BearingSimulator]:
+    """Simulated seconds per wall second of ``advance`` in 0.1 s chunks (best of three thirds)."""
     sim = BearingSimulator(config)
     sim.advance(200)  # warm
     fs = sim.sample_rate_hz
     chunk = int(0.1 * fs)
-    n_chunks = int(round(args.seconds / 0.1))
-    t0 = time.perf_counter()
-    for _ in range(n_chunks):
-        sim.advance(chunk)
-    wall = time.perf_counter() - t0
-    rtf = n_chunks * chunk / fs / wall
-    print(f"streaming simulator: {n_chunks * chunk / fs:.1f} s simulated in {wall:.2f} s -> real-time factor "
-          f"{rtf:.2f} (step {sim.step_s * 1e6:.3f} us, {sim.steps_per_sample} steps per sample at {fs:g} Hz)")
+    n_chunks = max(1, int(round(seconds / 0.3)))
+    best = 0.0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(n_chunks):
+            sim.advance(chunk)
+        best = max(best, n_chunks * chunk / fs / (time.perf_counter() - t0))
+    return best, sim
+
+
+def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: list[int]) -> None:
+    """Agreement of RK4 (default step) and ``scheme`` (default step, and each steps-per-sample in
+    ``convergence``) with RK4 at ``ref_steps`` steps per sample, at each of :data:`POINTS`."""
+    print(f"\nagreement with classical RK4 at {ref_steps} steps per sample, {seconds:g} s of signal "
+          "(relative differences; band: max over 18 bands to 0.45 fs / within 20 dB of the strongest / "
+          "energy-weighted):")
+    for name, over in POINTS.items():
+        base = SimConfig(over)
+        fs = float(base["sample_rate_hz"])
+        ref = BearingSimulator(base.replace({"solver.step_s": 1.0 / (fs * ref_steps)}))
+        n = int(round(seconds * fs))
+        x_ref = ref.advance(n)
+        bpfo = ref.fault_frequencies().bpfo
+        runs = [("rk4", base)]
+        runs.append((scheme, base.replace({"solver.scheme": scheme})))
+        for m in convergence:
+            runs.append((f"{scheme} M={m}", base.replace({"solver.scheme": scheme,
+                                                          "solver.exp_step_s": 1.0 / (fs * m)})))
+        print(f"  {name}:")
+        for label, cfg in runs:
+            try:
+                sim = BearingSimulator(cfg)
+            except Exception as exc:  # a step the stability check refuses
+                print(f"    {label:22s} refused: {str(exc)[:150]}")
+                continue
+            a = agreement(sim.advance(n), x_ref, fs, bpfo)
+            print(f"    {label:22s} step {sim.step_s * 1e6:6.2f} us: rms {a.rms:8.2e}  bpfo line {a.bpfo_line:8.2e}  "
+                  f"zeta {a.zeta:8.2e} (ref {a.zeta_ref:.4f})  band {a.band_max:8.2e} / {a.band_top:8.2e} / "
+                  f"{a.band_weighted:8.2e}  {'PASS' if a.worst() <= 0.01 and a.band_top <= 0.01 else 'FAIL'} 1 %")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds for the RTF")
+    parser.add_argument("--ivp-seconds", type=float, default=0.01, help="simulated seconds for solve_ivp")
+    parser.add_argument("--scheme", default="krogstad_rk4", choices=K.EXP_SCHEMES, help="exponential scheme")
+    parser.add_argument("--check-seconds", type=float, default=0.5, help="signal length of the agreement checks")
+    parser.add_argument("--ref-steps", type=int, default=40, help="steps per sample of the reference RK4")
+    parser.add_argument("--convergence", default="", help="steps per sample of the scheme to tabulate, e.g. 3,4,5")
+    args = parser.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} CPUs")
+
+    config = SimConfig()
+    rtf, sim = real_time_factor(config, args.seconds)
+    fs = sim.sample_rate_hz
+    print(f"reference RK4:   real-time factor {rtf:6.2f} (step {sim.step_s * 1e6:.3f} us, {sim.steps_per_sample} "
+          f"steps per sample at {fs:g} Hz)")
+    rtf_exp, sim_exp = real_time_factor(config.replace({"solver.scheme": args.scheme}), args.seconds)
+    print(f"{args.scheme}:  real-time factor {rtf_exp:6.2f} (step {sim_exp.step_s * 1e6:.3f} us, "
+          f"{sim_exp.steps_per_sample} steps per sample) -> {rtf_exp / rtf:.2f}x the reference")
 
     # The plain model from the same state.
     ref = BearingSimulator(config)
@@ -135,8 +199,11 @@ def main() -> None:
     acc_ref.advance(int(round(args.ivp_seconds * fs)))
     print(f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref._y[3] * 1e6:.5f} um, "
           f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um")
-    print(f"speed-up of the compiled streaming simulator over solve_ivp: {rtf / rtf_ivp:.0f}x")
-    print(f"time to first sample of a fresh process (kernels cached): {time_to_first_sample():.2f} s")
+    print(f"speed-up over solve_ivp: reference RK4 {rtf / rtf_ivp:.0f}x, {args.scheme} {rtf_exp / rtf_ivp:.0f}x")
+    conv = [int(v) for v in args.convergence.split(",") if v.strip()]
+    agreement_table(args.scheme, args.check_seconds, args.ref_steps, conv)
+    print(f"\ntime to first sample of a fresh process (kernels cached): {time_to_first_sample():.2f} s")
+    print(f"load average after: {os.getloadavg()[0]:.2f} (1 min)")
 
 
 if __name__ == "__main__":

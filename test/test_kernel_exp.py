@@ -196,3 +196,14 @@ def test_step_parameter_follows_the_scheme() -> None:
     cfg = SimConfig({"solver.step_s": 1.0 / (FS * 7), "solver.exp_step_s": 1.0 / (FS * 3)})
     assert steps_per_sample(cfg) == 7
     assert steps_per_sample(cfg.replace({"solver.scheme": "etd_rk4"})) == 3
+
+
+def test_divergence_is_detected_by_the_exponential_kernel() -> None:
+    """A non-finite state stops the run with SimulationDiverged naming the exponential scheme's step (the
+    kernel's finiteness check survives its floating-point flags)."""
+    from bearing_sim_ros.model.simulator import SimulationDiverged
+
+    sim = BearingSimulator(SimConfig({"solver.scheme": "krogstad_rk4"}))
+    sim._y[5 + sim.n_balls + 4] = np.nan  # ball 1's radial velocity
+    with pytest.raises(SimulationDiverged, match="solver.exp_step_s"):
+        sim.advance(10)

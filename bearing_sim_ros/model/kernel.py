@@ -1,8 +1,10 @@
-"""The compiled hot loop: right-hand side of the bearing's equations of motion and fixed-step RK4.
+"""The compiled hot loop: right-hand side of the bearing's equations of motion, fixed-step RK4 and the
+exponential RK4 schemes.
 
 Everything here is numba-compiled (``cache=True``) and allocation-free per step. The simulator
 (:mod:`bearing_sim_ros.model.simulator`) packs parameters into a float64 vector ``p`` (indices below),
-owns the state, and calls :func:`integrate` once per chunk of output samples.
+owns the state, and calls :func:`integrate` (``solver.scheme = rk4``, the reference) or
+:func:`integrate_exp` (the exponential schemes, below) once per chunk of output samples.
 
 State ``y`` (float64, length ``2 * nq``, ``nq = 5 + Z``): positions then velocities of
 ``x_i, y_i`` (inner ring + shaft centre), ``x_o, y_o`` (outer ring + housing centre), ``rho_1..rho_Z``
@@ -367,7 +369,7 @@ def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, 
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Exponential RK4 for the stiff ball mode (solver.scheme = etd_rk4 | lawson_rk4)
+# Exponential RK4 for the stiff ball mode (solver.scheme = krogstad_rk4 | etd_rk4 | lawson_rk4)
 # ---------------------------------------------------------------------------------------------------------
 #
 # What bounds the RK4 step is each ball's radial mode: its own viscous damping at its two contacts (rate
@@ -384,23 +386,28 @@ def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, 
 # no L and take the classical RK4 arithmetic unchanged. (Putting the linearised Hertz spring into L_j as
 # well was tried: it made the results worse at the light-load, thick-grease corner; docs/kernel.md.)
 #
-# Both schemes have the nodes 0, 1/2, 1/2, 1 of classical RK4. Per ball (2-vectors, 2x2 coefficients):
-#   U2 = y + A G1,  U3 = y + B G2,  U4 = y + C1 G1 + C3 G3,  y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4,
-#   G_k = f(U_k) - L (U_k - y)
-# and, as functions of M = hL (g(M) from its Cauchy integral, the trapezoidal rule on a circle enclosing
-# both eigenvalues: exact to rounding, no cancellation at small M; computed once per parameter change for
-# the whole table, never per step):
-#   etd_rk4 (Cox & Matthews 2002, J. Comput. Phys. 176, 430; exact for linear f with constant forcing):
+# The three schemes have the nodes 0, 1/2, 1/2, 1 of classical RK4. Per ball (2-vectors, 2x2 coefficients):
+#   U2 = y + A G1,  U3 = y + B1 G1 + B G2,  U4 = y + C1 G1 + C3 G3,
+#   y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4,        G_k = f(U_k) - L (U_k - y)
+# with, as functions of M = hL (each g(M) from its Cauchy integral, the trapezoidal rule on a circle
+# enclosing both eigenvalues: exact to rounding, no cancellation at small M; computed once per parameter
+# change, never per step), phi1 = (e^M - 1)/M, phi2 = (e^M - 1 - M)/M^2, phi3 = (e^M - 1 - M - M^2/2)/M^3:
+#   krogstad_rk4 (Krogstad 2005, J. Comput. Phys. 203, 72; the recommended scheme):
+#       A = h phi1(M/2) / 2,  B1 = h (phi1(M/2) / 2 - phi2(M/2)),  B = h phi2(M/2),
+#       C1 = h (phi1 - 2 phi2),  C3 = 2 h phi2,
+#       W1 = h (phi1 - 3 phi2 + 4 phi3),  W2 = W3 = h (2 phi2 - 4 phi3),  W4 = h (4 phi3 - phi2);
+#   etd_rk4 (Cox & Matthews 2002, J. Comput. Phys. 176, 430): B1 = 0,
 #       A = B = h (e^{M/2} - 1) / M,  C1 = A (e^{M/2} - 1),  C3 = 2 A,
 #       W1 = h f1(M), W2 = W3 = 2 h f2(M), W4 = h f3(M), with
 #       f1 = (-4 - M + e^M (4 - 3M + M^2)) / M^3, f2 = (2 + M + e^M (M - 2)) / M^3,
 #       f3 = (-4 - 3M - M^2 + e^M (4 - M)) / M^3;
-#   lawson_rk4 (Lawson 1967, integrating factor: classical RK4 on v = e^{-tL} u):
+#   lawson_rk4 (Lawson 1967, integrating factor: classical RK4 on v = e^{-tL} u): B1 = 0,
 #       A = h e^{M/2} / 2, B = h / 2, C1 = 0, C3 = h e^{M/2}, W1 = h e^M / 6, W2 = W3 = h e^{M/2} / 3,
 #       W4 = h / 6.
-# Lawson is not exact for constant forcing, so the quasi-static ball position under a slowly varying ring
-# motion is off at large |hL|: etd_rk4 is the recommended scheme, lawson_rk4 is kept for comparison.
-# See docs/kernel.md.
+# krogstad_rk4 and etd_rk4 are exact for a linear f with constant forcing, Lawson is not (its quasi-static
+# ball velocity under a slowly varying force is off at large |hL|). At the same step krogstad_rk4 is the
+# most accurate of the three at the stiff corner (LGEV2, 23 N, 1200 r/min): the convergence study is in
+# docs/kernel.md.
 
 # Coefficient table ``coef[n, c, e]``: n damping level (0..2), c the coefficient, e the 2x2 entry.
 C_A = 0
@@ -561,7 +568,7 @@ def exp_stability_limit(decay: float, w_ball: float, w_other: float = 0.0, schem
     return limit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}, error_model="numpy")
 def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
                   out, rec_stride, rec_q, rec_f, coef):
     """As :func:`integrate`, with an exponential RK4 step for each ball's (rho, rho') pair.
@@ -587,7 +594,7 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
     forces = np.zeros((2, nb))
     work = np.zeros((12, nb))
     ld = np.empty(nb)   # n_j c_b / m_b of the step (1/s)
-    cf = np.empty((nb, N_COEF, 4))
+    lvl = np.zeros(nb, dtype=np.int64)
     rate = p[P_CB] / p[P_MB]
     r0 = 4
     v0 = nq + 4
@@ -652,17 +659,15 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
         for j in range(nb):
             nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
             ld[j] = nd * rate
-            for c in range(N_COEF):
-                for e in range(4):
-                    cf[j, c, e] = coef[nd, c, e]
+            lvl[j] = nd
         # Stage 2: U2 = y + A G1
         for i in range(n):
             tmp[i] = y[i] + half_h * g1[i]
         for j in range(nb):
             gr = g1[r0 + j]
             gv = g1[v0 + j]
-            tmp[r0 + j] = y[r0 + j] + cf[j, C_A, E_RR] * gr + cf[j, C_A, E_RV] * gv
-            tmp[v0 + j] = y[v0 + j] + cf[j, C_A, E_VR] * gr + cf[j, C_A, E_VV] * gv
+            tmp[r0 + j] = y[r0 + j] + coef[lvl[j], C_A, E_RR] * gr + coef[lvl[j], C_A, E_RV] * gv
+            tmp[v0 + j] = y[v0 + j] + coef[lvl[j], C_A, E_VR] * gr + coef[lvl[j], C_A, E_VV] * gv
         rhs(tmp, g2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
         for j in range(nb):  # G = f(U) - L (U - y)
             dv = tmp[v0 + j] - y[v0 + j]
@@ -676,10 +681,10 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             av = g1[v0 + j]
             gr = g2[r0 + j]
             gv = g2[v0 + j]
-            tmp[r0 + j] = (y[r0 + j] + cf[j, C_B1, E_RR] * ar + cf[j, C_B1, E_RV] * av
-                           + cf[j, C_B, E_RR] * gr + cf[j, C_B, E_RV] * gv)
-            tmp[v0 + j] = (y[v0 + j] + cf[j, C_B1, E_VR] * ar + cf[j, C_B1, E_VV] * av
-                           + cf[j, C_B, E_VR] * gr + cf[j, C_B, E_VV] * gv)
+            tmp[r0 + j] = (y[r0 + j] + coef[lvl[j], C_B1, E_RR] * ar + coef[lvl[j], C_B1, E_RV] * av
+                           + coef[lvl[j], C_B, E_RR] * gr + coef[lvl[j], C_B, E_RV] * gv)
+            tmp[v0 + j] = (y[v0 + j] + coef[lvl[j], C_B1, E_VR] * ar + coef[lvl[j], C_B1, E_VV] * av
+                           + coef[lvl[j], C_B, E_VR] * gr + coef[lvl[j], C_B, E_VV] * gv)
         rhs(tmp, g3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
         for j in range(nb):
             dv = tmp[v0 + j] - y[v0 + j]
@@ -693,10 +698,10 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             av = g1[v0 + j]
             cr = g3[r0 + j]
             cv = g3[v0 + j]
-            tmp[r0 + j] = (y[r0 + j] + cf[j, C_C1, E_RR] * ar + cf[j, C_C1, E_RV] * av
-                           + cf[j, C_C3, E_RR] * cr + cf[j, C_C3, E_RV] * cv)
-            tmp[v0 + j] = (y[v0 + j] + cf[j, C_C1, E_VR] * ar + cf[j, C_C1, E_VV] * av
-                           + cf[j, C_C3, E_VR] * cr + cf[j, C_C3, E_VV] * cv)
+            tmp[r0 + j] = (y[r0 + j] + coef[lvl[j], C_C1, E_RR] * ar + coef[lvl[j], C_C1, E_RV] * av
+                           + coef[lvl[j], C_C3, E_RR] * cr + coef[lvl[j], C_C3, E_RV] * cv)
+            tmp[v0 + j] = (y[v0 + j] + coef[lvl[j], C_C1, E_VR] * ar + coef[lvl[j], C_C1, E_VV] * av
+                           + coef[lvl[j], C_C3, E_VR] * cr + coef[lvl[j], C_C3, E_VV] * cv)
         rhs(tmp, g4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
         for j in range(nb):
             dv = tmp[v0 + j] - y[v0 + j]
@@ -712,14 +717,14 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             q3v = g3[v0 + j]
             q4r = g4[r0 + j]
             q4v = g4[v0 + j]
-            tmp[r0 + j] = y[r0 + j] + (cf[j, C_W1, E_RR] * q1r + cf[j, C_W1, E_RV] * q1v
-                                       + cf[j, C_W2, E_RR] * q2r + cf[j, C_W2, E_RV] * q2v
-                                       + cf[j, C_W3, E_RR] * q3r + cf[j, C_W3, E_RV] * q3v
-                                       + cf[j, C_W4, E_RR] * q4r + cf[j, C_W4, E_RV] * q4v)
-            tmp[v0 + j] = y[v0 + j] + (cf[j, C_W1, E_VR] * q1r + cf[j, C_W1, E_VV] * q1v
-                                       + cf[j, C_W2, E_VR] * q2r + cf[j, C_W2, E_VV] * q2v
-                                       + cf[j, C_W3, E_VR] * q3r + cf[j, C_W3, E_VV] * q3v
-                                       + cf[j, C_W4, E_VR] * q4r + cf[j, C_W4, E_VV] * q4v)
+            tmp[r0 + j] = y[r0 + j] + (coef[lvl[j], C_W1, E_RR] * q1r + coef[lvl[j], C_W1, E_RV] * q1v
+                                       + coef[lvl[j], C_W2, E_RR] * q2r + coef[lvl[j], C_W2, E_RV] * q2v
+                                       + coef[lvl[j], C_W3, E_RR] * q3r + coef[lvl[j], C_W3, E_RV] * q3v
+                                       + coef[lvl[j], C_W4, E_RR] * q4r + coef[lvl[j], C_W4, E_RV] * q4v)
+            tmp[v0 + j] = y[v0 + j] + (coef[lvl[j], C_W1, E_VR] * q1r + coef[lvl[j], C_W1, E_VV] * q1v
+                                       + coef[lvl[j], C_W2, E_VR] * q2r + coef[lvl[j], C_W2, E_VV] * q2v
+                                       + coef[lvl[j], C_W3, E_VR] * q3r + coef[lvl[j], C_W3, E_VV] * q3v
+                                       + coef[lvl[j], C_W4, E_VR] * q4r + coef[lvl[j], C_W4, E_VV] * q4v)
         for i in range(n):
             y[i] += sixth_h * (g1[i] + 2.0 * g2[i] + 2.0 * g3[i] + g4[i])
         for j in range(nb):

@@ -367,7 +367,8 @@ class BearingSimulator:
         if bad:
             raise SimulationDiverged(
                 f"the integration diverged at t = {self.time_s:.6f} s (step {self.step_s:.3g} s); "
-                "reduce solver.step_s or check the load and damping values")
+                f"reduce {'solver.step_s' if self.config['solver.scheme'] == 'rk4' else 'solver.exp_step_s'} "
+                "or check the load and damping values")
 
     def advance(self, n_samples: int, trace: bool = False, trace_stride: int | None = None):
         """The next ``n_samples`` of housing vertical acceleration (m/s^2, float64).
