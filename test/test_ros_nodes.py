@@ -1,8 +1,10 @@
 """The three nodes as real processes over DDS (localhost only, a domain id of this test run).
 
-One pipeline (recorder, monitor, sensor at 20 kHz, and an in-process probe) is shared by the tests below,
-which run in file order: stream integrity over >= 10 s, the BPFO line, a grease change through the parameter
-service, a speed change, refused values, then stopping: SIGINT to sensor and recorder, STALE, the bag.
+One pipeline (recorder, monitor, sensor at 20 kHz, and an in-process probe) runs one sequence in a module
+fixture (:func:`run`): stream integrity over >= 10 s, the BPFO line, a grease change through the parameter
+service, a speed change, refused values, then stopping: SIGINT to sensor and recorder, STALE, the bag. Each
+step records what it saw (or the exception that stopped it); each test checks one step's record, so the tests
+pass or fail the same in any order or alone (``-k``).
 """
 
 from __future__ import annotations
@@ -105,23 +107,108 @@ class Pipeline:
 
 
 @pytest.fixture(scope="module")
-def pipe(tmp_path_factory):
+def run(tmp_path_factory) -> dict:
+    """The whole sequence, once: {step: record dict, or the exception the step raised}."""
     p = Pipeline(tmp_path_factory.mktemp("ros_pipeline"))
+    rec: dict = {}
     try:
         if not p.probe.wait_for(lambda: len(p.batches) >= 1, timeout=90):
             pytest.fail("no accel/batch within 90 s\n" + p.logs())
-        yield p
-    except BaseException:
-        print(p.logs())
-        raise
+        for name, step in STEPS:
+            try:
+                rec[name] = step(p)
+            except Exception as exc:  # recorded; the test of this step raises it
+                rec[name] = exc
+                print(f"step {name} failed: {exc!r}\n{p.logs()}")
+        yield rec
     finally:
         p.close()
 
 
-def test_stream_complete_exact_stamps_and_rate(pipe):
+def record(run: dict, name: str) -> dict:
+    r = run[name]
+    if isinstance(r, BaseException):
+        raise r
+    return r
+
+
+# ------------------------------------------------------------------------------------------------ the steps
+def step_stream(pipe) -> dict:
     need = int(STREAM_S * FS / N_PER)
     assert pipe.probe.wait_for(lambda: len(pipe.batches) >= need, timeout=STREAM_S * 3 + 30), pipe.logs()
-    items = pipe.decoded_batches()[:need]
+    return {"items": pipe.decoded_batches()[:need], "need": need}
+
+
+def step_bpfo(pipe) -> dict:
+    assert pipe.probe.wait_for(lambda: len(pipe.results_after(0)) >= 2, timeout=30), pipe.logs()
+    with pipe.probe.lock:
+        _, msg = pipe.spectra[-1]
+    return {"spectrum": M.table_from_msg(msg), "result": pipe.results_after(0)[-1],
+            "status": pipe.monitor_status()}
+
+
+def _settled_results(pipe, after_ns: int, n: int = 3, timeout: float = 30.0) -> list[dict]:
+    ok = pipe.probe.wait_for(lambda: len(pipe.results_after(after_ns)) >= n, timeout=timeout)
+    assert ok, pipe.logs()
+    return pipe.results_after(after_ns)[:n]
+
+
+def step_grease(pipe) -> dict:
+    before = pipe.results_after(0)[-3:]
+    t_change = time.time_ns()
+    (res,) = pipe.probe.set_parameters("bearing_sensor", {"grease": "LGEV2"})
+    # windows that start after the change: end > change + window + one batch
+    after = _settled_results(pipe, t_change + int(1.2e9), n=4) if res.successful else []
+    return {"result": res, "before": before, "after": after}
+
+
+def step_speed(pipe) -> dict:
+    t_change = time.time_ns()
+    (res,) = pipe.probe.set_parameters("bearing_sensor", {"speed_rpm": 1200.0})
+    after = _settled_results(pipe, t_change + int(1.2e9), n=2) if res.successful else []
+    with pipe.probe.lock:
+        _, speed = pipe.speed[-1]
+    return {"result": res, "after": after, "speed": speed}
+
+
+def step_bad_values(pipe) -> dict:
+    sp = pipe.probe.set_parameters
+    out = {}
+    for key, node, values in (
+            ("load", "bearing_sensor", {"load_n": -5.0}),
+            ("speed0", "bearing_sensor", {"speed_rpm": 0.0}),  # the range of the schema is (0, 20000]
+            ("grease", "bearing_sensor", {"grease": "WD40"}),
+            ("seed", "bearing_sensor", {"seed": 7}),
+            ("atomic", "bearing_sensor", {"load_n": 100.0, "temperature_c": 500.0}),  # all or nothing
+    ):
+        (out[key],) = sp(node, values)
+    out["load_after"] = pipe.probe.get_parameters("bearing_sensor", ["load_n"])
+    (out["band"],) = sp("bearing_monitor", {"band_mode": "fixed", "band_low_hz": 5000.0, "band_high_hz": 3000.0})
+    (out["window"],) = sp("bearing_monitor", {"window_s": 0.5})
+    return out
+
+
+def step_stop(pipe) -> dict:
+    pipe.sensor.signal(signal.SIGINT)
+    pipe.sensor.proc.wait(20)
+    log = pipe.sensor.log()
+    time.sleep(1.0)
+    items = pipe.decoded_batches()
+    stale = pipe.probe.wait_for(lambda: (pipe.monitor_status() or (0,))[0] == 3, timeout=10)
+    pipe.recorder.signal(signal.SIGINT)
+    code = pipe.recorder.proc.wait(20)
+    return {"sensor_log": log, "items": items, "stale": stale, "recorder_code": code,
+            "recorder_log": pipe.recorder.log(), "bag": pipe.bag}
+
+
+STEPS = [("stream", step_stream), ("bpfo", step_bpfo), ("grease", step_grease), ("speed", step_speed),
+         ("bad_values", step_bad_values), ("stop", step_stop)]
+
+
+# ------------------------------------------------------------------------------------------------ the tests
+def test_stream_complete_exact_stamps_and_rate(run):
+    r = record(run, "stream")
+    items, need = r["items"], r["need"]
     idx = np.array([b.first_index for _, b in items])
     assert idx[0] == 0  # the sensor waited for its subscribers: nothing missed from sample 0
     assert np.all(np.diff(idx) == N_PER), "gap or duplicate in the sample index"
@@ -140,11 +227,9 @@ def test_stream_complete_exact_stamps_and_rate(pipe):
     assert lag.min() > -0.002 and np.median(lag) < 0.1, (lag.min(), np.median(lag))
 
 
-def test_monitor_sees_bpfo_line(pipe):
-    assert pipe.probe.wait_for(lambda: len(pipe.results_after(0)) >= 2, timeout=30), pipe.logs()
-    with pipe.probe.lock:
-        _, msg = pipe.spectra[-1]
-    stamp, rows = M.table_from_msg(msg)
+def test_monitor_sees_bpfo_line(run):
+    r = record(run, "bpfo")
+    stamp, rows = r["spectrum"]
     f, s = rows["frequency_hz"], rows["amplitude"]
     df = f[1] - f[0]
     sel = (f > 20) & (f < 1.5 * BPFO_1800)
@@ -153,89 +238,66 @@ def test_monitor_sees_bpfo_line(pipe):
     print(f"envelope spectrum: {len(f)} bins, df {df:.3f} Hz, peak {peak:.2f} Hz (BPFO {BPFO_1800:.2f} Hz), "
           f"line/median {s[k - 1:k + 2].max() / np.median(s[sel]):.0f}")
     assert abs(peak - BPFO_1800) <= max(2 * df, 0.01 * BPFO_1800)
-    r = pipe.results_after(0)[-1]
-    assert abs(r["bpfo_hz"] - BPFO_1800) < 0.01 * BPFO_1800
-    level, message, values = pipe.monitor_status()
+    assert abs(r["result"]["bpfo_hz"] - BPFO_1800) < 0.01 * BPFO_1800
+    level, message, values = r["status"]
     assert values["decision"] == "outer_race", (level, message)
     assert level in (1, 2)
     assert int(values["lost_samples"]) == 0
 
 
-def _settled_results(pipe, after_ns: int, n: int = 3, timeout: float = 30.0) -> list[dict]:
-    ok = pipe.probe.wait_for(lambda: len(pipe.results_after(after_ns)) >= n, timeout=timeout)
-    assert ok, pipe.logs()
-    return pipe.results_after(after_ns)[:n]
-
-
-def test_grease_change_raises_damping_lowers_line(pipe):
-    before = pipe.results_after(0)[-3:]
-    t_change = time.time_ns()
-    (res,) = pipe.probe.set_parameters("bearing_sensor", {"grease": "LGEV2"})
-    assert res.successful, res.reason
-    # windows that start after the change: end > change + window + one batch
-    after = _settled_results(pipe, t_change + int(1.2e9), n=4)
-    a0, a1 = np.mean([r["amplitude"] for r in before]), np.mean([r["amplitude"] for r in after])
+def test_grease_change_raises_damping_lowers_line(run):
+    r = record(run, "grease")
+    assert r["result"].successful, r["result"].reason
+    before, after = r["before"], r["after"]
+    a0, a1 = np.mean([x["amplitude"] for x in before]), np.mean([x["amplitude"] for x in after])
     # a window may have no usable damping fit (NaN row): average the estimates there are
-    assert np.isfinite([r["zeta"] for r in before]).any() and np.isfinite([r["zeta"] for r in after]).any()
-    z0, z1 = np.nanmean([r["zeta"] for r in before]), np.nanmean([r["zeta"] for r in after])
-    s0 = np.nanmean([r["zeta_std"] for r in before])
+    assert np.isfinite([x["zeta"] for x in before]).any() and np.isfinite([x["zeta"] for x in after]).any()
+    z0, z1 = np.nanmean([x["zeta"] for x in before]), np.nanmean([x["zeta"] for x in after])
+    s0 = np.nanmean([x["zeta_std"] for x in before])
     print(f"LGHP2 -> LGEV2: BPFO line {a0:.4g} -> {a1:.4g}, zeta {z0:.4f} (+/- {s0:.4f}) -> {z1:.4f}")
     assert z1 > z0
     assert a1 < a0
 
 
-def test_speed_change_moves_fault_frequency(pipe):
-    t_change = time.time_ns()
-    (res,) = pipe.probe.set_parameters("bearing_sensor", {"speed_rpm": 1200.0})
-    assert res.successful, res.reason
-    after = _settled_results(pipe, t_change + int(1.2e9), n=2)
+def test_speed_change_moves_fault_frequency(run):
+    r = record(run, "speed")
+    assert r["result"].successful, r["result"].reason
+    after = r["after"]
     print(f"1800 -> 1200 r/min: monitor BPFO {after[-1]['bpfo_hz']:.2f} Hz (expected {BPFO_1200:.2f})")
     assert abs(after[-1]["bpfo_hz"] - BPFO_1200) < 0.01 * BPFO_1200
-    with pipe.probe.lock:
-        _, speed = pipe.speed[-1]
-    assert abs(M.speed_from_msg(speed) - 20.0) < 1e-9
+    assert abs(M.speed_from_msg(r["speed"]) - 20.0) < 1e-9
 
 
-def test_bad_values_refused_with_reason(pipe):
-    sp = pipe.probe.set_parameters
-    (r,) = sp("bearing_sensor", {"load_n": -5.0})
-    assert not r.successful and "load_n" in r.reason
-    (r,) = sp("bearing_sensor", {"speed_rpm": 0.0})  # the range of the schema is (0, 20000]
-    assert not r.successful and "speed_rpm" in r.reason and "range" in r.reason
-    (r,) = sp("bearing_sensor", {"grease": "WD40"})
-    assert not r.successful and "LGEV2" in r.reason
-    (r,) = sp("bearing_sensor", {"seed": 7})
-    assert not r.successful and "restart" in r.reason
-    print("refused:", r.reason)
-    (r,) = sp("bearing_sensor", {"load_n": 100.0, "temperature_c": 500.0})  # all or nothing
-    assert not r.successful and "temperature_c" in r.reason
-    assert pipe.probe.get_parameters("bearing_sensor", ["load_n"]) == [42.6]
-    (r,) = sp("bearing_monitor", {"band_mode": "fixed", "band_low_hz": 5000.0, "band_high_hz": 3000.0})
-    assert not r.successful and "band_high_hz" in r.reason
-    (r,) = sp("bearing_monitor", {"window_s": 0.5})
-    assert r.successful, r.reason
+def test_bad_values_refused_with_reason(run):
+    r = record(run, "bad_values")
+    assert not r["load"].successful and "load_n" in r["load"].reason
+    assert not r["speed0"].successful and "speed_rpm" in r["speed0"].reason and "range" in r["speed0"].reason
+    assert not r["grease"].successful and "LGEV2" in r["grease"].reason
+    assert not r["seed"].successful and "restart" in r["seed"].reason
+    print("refused:", r["seed"].reason)
+    assert not r["atomic"].successful and "temperature_c" in r["atomic"].reason
+    assert r["load_after"] == [42.6]
+    assert not r["band"].successful and "band_high_hz" in r["band"].reason
+    assert r["window"].successful, r["window"].reason
 
 
-def test_sigint_stops_cleanly_monitor_stale_bag_complete(pipe):
-    pipe.sensor.signal(signal.SIGINT)
-    pipe.sensor.proc.wait(20)
-    m = re.search(r"published (\d+) samples in (\d+) messages", pipe.sensor.log())
-    assert m, pipe.sensor.log()
+def test_sigint_stops_cleanly_monitor_stale_bag_complete(run):
+    r = record(run, "stop")
+    m = re.search(r"published (\d+) samples in (\d+) messages", r["sensor_log"])
+    assert m, r["sensor_log"]
     published_samples, published_msgs = int(m.group(1)), int(m.group(2))
-    time.sleep(1.0)
-    items = pipe.decoded_batches()
+    items = r["items"]
     print(f"sensor published {published_samples} samples / {published_msgs} messages; "
           f"probe received {sum(b.n for _, b in items)} / {len(items)}")
     assert sum(b.n for _, b in items) == published_samples
-    # STALE once the stream has stopped
-    assert pipe.probe.wait_for(lambda: (pipe.monitor_status() or (0,))[0] == 3, timeout=10)
+    assert r["stale"]  # STALE once the stream has stopped
     # SIGINT to the recorder: a complete, readable bag
-    pipe.recorder.signal(signal.SIGINT)
-    assert pipe.recorder.proc.wait(20) == 0, pipe.recorder.log()
-    assert (pipe.bag / "metadata.yaml").is_file()
+    assert r["recorder_code"] == 0, r["recorder_log"]
+    bag = r["bag"]
+    assert (bag / "metadata.yaml").is_file()
     from rosbags.highlevel import AnyReader
 
-    with AnyReader([pipe.bag]) as reader:
+    with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         n_samples, first = 0, []
         for c, _t, raw in reader.messages(connections=[c for c in reader.connections
@@ -249,5 +311,5 @@ def test_sigint_stops_cleanly_monitor_stale_bag_complete(pipe):
     assert counts.get("/speed", 0) >= published_msgs - 5  # subscribed in the same discovery pass, usually
     from bearing_sim_ros.io.rosbag import read_acceleration_mcap
 
-    accel, fs, _meta = read_acceleration_mcap(pipe.bag)
+    accel, fs, _meta = read_acceleration_mcap(bag)
     assert fs == FS and accel.size == published_samples
