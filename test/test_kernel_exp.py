@@ -207,3 +207,29 @@ def test_divergence_is_detected_by_the_exponential_kernel() -> None:
     sim._y[5 + sim.n_balls + 4] = np.nan  # ball 1's radial velocity
     with pytest.raises(SimulationDiverged, match="solver.exp_step_s"):
         sim.advance(10)
+
+
+def test_cli_scheme_errors_are_one_line(tmp_path) -> None:
+    """bearing-sim simulate: a bad scheme and a too large exponential step each give one line
+    'bearing-sim simulate: error: ...' and a non-zero exit; the recommended scheme runs."""
+    import subprocess
+    import sys
+
+    def run(*sets: str) -> subprocess.CompletedProcess:
+        args = [sys.executable, "-m", "bearing_sim_ros.cli.main", "simulate", "--duration", "0.05",
+                "--out", str(tmp_path / "x.npz"), "--quiet"]
+        for s in sets:
+            args += ["--set", s]
+        return subprocess.run(args, capture_output=True, text=True, timeout=120)
+
+    for sets, field in ((("solver.scheme=euler",), "solver.scheme"),
+                        (("solver.scheme=krogstad_rk4", "solver.exp_step_s=5e-5"), "solver.exp_step_s")):
+        res = run(*sets)
+        assert res.returncode != 0
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("bearing-sim simulate: error:") and field in lines[0], res.stderr
+        assert "Traceback" not in res.stderr
+    res = run("solver.scheme=krogstad_rk4")
+    assert res.returncode == 0, res.stderr
+    data = np.load(tmp_path / "x.npz", allow_pickle=True)
+    assert data["accel"].shape == (1000,) and np.all(np.isfinite(data["accel"]))
