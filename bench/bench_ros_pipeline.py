@@ -30,7 +30,7 @@ sys.path.insert(0, str(HERE.parent))
 from ros_harness import NodeProcess, Probe, cpu_seconds, pick_domain_id  # noqa: E402
 from ros2_cli import Ros2Workspace, ros2_available  # noqa: E402
 
-from bearing_sim_ros.nodes import messages as M  # noqa: E402
+from bearing_sim_ros.io import wire as M  # noqa: E402
 
 
 def main() -> int:

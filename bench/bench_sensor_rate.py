@@ -24,7 +24,7 @@ sys.path.insert(0, str(HERE.parent))
 
 from ros_harness import NodeProcess, Probe, pick_domain_id  # noqa: E402
 
-from bearing_sim_ros.nodes import messages as M  # noqa: E402
+from bearing_sim_ros.io import wire as M  # noqa: E402
 
 
 def run_mode(realtime: bool, fs: float, n_per: int, batches: int, domain: int) -> dict:

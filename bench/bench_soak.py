@@ -35,7 +35,7 @@ from bench_ros_pipeline import _launched_node_pids  # noqa: E402
 from ros2_cli import Ros2Workspace, ros2_available  # noqa: E402
 from ros_harness import Probe, cpu_seconds, pick_domain_id  # noqa: E402
 
-from bearing_sim_ros.nodes import messages as M  # noqa: E402
+from bearing_sim_ros.io import wire as M  # noqa: E402
 
 
 def rss_kb(pid: int) -> float:

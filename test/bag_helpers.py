@@ -51,7 +51,7 @@ class Rig:
             return len(self.batches)
 
     def probe_first_indexes(self) -> list[int]:
-        from bearing_sim_ros.nodes import messages as M
+        from bearing_sim_ros.io import wire as M
 
         with self.probe.lock:
             return [M.batch_from_msg(m).first_index for _t, m in self.batches]

@@ -30,7 +30,7 @@ t``; :func:`reindex_bag` (``bearing-sim bag reindex``) rewrites it into a comple
 * :class:`BagWriter` -- low-level: register topics (type, definition, QoS), write serialized CDR messages, close.
   Used by the ``bearing_recorder`` node with the raw bytes received from DDS.
 * :func:`write_acceleration_mcap` / :func:`read_acceleration_mcap` -- our ``accel/batch`` stream
-  (``sensor_msgs/msg/PointCloud2``, encoding documented in :mod:`bearing_sim_ros.nodes.messages`) to and from a
+  (``sensor_msgs/msg/PointCloud2``, encoding documented in :mod:`bearing_sim_ros.io.wire`) to and from a
   ``.mcap`` file or a bag directory. Run metadata (config, units, ...) goes into an MCAP Metadata record named
   ``bearing_sim`` (values JSON-encoded) and, for a bag directory, into ``custom_data`` of ``metadata.yaml``.
   The reader splits the stream into *segments* where the sample index restarts (a sensor restart), and takes
@@ -55,7 +55,7 @@ import yaml
 
 from mcap.writer import CompressionType, Writer as McapWriter
 
-from ..nodes.messages import (
+from .wire import (
     BATCH_FIELDS,
     TOPIC_BATCH,
     TOPIC_SPEED,
@@ -565,7 +565,7 @@ def write_acceleration_mcap(path: str | os.PathLike, accel: np.ndarray, sample_r
     (when a live sensor would have published it). ``metadata`` (JSON-serialisable values) is stored in the
     MCAP Metadata record ``bearing_sim`` (and ``custom_data`` of a bag directory). Returns the path written.
     """
-    from ..nodes.messages import sample_time_ns
+    from .wire import sample_time_ns
 
     accel = np.asarray(accel, dtype=np.float64).ravel()
     fs = float(sample_rate_hz)

@@ -3,7 +3,7 @@
 Subscribes (topics relative to the node's namespace, so ``-r __ns:=/line1/b3`` monitors that bearing) to
 ``accel/batch`` (``sensor_msgs/PointCloud2``, sensor-data QoS: best effort) and the tachometer ``speed``
 (``sensor_msgs/JointState``), feeds :class:`bearing_sim_ros.analysis.streaming.StreamingMonitor` and, at
-``publish_rate_hz``, publishes (wire formats in :mod:`bearing_sim_ros.nodes.messages`; every result stamped
+``publish_rate_hz``, publishes (wire formats in :mod:`bearing_sim_ros.io.wire`; every result stamped
 with the time of the analysed window's last sample):
 
 * ``monitor/indicators`` ``sensor_msgs/JointState`` -- named scalar indicators (``name[i]`` -> ``position[i]``):

@@ -1,0 +1,45 @@
+"""The import layers of issue 12: the ROS-free library (model, analysis, io, workflows) never loads the ROS
+layer (bearing_sim_ros.nodes, rclpy) or the command line (bearing_sim_ros.cli).
+
+Each check imports in a fresh interpreter, so what another test imported does not hide a back-edge.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+LIBRARY = [
+    "bearing_sim_ros.io.wire",
+    "bearing_sim_ros.io.rosbag",
+    "bearing_sim_ros.io.recordings",
+    "bearing_sim_ros.analysis.faults",
+    "bearing_sim_ros.analysis.damping",
+    "bearing_sim_ros.analysis.streaming",
+    "bearing_sim_ros.analysis.health",
+]
+
+PROBE = """
+import importlib, sys
+importlib.import_module(sys.argv[1])
+bad = sorted(m for m in sys.modules
+             if m == 'rclpy' or m.startswith(('rclpy.', 'bearing_sim_ros.nodes', 'bearing_sim_ros.cli')))
+print(' '.join(bad))
+"""
+
+
+@pytest.mark.parametrize("module", LIBRARY)
+def test_library_module_loads_no_ros_and_no_cli(module: str) -> None:
+    out = subprocess.run([sys.executable, "-c", PROBE, module], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [], f"{module} loads {out.stdout.strip()}"
+
+
+def test_messages_reexports_the_wire_format() -> None:
+    from bearing_sim_ros.io import wire
+    from bearing_sim_ros.nodes import messages
+
+    for name in ("Batch", "MessageError", "batch_from_msg", "encode_batch_payload", "TOPIC_BATCH", "BATCH_FIELDS"):
+        assert getattr(messages, name) is getattr(wire, name), name
