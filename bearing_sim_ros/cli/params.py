@@ -56,16 +56,17 @@ def bearings_yaml() -> str:
 
 def greases_yaml() -> str:
     """The greases with their base-oil viscosities and the grease model's c_b at the paper's working points."""
-    from ..model.grease import GREASES, ball_raceway_damping
-    from ..model.simulator import GRAVITY
+    from ..model.constants import GRAVITY, PAPER_WORKING_POINTS
+    from ..model.grease import GREASES, ball_raceway_damping, reference_load_n
 
-    housing_weight = SimConfig()["structure.outer_mass_kg"] * GRAVITY
+    m_out = SimConfig()["structure.outer_mass_kg"]
+    housing_weight = m_out * GRAVITY
     out = {}
     for name, g in GREASES.items():
         out[name] = {"title": g.title, "nu40_mm2_s": g.nu40_mm2_s, "nu100_mm2_s": g.nu100_mm2_s,
                      "c_b_ns_per_m": {f"{load:g}N_{rpm:g}rpm": round(ball_raceway_damping(
-                         name, rpm, load + housing_weight, 40.0, 42.6 + housing_weight), 2)
-                         for load in (23.0, 42.6) for rpm in (1200.0, 1800.0)}}
+                         name, rpm, load + housing_weight, 40.0, reference_load_n(m_out)), 2)
+                         for load, rpm in PAPER_WORKING_POINTS}}
     header = ("# bearing_sim_ros greases (bearing-sim params --greases); the source is "
               "bearing_sim_ros/model/grease.py; c_b at 40 degC\n")
     return header + yaml.safe_dump(out, sort_keys=False)

@@ -9,47 +9,27 @@ rejected change never leaves a half-applied configuration behind.
 from __future__ import annotations
 
 import json
-import math
 import os
-import reprlib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from .constants import PAPER_LOAD_N
+from .effects import effect_param_specs
 from .geometry import PRESETS, get_bearing
+from .grease import GREASES as _GREASE_TABLE
+from .params_schema import MAX_ECHO, ConfigError, ParamSpec, clip, show
 
+__all__ = ["ConfigError", "ParamSpec", "SimConfig", "param_specs", "clip", "show", "MAX_ECHO", "load_config",
+           "check_values", "read_parameter_file", "read_yaml_file", "parse_assignment", "flatten", "nest",
+           "BASE_PARAMS", "GREASES", "EXP_STEP_DEFAULT", "MAX_YAML_BYTES", "MAX_YAML_NODES"]
 
-class ConfigError(ValueError):
-    """An invalid parameter: the message names the field and the allowed values."""
-
-
-#: Longest echo of user content (a value, a key, a YAML problem) inside one error message (characters).
-MAX_ECHO = 200
 #: Largest parameter / conditions / geometry YAML file read (bytes).
 MAX_YAML_BYTES = 1 << 20
 #: Largest number of YAML nodes a file may expand to, counting every alias at each place it is used.
 MAX_YAML_NODES = 10_000
-
-_REPR = reprlib.Repr()
-_REPR.maxstring = MAX_ECHO
-_REPR.maxother = MAX_ECHO
-_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
-_REPR.maxlevel = 3
-
-
-def clip(text: str, limit: int = MAX_ECHO) -> str:
-    """``text`` on one line, at most ``limit`` characters (an ellipsis marks a cut)."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def show(value: Any) -> str:
-    """A short ``repr`` of a user-given value for an error message (nested values cut, at most
-    :data:`MAX_ECHO` characters), cheap even for a huge value."""
-    return clip(_REPR.repr(value))
 
 
 def _yaml_problem(exc: yaml.YAMLError) -> str:
@@ -155,90 +135,19 @@ def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
         loader.dispose()
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One parameter: type, default, bounds, unit and description.
-
-    ``runtime`` marks parameters that a running simulator (and the ROS node) accepts without restart.
-    """
-
-    name: str
-    type: type
-    default: Any
-    description: str
-    unit: str = ""
-    min: float | None = None
-    max: float | None = None
-    choices: tuple[str, ...] | None = None
-    runtime: bool = False
-    min_exclusive: bool = False
-
-    def check(self, value: Any) -> Any:
-        """Coerce ``value`` to this parameter's type and check it; raise :class:`ConfigError`."""
-        name = self.name
-        if self.type is bool:
-            if isinstance(value, str):
-                low = value.strip().lower()
-                if low in ("true", "1", "yes", "on"):
-                    return True
-                if low in ("false", "0", "no", "off"):
-                    return False
-                raise ConfigError(f"{name}: {show(value)} is not a boolean (true/false)")
-            if isinstance(value, (bool, int)) and value in (0, 1):
-                return bool(value)
-            raise ConfigError(f"{name}: {show(value)} is not a boolean (true/false)")
-        if self.type is str:
-            value = str(value)
-            if self.choices is not None:
-                canon = {c.replace(" ", "").upper(): c for c in self.choices}
-                key = value.replace(" ", "").upper()
-                if key not in canon:
-                    raise ConfigError(f"{name}: unknown value {show(value)}; allowed: {', '.join(self.choices)}")
-                value = canon[key]
-            return value
-        # numbers
-        if isinstance(value, bool):
-            raise ConfigError(f"{name}: expected a number, got {show(value)}")
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{name}: expected a number{self._unit()}, got {show(value)}") from None
-        if not math.isfinite(number):
-            raise ConfigError(f"{name}: {show(value)} is not a finite number; allowed {self.range_text()}")
-        if self.type is int:
-            if number != int(number):
-                raise ConfigError(f"{name}: expected an integer, got {show(value)}")
-            number = int(number)
-        low_bad = self.min is not None and (number <= self.min if self.min_exclusive else number < self.min)
-        high_bad = self.max is not None and number > self.max
-        if low_bad or high_bad:
-            raise ConfigError(f"{name}: {show(value)} is out of range; allowed {self.range_text()}")
-        return number
-
-    def _unit(self) -> str:
-        return f" in {self.unit}" if self.unit else ""
-
-    def range_text(self) -> str:
-        if self.choices is not None:
-            return "one of " + ", ".join(self.choices)
-        lo = "-inf" if self.min is None else f"{self.min:g}"
-        hi = "inf" if self.max is None else f"{self.max:g}"
-        left = "(" if self.min_exclusive or self.min is None else "["
-        return f"{left}{lo}, {hi}]{(' ' + self.unit) if self.unit else ''}"
-
-
 def _p(*args, **kwargs) -> ParamSpec:
     return ParamSpec(*args, **kwargs)
 
 
-GREASES = ("LGHP2", "LGMT2", "LGEV2")
+#: The grease names (the table of their properties is :data:`.grease.GREASES`).
+GREASES: tuple[str, ...] = tuple(_GREASE_TABLE)
 #: Default step of the exponential schemes (s): five steps per sample at 20 kHz, from the convergence study
 #: in docs/kernel.md (1 % agreement with fine-step RK4 at the defaults and the corner points).
 EXP_STEP_DEFAULT = 1.0e-5
 
 BASE_PARAMS: tuple[ParamSpec, ...] = (
     _p("bearing", str, "6204", "Bearing preset", choices=tuple(sorted(PRESETS))),
-    _p("load_n", float, 42.6, "Radial load applied downward on the housing", "N", 0.0, 5000.0, runtime=True),
+    _p("load_n", float, PAPER_LOAD_N, "Radial load applied downward on the housing", "N", 0.0, 5000.0, runtime=True),
     _p("speed_rpm", float, 1800.0, "Shaft (inner-ring) speed", "r/min", 0.0, 20000.0, runtime=True,
        min_exclusive=True),
     _p("grease", str, "LGHP2", "Grease (sets the ball-raceway damping through the grease model)",
@@ -300,8 +209,6 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
 
 
 def _all_specs() -> dict[str, ParamSpec]:
-    from .effects import effect_param_specs  # effects add their own parameters
-
     specs = {s.name: s for s in BASE_PARAMS}
     for spec in effect_param_specs():
         specs[spec.name] = spec

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .config import ParamSpec
+from .params_schema import ParamSpec
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .constants import GRAVITY, PAPER_LOAD_N
+
 
 @dataclass(frozen=True)
 class Grease:
@@ -64,9 +66,17 @@ def get_grease(name: str) -> Grease:
         raise ValueError(f"grease: unknown grease {name!r}; allowed: {', '.join(GREASES)}") from None
 
 
-def ball_raceway_damping(grease: str, speed_rpm: float, radial_load_n: float, temperature_c: float = 40.0,
-                         reference_load_n: float = 52.4) -> float:
-    """Ball-raceway viscous damping coefficient c_b (N s/m) from the grease model (see module docstring)."""
+def reference_load_n(outer_mass_kg: float) -> float:
+    """The grease model's reference radial load ``W_ref`` (N): the paper's 42.6 N plus the housing's weight
+    (``outer_mass_kg`` in kg)."""
+    return PAPER_LOAD_N + outer_mass_kg * GRAVITY
+
+
+def ball_raceway_damping(grease: str, speed_rpm: float, radial_load_n: float, temperature_c: float,
+                         reference_load_n: float) -> float:
+    """Ball-raceway viscous damping coefficient c_b (N s/m) from the grease model (see module docstring):
+    ``speed_rpm`` in r/min, ``radial_load_n`` and ``reference_load_n`` (:func:`reference_load_n`) in N,
+    ``temperature_c`` in degC."""
     nu = get_grease(grease).viscosity(temperature_c)
     speed = max(speed_rpm, 1.0)
     load = max(radial_load_n, 1.0)

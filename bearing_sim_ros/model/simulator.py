@@ -26,11 +26,11 @@ from . import kernel as K
 from .config import ConfigError, SimConfig, param_specs
 from .defect import OuterRaceDefect
 from .geometry import BearingGeometry, FaultFrequencies, fault_frequencies, get_bearing
-from .grease import ball_raceway_damping
+from .constants import GRAVITY
+from .grease import ball_raceway_damping, reference_load_n
 from .hertz import raceway_contacts, series_stiffness
 from .statics import static_approach
 
-GRAVITY = 9.80665
 FIR_TAPS_PER_PHASE = 48  # Kaiser (beta 8) transition about 0.04 fs wide
 
 
@@ -88,7 +88,7 @@ def derive(config: SimConfig) -> DerivedModel:
     radial_load = config["load_n"] + m_out * GRAVITY
     c_b = config["damping_ns_per_m"] or ball_raceway_damping(
         config["grease"], config["speed_rpm"], radial_load, config["temperature_c"],
-        reference_load_n=42.6 + m_out * GRAVITY)
+        reference_load_n(m_out))
     if config["effects.damping.enabled"]:
         c_b *= config["effects.damping.factor"]
     length = config["defect.length_mm"] * 1e-3 or geom.width_m
