@@ -24,41 +24,105 @@ import math
 import numpy as np
 from numba import njit
 
-# Parameter vector layout.
-P_KI = 0          # inner contact stiffness (N/m^1.5)
-P_KO = 1          # outer contact stiffness (N/m^1.5)
-P_RI = 2          # inner raceway radius (m)
-P_RO = 3          # outer raceway radius (m)
-P_RB = 4          # ball radius (m)
-P_MB = 5          # ball mass (kg)
-P_MIN = 6         # inner ring + shaft mass (kg)
-P_MOUT = 7        # outer ring + housing mass (kg)
-P_KS = 8          # shaft stiffness (N/m)
-P_CS = 9          # shaft damping (N s/m)
-P_CB = 10         # ball-raceway damping (N s/m)
-P_FL = 11         # applied load, downward on the housing (N)
-P_G = 12          # gravity (m/s^2)
-P_KH = 13         # housing vertical support stiffness (N/m)
-P_CH = 14         # housing vertical support damping (N s/m)
-P_DAMP_ALWAYS = 15  # 1: grease damping acts always; 0: only in contact
-P_DEF_ON = 16     # defect present (0/1)
-P_DEF_COS = 17    # cos of the defect angle
-P_DEF_SIN = 18    # sin of the defect angle
-P_DEF_HALF = 19   # half-width of the defect along the raceway (m)
-P_DEF_DEPTH = 20  # depth limit of the drop (m)
-P_BCOEF = 21      # contact semi-axis b = P_BCOEF * sqrt(delta) at the outer raceway (m / m^0.5)
-P_UNB = 22        # unbalance m e (kg m)
-P_WAV_AMP = 23    # inner-raceway waviness amplitude (m)
-P_WAV_ORDER = 24  # waviness order (lobes)
-P_RES_W = 25      # sensor-resonance natural angular frequency (rad/s)
-P_RES_Z = 26      # sensor-resonance damping ratio
-P_WC = 27         # cage angular speed (rad/s)
-P_WS = 28         # shaft angular speed (rad/s)
-P_DEF_COSLIM = 29  # cos of the angle beyond which a ball is far from the defect
-P_SLIP_STD = 30   # slip: std of the ball-position offset (rad); 0 = off
-P_SLIP_ANGLE = 31  # slip: angle where offsets are redrawn (rad)
-P_RES_ON = 32     # 1: output is the sprung sensor mass
-N_PARAMS = 33
+# Parameter vector layout: ONE ordered table of slots; the P_* indices below are generated from it (module
+# constants, so that numba compiles them in) and the simulator packs the vector by a loop over it.
+#: The parameter vector's slots in order: (name, meaning and unit). ``P_<NAME>`` is the index of slot ``name``.
+PARAM_SLOTS: tuple[tuple[str, str], ...] = (
+    ("ki", "inner contact stiffness (N/m^1.5)"),
+    ("ko", "outer contact stiffness (N/m^1.5)"),
+    ("ri", "inner raceway radius (m)"),
+    ("ro", "outer raceway radius (m)"),
+    ("rb", "ball radius (m)"),
+    ("mb", "ball mass (kg)"),
+    ("min", "inner ring + shaft mass (kg)"),
+    ("mout", "outer ring + housing mass (kg)"),
+    ("ks", "shaft stiffness (N/m)"),
+    ("cs", "shaft damping (N s/m)"),
+    ("cb", "ball-raceway damping (N s/m)"),
+    ("fl", "applied load, downward on the housing (N)"),
+    ("g", "gravity (m/s^2)"),
+    ("kh", "housing vertical support stiffness (N/m)"),
+    ("ch", "housing vertical support damping (N s/m)"),
+    ("damp_always", "1: grease damping acts always; 0: only in contact"),
+    ("def_on", "defect present (0/1)"),
+    ("def_cos", "cos of the defect angle"),
+    ("def_sin", "sin of the defect angle"),
+    ("def_half", "half-width of the defect along the raceway (m)"),
+    ("def_depth", "depth limit of the drop (m)"),
+    ("bcoef", "contact semi-axis b = P_BCOEF * sqrt(delta) at the outer raceway (m / m^0.5)"),
+    ("unb", "unbalance m e (kg m)"),
+    ("wav_amp", "inner-raceway waviness amplitude (m)"),
+    ("wav_order", "waviness order (lobes)"),
+    ("res_w", "sensor-resonance natural angular frequency (rad/s)"),
+    ("res_z", "sensor-resonance damping ratio"),
+    ("wc", "cage angular speed (rad/s)"),
+    ("ws", "shaft angular speed (rad/s)"),
+    ("def_coslim", "cos of the angle beyond which a ball is far from the defect"),
+    ("slip_std", "slip: std of the ball-position offset (rad); 0 = off"),
+    ("slip_angle", "slip: angle where offsets are redrawn (rad)"),
+    ("res_on", "1: output is the sprung sensor mass"),
+)
+#: Slot name -> index into the parameter vector.
+SLOT: dict[str, int] = {name: i for i, (name, _) in enumerate(PARAM_SLOTS)}
+P_KI = SLOT["ki"]
+P_KO = SLOT["ko"]
+P_RI = SLOT["ri"]
+P_RO = SLOT["ro"]
+P_RB = SLOT["rb"]
+P_MB = SLOT["mb"]
+P_MIN = SLOT["min"]
+P_MOUT = SLOT["mout"]
+P_KS = SLOT["ks"]
+P_CS = SLOT["cs"]
+P_CB = SLOT["cb"]
+P_FL = SLOT["fl"]
+P_G = SLOT["g"]
+P_KH = SLOT["kh"]
+P_CH = SLOT["ch"]
+P_DAMP_ALWAYS = SLOT["damp_always"]
+P_DEF_ON = SLOT["def_on"]
+P_DEF_COS = SLOT["def_cos"]
+P_DEF_SIN = SLOT["def_sin"]
+P_DEF_HALF = SLOT["def_half"]
+P_DEF_DEPTH = SLOT["def_depth"]
+P_BCOEF = SLOT["bcoef"]
+P_UNB = SLOT["unb"]
+P_WAV_AMP = SLOT["wav_amp"]
+P_WAV_ORDER = SLOT["wav_order"]
+P_RES_W = SLOT["res_w"]
+P_RES_Z = SLOT["res_z"]
+P_WC = SLOT["wc"]
+P_WS = SLOT["ws"]
+P_DEF_COSLIM = SLOT["def_coslim"]
+P_SLIP_STD = SLOT["slip_std"]
+P_SLIP_ANGLE = SLOT["slip_angle"]
+P_RES_ON = SLOT["res_on"]
+N_PARAMS = len(PARAM_SLOTS)
+
+# State layout: positions x_i, y_i, x_o, y_o, rho_1..rho_Z, y_s, then their velocities in the same order.
+#: Ring coordinates at the start of the positions (x_i, y_i, x_o, y_o).
+RING_DOFS = 4
+#: Index of ball 1's radial coordinate rho_1 (the balls follow the rings).
+BALL_DOF0 = RING_DOFS
+#: Sensor coordinates after the balls (y_s, the housing-resonance effect's sprung mass).
+SENSOR_DOFS = 1
+
+
+def n_positions(nb: int) -> int:
+    """Number of position coordinates ``nq`` for ``nb`` balls (the state has ``2 nq`` entries: positions
+    then velocities)."""
+    return RING_DOFS + nb + SENSOR_DOFS
+
+
+def ball_slice(nb: int) -> slice:
+    """Slice of the balls' radial coordinates rho_1..rho_Z (m) in the positions (add ``n_positions(nb)``
+    for their velocities)."""
+    return slice(BALL_DOF0, BALL_DOF0 + nb)
+
+
+def sensor_index(nb: int) -> int:
+    """Index of the sensor mass's position y_s (m) in the state."""
+    return BALL_DOF0 + nb
 
 # Indices into the integer bookkeeping vector.
 I_FIR_POS = 0
@@ -88,7 +152,7 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
     ``work`` is scratch space of shape (12, Z). The per-ball loops are branch-free so that they vectorise;
     the defect, which concerns at most one or two balls at a time, is handled in a scalar pass between them.
     """
-    nq = 5 + nb
+    nq = RING_DOFS + nb + SENSOR_DOFS
     xi = y[0]
     yi = y[1]
     xo = y[2]
@@ -258,7 +322,7 @@ def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, 
     ``th_base`` holds each ball's angle offset (changed in place by the slip effect). Returns a status.
     """
     n = y.shape[0]
-    nq = 5 + nb
+    nq = RING_DOFS + nb + SENSOR_DOFS
     k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
@@ -577,7 +641,7 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
     step, each ball takes the level n of its contacts carrying force at the step's start. The rings and the
     sensor mass take the classical RK4 arithmetic. Returns a status."""
     n = y.shape[0]
-    nq = 5 + nb
+    nq = RING_DOFS + nb + SENSOR_DOFS
     g1 = np.empty(n)
     g2 = np.empty(n)
     g3 = np.empty(n)

@@ -14,7 +14,7 @@ M-th value. The filter delays the output by ``(taps - 1) / 2`` internal steps (`
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -105,6 +105,69 @@ def derive(config: SimConfig) -> DerivedModel:
     )
 
 
+def _shaft_speed(c: SimConfig) -> float:
+    """Shaft angular speed (rad/s)."""
+    return c["speed_rpm"] * 2.0 * math.pi / 60.0
+
+
+def _defect_coslim(d: DerivedModel) -> float:
+    # Balls further than (half-width + a generous contact half-length) from the defect skip its maths.
+    reach = 0.5 * d.defect.width_m + 5.0 * d.b_coefficient * math.sqrt(20e-6)
+    return math.cos(min(reach / d.outer_race_radius, math.pi))
+
+
+def _on(flag: bool) -> float:
+    return 1.0 if flag else 0.0
+
+
+#: How each slot of the kernel's parameter vector (:data:`kernel.PARAM_SLOTS`) is computed from a
+#: configuration and its derived model: the packing is a loop over this table.
+SLOT_VALUES: dict[str, Callable[[SimConfig, DerivedModel], float]] = {
+    "ki": lambda c, d: d.k_inner,
+    "ko": lambda c, d: d.k_outer,
+    "ri": lambda c, d: d.inner_race_radius,
+    "ro": lambda c, d: d.outer_race_radius,
+    "rb": lambda c, d: d.ball_radius,
+    "mb": lambda c, d: d.ball_mass,
+    "min": lambda c, d: c["structure.inner_mass_kg"],
+    "mout": lambda c, d: c["structure.outer_mass_kg"],
+    "ks": lambda c, d: c["structure.shaft_stiffness_n_per_m"],
+    "cs": lambda c, d: d.shaft_damping,
+    "cb": lambda c, d: d.ball_damping,
+    "fl": lambda c, d: c["load_n"],
+    "g": lambda c, d: GRAVITY,
+    "kh": lambda c, d: c["structure.housing_stiffness_n_per_m"],
+    "ch": lambda c, d: c["structure.housing_damping_ns_per_m"],
+    "damp_always": lambda c, d: _on(c["solver.damping_mode"] == "always"),
+    "def_on": lambda c, d: _on(c["defect.enabled"]),
+    "def_cos": lambda c, d: math.cos(d.defect.angle_rad),
+    "def_sin": lambda c, d: math.sin(d.defect.angle_rad),
+    "def_half": lambda c, d: 0.5 * d.defect.width_m,
+    "def_depth": lambda c, d: d.defect.depth_m,
+    "bcoef": lambda c, d: d.b_coefficient,
+    "unb": lambda c, d: c["effects.unbalance.mass_eccentricity_kg_m"] if c["effects.unbalance.enabled"] else 0.0,
+    "wav_amp": lambda c, d: c["effects.waviness.amplitude_um"] * 1e-6 if c["effects.waviness.enabled"] else 0.0,
+    "wav_order": lambda c, d: c["effects.waviness.order"] if c["effects.waviness.enabled"] else 0.0,
+    "res_w": lambda c, d: 2.0 * math.pi * c["effects.housing_resonance.natural_frequency_hz"],
+    "res_z": lambda c, d: c["effects.housing_resonance.damping_ratio"],
+    "wc": lambda c, d: 0.5 * _shaft_speed(c) * (1.0 - d.geometry.gamma),
+    "ws": lambda c, d: _shaft_speed(c),
+    "def_coslim": lambda c, d: _defect_coslim(d),
+    "slip_std": lambda c, d: ((c["effects.slip.jitter_percent"] if c["effects.slip.enabled"] else 0.0)
+                              / 100.0 * 2.0 * math.pi / d.geometry.n_balls),
+    "slip_angle": lambda c, d: d.defect.angle_rad + math.pi,
+    "res_on": lambda c, d: _on(c["effects.housing_resonance.enabled"]),
+}
+if list(SLOT_VALUES) != list(K.SLOT):
+    raise ImportError("simulator.SLOT_VALUES does not cover kernel.PARAM_SLOTS in order")
+
+
+def parameter_vector(config: SimConfig, derived: DerivedModel | None = None) -> np.ndarray:
+    """The kernel's float64 parameter vector (:data:`kernel.PARAM_SLOTS` order, SI units) for ``config``."""
+    d = derive(config) if derived is None else derived
+    return np.array([SLOT_VALUES[name](config, d) for name in K.SLOT], dtype=float)
+
+
 def steps_per_sample(config: SimConfig) -> int:
     """Internal RK4 steps per output sample: the smallest M with 1 / (fs M) <= solver.step_s
     (solver.exp_step_s for the exponential schemes)."""
@@ -175,49 +238,8 @@ class BearingSimulator:
     # ------------------------------------------------------------------ parameters
     def _fill_params(self, config: SimConfig, d: DerivedModel) -> None:
         p = self._p
-        geom = d.geometry
-        w_s = config["speed_rpm"] * 2.0 * math.pi / 60.0
-        p[K.P_KI] = d.k_inner
-        p[K.P_KO] = d.k_outer
-        p[K.P_RI] = d.inner_race_radius
-        p[K.P_RO] = d.outer_race_radius
-        p[K.P_RB] = d.ball_radius
-        p[K.P_MB] = d.ball_mass
-        p[K.P_MIN] = config["structure.inner_mass_kg"]
-        p[K.P_MOUT] = config["structure.outer_mass_kg"]
-        p[K.P_KS] = config["structure.shaft_stiffness_n_per_m"]
-        p[K.P_CS] = d.shaft_damping
-        p[K.P_CB] = d.ball_damping
-        p[K.P_FL] = config["load_n"]
-        p[K.P_G] = GRAVITY
-        p[K.P_KH] = config["structure.housing_stiffness_n_per_m"]
-        p[K.P_CH] = config["structure.housing_damping_ns_per_m"]
-        p[K.P_DAMP_ALWAYS] = 1.0 if config["solver.damping_mode"] == "always" else 0.0
-        p[K.P_DEF_ON] = 1.0 if config["defect.enabled"] else 0.0
-        p[K.P_DEF_COS] = math.cos(d.defect.angle_rad)
-        p[K.P_DEF_SIN] = math.sin(d.defect.angle_rad)
-        p[K.P_DEF_HALF] = 0.5 * d.defect.width_m
-        p[K.P_DEF_DEPTH] = d.defect.depth_m
-        p[K.P_BCOEF] = d.b_coefficient
-        # Balls further than (half-width + a generous contact half-length) from the defect skip its maths.
-        reach = 0.5 * d.defect.width_m + 5.0 * d.b_coefficient * math.sqrt(20e-6)
-        p[K.P_DEF_COSLIM] = math.cos(min(reach / d.outer_race_radius, math.pi))
-        p[K.P_UNB] = config["effects.unbalance.mass_eccentricity_kg_m"] if config["effects.unbalance.enabled"] else 0.0
-        if config["effects.waviness.enabled"]:
-            p[K.P_WAV_AMP] = config["effects.waviness.amplitude_um"] * 1e-6
-            p[K.P_WAV_ORDER] = config["effects.waviness.order"]
-        else:
-            p[K.P_WAV_AMP] = 0.0
-            p[K.P_WAV_ORDER] = 0.0
-        res_on = config["effects.housing_resonance.enabled"]
-        p[K.P_RES_ON] = 1.0 if res_on else 0.0
-        p[K.P_RES_W] = 2.0 * math.pi * config["effects.housing_resonance.natural_frequency_hz"]
-        p[K.P_RES_Z] = config["effects.housing_resonance.damping_ratio"]
-        p[K.P_WS] = w_s
-        p[K.P_WC] = 0.5 * w_s * (1.0 - geom.gamma)
-        slip = config["effects.slip.jitter_percent"] if config["effects.slip.enabled"] else 0.0
-        p[K.P_SLIP_STD] = slip / 100.0 * 2.0 * math.pi / geom.n_balls
-        p[K.P_SLIP_ANGLE] = d.defect.angle_rad + math.pi
+        for name, index in K.SLOT.items():
+            p[index] = SLOT_VALUES[name](config, d)
         self._gain = config["effects.transmission.gain"] if config["effects.transmission.enabled"] else 1.0
         if config["solver.scheme"] != "rk4":  # exponential RK4: L and its step coefficients, once per change
             self._coef = K.exp_coefficients(d.ball_damping, d.ball_mass, self.step_s, config["solver.scheme"])
