@@ -19,6 +19,7 @@ LIBRARY = [
     "bearing_sim_ros.analysis.damping",
     "bearing_sim_ros.analysis.streaming",
     "bearing_sim_ros.analysis.health",
+    "bearing_sim_ros.workflows.paper_study",
 ]
 
 PROBE = """

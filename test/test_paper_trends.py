@@ -16,11 +16,19 @@ import json
 import pytest
 
 from bearing_sim_ros.cli.main import main
-from bearing_sim_ros.cli.paper_figures import paper_trends
 from bearing_sim_ros.model.config import SimConfig
+from bearing_sim_ros.workflows.paper_study import paper_trends
 
 DISAGREES = pytest.mark.xfail(strict=True, reason="a known disagreement of our model with the paper "
                                                     "(module docstring; README 'Known disagreements')")
+
+PASSING = ("viscosity -> smaller inner orbit", "viscosity -> smaller outer orbit",
+           "viscosity -> less load-zone force fluctuation", "speed -> larger BPFO amplitude",
+           "speed -> larger x range of inner orbit", "speed -> larger x range of outer orbit",
+           "load -> larger BPFO amplitude", "viscosity -> smaller envelope fault line",
+           "load -> larger envelope fault line", "speed -> larger envelope fault line")
+FAILING = ("viscosity -> smaller BPFO amplitude", "viscosity -> smaller harmonics", "load -> smaller inner orbit",
+           "load -> smaller outer orbit")
 
 
 @pytest.fixture(scope="module")
@@ -34,29 +42,28 @@ def _checks(report, prefix):
     return found
 
 
-@pytest.mark.parametrize("prefix", [
-    "viscosity -> smaller inner orbit", "viscosity -> smaller outer orbit",
-    "viscosity -> less load-zone force fluctuation",
-    "speed -> larger BPFO amplitude", "speed -> larger x range of inner orbit",
-    "speed -> larger x range of outer orbit", "load -> larger BPFO amplitude",
-    "viscosity -> smaller envelope fault line", "load -> larger envelope fault line",
-    "speed -> larger envelope fault line"])
+@pytest.mark.parametrize("prefix", PASSING)
 def test_trend_from_model(report, prefix):
     for c in _checks(report, prefix):
         assert c["pass"], (c["check"], c["values"])
 
 
 @DISAGREES
-@pytest.mark.parametrize("prefix", ["viscosity -> smaller BPFO amplitude", "viscosity -> smaller harmonics",
-                                    "load -> smaller inner orbit", "load -> smaller outer orbit"])
+@pytest.mark.parametrize("prefix", FAILING)
 def test_trend_paper_only(report, prefix):
     for c in _checks(report, prefix):
         assert c["pass"], (c["check"], c["values"])
 
 
 def test_report_is_honest(report):
-    # every check is reported with its numbers; failures are counted, fig 14 is declared not reproduced
-    assert report["summary"]["passed"] + report["summary"]["failed"] == len(report["checks"])
+    # Every check is one of the named trends, and the failures the summary counts are exactly the known
+    # disagreements (FAILING, the strict xfails above): a new check, a new failure or a lost one fails here.
+    names = [c["check"] for c in report["checks"]]
+    unnamed = [n for n in names if not n.startswith(PASSING + FAILING)]
+    assert not unnamed, unnamed
+    failed = sorted(c["check"] for c in report["checks"] if not c["pass"])
+    assert failed == sorted(n for n in names if n.startswith(FAILING))
+    assert report["summary"] == {"passed": len(names) - len(failed), "failed": len(failed)}
     assert all("values" in c and "pass" in c for c in report["checks"])
     assert "not reproduced" in report["fig14"]
 
