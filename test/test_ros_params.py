@@ -39,6 +39,22 @@ def ros2(ws, *args: str, timeout: float = 60.0):
     return ws.run(["ros2", *args], DOM, timeout=timeout)
 
 
+def run_to_end(ws, args: list[str], dom: int, timeout: float = 120.0, cwd: Path | None = None):
+    """Run a command that should end by itself: (exit code or None if it did not, its output). In its own
+    process group, so a node that does not end (the defect) is stopped with its group, not orphaned."""
+    import subprocess
+
+    proc = ws.start(args, dom, cwd=cwd)
+    try:
+        proc.proc.wait(timeout)
+        code = proc.proc.returncode
+    except subprocess.TimeoutExpired:
+        code = None
+    finally:
+        proc.stop(timeout=5.0)
+    return code, proc.log()
+
+
 def error_lines(out: str) -> list[str]:
     """What the node itself printed (ros2 run adds its own '[ros2run]: ...' line on failure)."""
     return [line for line in out.splitlines() if line.strip() and not line.startswith("[ros2run]")]
@@ -132,11 +148,10 @@ def test_samples_per_message_bounded_at_run_time(ros2_ws, sensor):
     ("bearing_monitor", ["-p", "window_s:=0.0"], ["window_s", "[0.05, 60]"]),
 ])
 def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
-    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", exe, "--ros-args", *args], DOM + 1, timeout=120)
-    out = got.stdout + got.stderr
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, "--ros-args", *args], DOM + 1)
     lines = error_lines(out)
     print(out)
-    assert got.returncode != 0
+    assert code is not None and code != 0
     assert "Traceback" not in out
     assert len(lines) == 1 and lines[0].startswith(f"{exe}: "), lines
     for name in names:
@@ -146,12 +161,11 @@ def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
 def test_recorder_existing_output_is_one_line(ros2_ws, tmp_path):
     existing = tmp_path / "bag"
     existing.mkdir()
-    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p",
-                       f"output:={existing}"], DOM + 1, timeout=120)
-    out = got.stdout + got.stderr
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p",
+                                     f"output:={existing}"], DOM + 1)
     lines = error_lines(out)
     print(out)
-    assert got.returncode != 0 and "Traceback" not in out
+    assert code is not None and code != 0 and "Traceback" not in out
     assert len(lines) == 1 and lines[0].startswith("bearing_recorder: ") and "output" in lines[0], lines
 
 
@@ -193,14 +207,15 @@ EXECUTABLES = {
 @pytest.mark.parametrize("exe", sorted(EXECUTABLES))
 @pytest.mark.parametrize("flag", ["--help", "-h"])
 def test_help_prints_usage_without_a_node(ros2_ws, tmp_path, exe, flag):
-    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", exe, flag], DOM + 3, timeout=60, cwd=tmp_path)
-    assert got.returncode == 0, (got.stdout, got.stderr)
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, flag], DOM + 1, timeout=60,
+                           cwd=tmp_path)
+    assert code == 0, out[-3000:]
     for word in EXECUTABLES[exe]:
-        assert word in got.stdout, (word, got.stdout[:3000])
-    assert "[INFO]" not in got.stdout + got.stderr  # no node logged anything: none was created
+        assert word in out, (word, out[:3000])
+    assert "[INFO]" not in out  # no node logged anything: none was created
     assert list(tmp_path.iterdir()) == []  # the recorder did not start a bag in the current directory
 
 
 def test_run_all_help(ros2_ws, tmp_path):
-    got = ros2_ws.run([sys.executable, "-m", "bearing_sim_ros.nodes.run_all", "--help"], DOM + 3, cwd=tmp_path)
+    got = ros2_ws.run([sys.executable, "-m", "bearing_sim_ros.nodes.run_all", "--help"], DOM + 1, cwd=tmp_path)
     assert got.returncode == 0 and "usage:" in got.stdout and "--duration" in got.stdout, got.stderr

@@ -1,7 +1,8 @@
 """The sensor under load, started with the real ``ros2 run`` (issue 11 items 3 and 5). No timing assertions:
 requests and samples are counted, the lag is read from the stream's own stamps.
 
-* every ``set_parameters`` request of a 200 requests/s burst is answered (and the last value holds);
+* every ``set_parameters`` request of a 200 requests/s burst for 10 s is answered (and the last value
+  holds);
 * after the process is stopped (SIGSTOP) for 3 s the stream skips ahead instead of staying behind: a marked
   gap in the sample index, counted in ``/diagnostics`` and in the sensor's summary, and the batch after the
   gap is on the wall clock of the resume (by its stamps).
@@ -46,13 +47,20 @@ def _start_sensor(ws, name: str, *params: str):
 def test_parameter_burst_every_request_answered(ros2_ws):
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
+    from rclpy.qos import qos_profile_parameters
 
-    sensor = _start_sensor(ros2_ws, "burst_sensor")
+    # realtime:=false: the stream thread never idles, as in a sensor that cannot keep up (CPU-starved); the
+    # parameter service must still answer every request
+    sensor = _start_sensor(ros2_ws, "burst_sensor", "-p", "realtime:=false")
     probe = Probe(DOM, name="burst_probe")
     try:
-        client = probe.node.create_client(SetParameters, "/bearing_sensor/set_parameters")
+        # the client's response queue as deep as the node's request queue (qos_profile_parameters, depth
+        # 1000; the default client depth is 10): answers the probe is slow to take are not overwritten
+        client = probe.node.create_client(SetParameters, "/bearing_sensor/set_parameters",
+                                          qos_profile=qos_profile_parameters)
         assert client.wait_for_service(timeout_sec=60), sensor.log()[-3000:]
-        rate, seconds = 200.0, 3.0
+        # 10 s at 200/s, as in issue 11: a node that serves ~60/s overflows the service queue (depth 1000)
+        rate, seconds = 200.0, 10.0
         n = int(rate * seconds)
         values = [20.0 + (i % 50) for i in range(n)]
         futures = []
@@ -63,9 +71,12 @@ def test_parameter_burst_every_request_answered(ros2_ws):
             pause = t0 + (i + 1) / rate - time.monotonic()  # pacing of the burst, not a measurement
             if pause > 0:
                 time.sleep(pause)
-        probe.wait_for(lambda: all(f.done() for f in futures), timeout=180)
+        probe.wait_for(lambda: all(f.done() for f in futures), timeout=60)
         answered = [f for f in futures if f.done() and f.result() is not None]
         print(f"{len(answered)} of {n} requests answered")
+        if len(answered) != n:
+            code = sensor.stop()
+            print(sensor.log()[-500:])
         assert len(answered) == n
         assert all(f.result().results[0].successful for f in answered)
         assert probe.get_parameters("bearing_sensor", ["load_n"]) == [values[-1]]

@@ -310,7 +310,7 @@ def seed_kernel_rng(seed):
     np.random.seed(seed)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
               out, rec_stride, rec_q, rec_f):
     """Advance by ``n_out`` output samples (``n_out * steps_per_out`` RK4 steps of ``h`` seconds).
@@ -632,7 +632,7 @@ def exp_stability_limit(decay: float, w_ball: float, w_other: float = 0.0, schem
     return limit
 
 
-@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}, error_model="numpy")
 def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
                   out, rec_stride, rec_q, rec_f, coef):
     """As :func:`integrate`, with an exponential RK4 step for each ball's (rho, rho') pair.

@@ -1,6 +1,7 @@
 """ROS 2 nodes (thin adapters over the model and analysis libraries) and their message encodings.
 
-Importing this package does not import rclpy; each node module imports ROS only when its node is built.
+Importing this package (``run_node``, ``usage_text``) does not import rclpy; a node module that defines its
+node class at module level (``sensor``, ``monitor``) imports rclpy when it is imported.
 """
 
 from __future__ import annotations

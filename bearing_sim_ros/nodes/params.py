@@ -6,6 +6,18 @@ Every :class:`~bearing_sim_ros.model.config.ParamSpec` becomes a ROS parameter o
 while running -- a note that a restart is needed. Such parameters are not declared ``read_only`` (that would
 only give rclpy's generic "read-only" reason); the set-parameters callback refuses them with a reason saying
 how to restart. Node-only parameters use the same :class:`ParamSpec` type.
+
+Semantics, as a ROS user expects them (:func:`declare`, :func:`coercer`, :func:`validator`):
+
+* a whole number is accepted for a double parameter (``-p speed_rpm:=1500``, ``ros2 param set ... load_n 23``)
+  and a number for a string one (``-p bearing:=6205``), at start-up and at run time; ``ros2 param get`` then
+  shows the declared type (1500.0, "6205");
+* a bad value at start-up raises :class:`ConfigError` naming the parameter and its range, which
+  :func:`bearing_sim_ros.nodes.run_node` prints as one line (exit code 2), for every node that declares
+  through :func:`declare`;
+* setting a parameter to its current value is a no-op and accepted, also a fixed one (``ros2 param dump``
+  then ``ros2 param load`` reloads cleanly); an actual change of a fixed one is refused with the restart
+  reason.
 """
 
 from __future__ import annotations
