@@ -2,7 +2,7 @@
 
 import pytest
 
-from bearing_sim_ros.analysis.calibration import calibrate_damping, figure9_table, model_damping
+from bearing_sim_ros.workflows.calibration import calibrate_damping, figure9_table, model_damping
 from bearing_sim_ros.cli.main import main
 from bearing_sim_ros.model.config import SimConfig
 

@@ -51,7 +51,7 @@ def no_work(monkeypatch):
         calls.append(args)
         raise Reached
 
-    import bearing_sim_ros.analysis.calibration as calibration
+    import bearing_sim_ros.workflows.calibration as calibration
     import bearing_sim_ros.analysis.streaming as streaming
     import bearing_sim_ros.cli.paper_figures as paper_figures
     import bearing_sim_ros.cli.simulate as simulate

@@ -50,7 +50,7 @@ def add_parser(subparsers) -> None:
 
 
 def _measured_target(args) -> tuple[float, dict]:
-    from ..analysis.calibration import measured_damping
+    from ..workflows.calibration import measured_damping
     from ..io.recordings import RecordingError, check_recording
     from ..model.geometry import fault_frequencies, get_bearing
 
@@ -83,7 +83,7 @@ def _measured_target(args) -> tuple[float, dict]:
 
 
 def run(args) -> int:
-    from ..analysis.calibration import calibrate_damping, figure9_table
+    from ..workflows.calibration import calibrate_damping, figure9_table
 
     config = config_from_args(args)
     if args.duration <= 0 or not math.isfinite(args.duration):

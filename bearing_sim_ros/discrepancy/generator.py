@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 
-from bearing_sim_ros.model.config import ConfigError, SimConfig
+from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
-from bearing_sim_ros.model.simulator import BearingSimulator
+from bearing_sim_ros.model.simulator import BearingSimulator, StepTooLarge
 
 __all__ = ["HIDDEN_CANDIDATES", "draw_parameters", "generate", "cwru_like_base"]
 
@@ -55,15 +55,13 @@ def draw_parameters(effect: str, rng: np.random.Generator, fs: float) -> dict:
 
 
 def _simulate(config: SimConfig, n: int) -> np.ndarray:
+    """Simulate ``n`` samples; a step beyond the stability limit shrinks the active scheme's step parameter
+    (named by :class:`StepTooLarge`) and retries."""
     for _ in range(4):
         try:
             return BearingSimulator(config).advance(n)
-        except ConfigError as exc:
-            text = str(exc)
-            if "allowed up to" not in text:
-                raise
-            limit = float(text.rsplit("allowed up to", 1)[1].split()[0])
-            config = config.replace({"solver.step_s": 0.9 * limit})
+        except StepTooLarge as exc:
+            config = config.replace({exc.parameter: 0.9 * exc.max_step_s})
     raise RuntimeError("no stable step found")
 
 

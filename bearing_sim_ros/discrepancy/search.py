@@ -26,7 +26,6 @@ lowest QBIC (one common dispersion) wins (``select_effects``).
 from __future__ import annotations
 
 import math
-import re
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable
@@ -37,7 +36,7 @@ from scipy.optimize import minimize, minimize_scalar
 from bearing_sim_ros.model.config import ConfigError, SimConfig
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
-from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged
+from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, StepTooLarge
 
 from .features import (FeatureSet, FeatureSpec, compute_features, default_band_edges, estimate_noise_fraction,
                        floor_of, line_floors, line_frequencies)
@@ -82,20 +81,14 @@ def from_unit(effect: str, pname: str, u: float, fs: float, cutoff: float = 0.4)
     return int(round(v)) if p.integer else v
 
 
-_STEP_RE = re.compile(r"allowed up to ([0-9.eE+-]+) s")
-
-
 def run_simulation(config: SimConfig, n_samples: int) -> np.ndarray:
-    """Simulate ``n_samples``; reduces ``solver.step_s`` when the configuration needs a smaller stable step
-    (e.g. a large damping factor)."""
+    """Simulate ``n_samples``; when the configuration needs a smaller stable step (e.g. a large damping
+    factor) reduces the active scheme's step parameter (:class:`StepTooLarge` names it and the limit)."""
     for _ in range(4):
         try:
             return BearingSimulator(config).advance(n_samples)
-        except ConfigError as exc:
-            m = _STEP_RE.search(str(exc))
-            if not m:
-                raise
-            config = config.replace({"solver.step_s": 0.9 * float(m.group(1))})
+        except StepTooLarge as exc:
+            config = config.replace({exc.parameter: 0.9 * exc.max_step_s})
     return BearingSimulator(config).advance(n_samples)
 
 

@@ -168,32 +168,111 @@ def parameter_vector(config: SimConfig, derived: DerivedModel | None = None) -> 
     return np.array([SLOT_VALUES[name](config, d) for name in K.SLOT], dtype=float)
 
 
+def step_parameter(config: Mapping[str, Any]) -> str:
+    """The parameter that sets the active scheme's largest step: ``solver.step_s`` for ``rk4``,
+    ``solver.exp_step_s`` for the exponential schemes."""
+    return "solver.step_s" if config["solver.scheme"] == "rk4" else "solver.exp_step_s"
+
+
 def steps_per_sample(config: SimConfig) -> int:
     """Internal RK4 steps per output sample: the smallest M with 1 / (fs M) <= solver.step_s
     (solver.exp_step_s for the exponential schemes)."""
-    step = config["solver.step_s"] if config["solver.scheme"] == "rk4" else config["solver.exp_step_s"]
+    step = config[step_parameter(config)]
     return max(1, math.ceil(1.0 / (config["sample_rate_hz"] * step) - 1e-9))
 
 
-def _check_exp_step_stability(sim: Any) -> None:
-    """The exponential schemes' step check (``sim`` needs ``config``, ``derived``, ``step_s``): the ball's
-    damping is integrated exactly, so it sets no bound alone; the contact spring (in N) still does, less so
-    the more the exact damping damps it (:func:`kernel.exp_stability_limit`), and so does the sensor resonance."""
-    d = sim.derived
-    cfg = sim.config
-    q_ref = max(5.0 * d.radial_load, 50.0)  # the same reference impact load as the RK4 check
+def step_in_use(config: SimConfig) -> float:
+    """The internal step the simulator integrates with (s): ``1 / (sample_rate_hz * steps_per_sample)``."""
+    return 1.0 / (float(config["sample_rate_hz"]) * steps_per_sample(config))
+
+
+class StepTooLarge(ConfigError):
+    """The active scheme's step is beyond its stability limit.
+
+    ``parameter``: the step parameter to reduce (:func:`step_parameter`); ``max_step_s``: the largest stable
+    step (s), from :func:`max_stable_step_s`; ``step_s``: the step in use (s)."""
+
+    def __init__(self, message: str, parameter: str, max_step_s: float, step_s: float):
+        super().__init__(message)
+        self.parameter = parameter
+        self.max_step_s = max_step_s
+        self.step_s = step_s
+
+
+def _stability_modes(config: SimConfig, d: DerivedModel) -> tuple[float, float, float]:
+    """The fastest modes the step must resolve: the loaded ball's radial angular frequency ``w_ball``
+    (rad/s), the unloaded ball's decay rate ``2 c_b / m_b`` (1/s), the sensor resonance (rad/s, 0 if off)."""
+    q_ref = max(5.0 * d.radial_load, 50.0)  # impact loads run to a few times the static load
     k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
     w_ball = math.sqrt(k_lin / d.ball_mass)
     decay = 2.0 * d.ball_damping / d.ball_mass
-    w_other = (2.0 * math.pi * cfg["effects.housing_resonance.natural_frequency_hz"]
-               if cfg["effects.housing_resonance.enabled"] else 0.0)
-    limit = K.exp_stability_limit(decay, w_ball, w_other, cfg["solver.scheme"])
-    if sim.step_s > limit:
-        raise ConfigError(
-            f"solver.exp_step_s: the {cfg['solver.scheme']} step in use, {sim.step_s:.3g} s (solver.exp_step_s = "
+    w_other = (2.0 * math.pi * config["effects.housing_resonance.natural_frequency_hz"]
+               if config["effects.housing_resonance.enabled"] else 0.0)
+    return w_ball, decay, w_other
+
+
+def max_stable_step_s(config: SimConfig, derived: DerivedModel | None = None) -> float:
+    """The largest stable step (s) of the active scheme (``solver.scheme``) for ``config``: the ONE formula
+    the simulator's check, the calibration and the discrepancy search use.
+
+    ``rk4``: RK4 is stable for ``|lambda h|`` up to about 2.8 on the imaginary axis and 2.78 on the real one;
+    the ball's radial mode is underdamped when loaded (``|lambda| ~ w_ball``), an unloaded ball sits in the
+    grease film alone (a real eigenvalue near ``-2 c_b / m_b``): ``min(2.5 / w_ball, 2.7 / decay)``.
+    Exponential schemes: the ball's damping is integrated exactly, so it sets no bound alone; the contact
+    spring still does, less so the more the exact damping damps it, and so does the sensor resonance
+    (:func:`kernel.exp_stability_limit`)."""
+    d = derive(config) if derived is None else derived
+    w_ball, decay, w_other = _stability_modes(config, d)
+    if config["solver.scheme"] == "rk4":
+        return min(2.5 / w_ball, 2.7 / decay)
+    return K.exp_stability_limit(decay, w_ball, w_other, config["solver.scheme"])
+
+
+def stable_step_config(config: SimConfig, safety: float = 0.9) -> SimConfig:
+    """``config``, or, if its step in use is beyond :func:`max_stable_step_s`, a copy with the active scheme's
+    step parameter (:func:`step_parameter`) set to ``safety`` times the limit."""
+    limit = max_stable_step_s(config)
+    if step_in_use(config) > limit:
+        return config.replace({step_parameter(config): safety * limit})
+    return config
+
+
+def check_step_stability(config: SimConfig, derived: DerivedModel | None = None) -> None:
+    """Refuse a step beyond the active scheme's stability limit (:func:`max_stable_step_s`) with a
+    :class:`StepTooLarge` naming the cause and the parameters to change."""
+    d = derive(config) if derived is None else derived
+    step_s = step_in_use(config)
+    limit = max_stable_step_s(config, d)
+    if step_s <= limit:
+        return
+    cfg = config
+    w_ball, decay, _ = _stability_modes(cfg, d)
+    if cfg["solver.scheme"] != "rk4":
+        raise StepTooLarge(
+            f"solver.exp_step_s: the {cfg['solver.scheme']} step in use, {step_s:.3g} s (solver.exp_step_s = "
             f"{cfg['solver.exp_step_s']:g} s at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for "
             f"stability of the loaded ball mode ({w_ball / 2 / math.pi:.0f} Hz, c_b = {d.ball_damping:.4g} N s/m) "
-            f"or the sensor resonance; give a smaller solver.exp_step_s (allowed up to {limit:.3g} s)")
+            f"or the sensor resonance; give a smaller solver.exp_step_s (allowed up to {limit:.3g} s)",
+            "solver.exp_step_s", limit, step_s)
+    if cfg["damping_ns_per_m"]:
+        source = "set by damping_ns_per_m"
+        fix = "lower damping_ns_per_m"
+    else:
+        source = (f"from the grease model: {cfg['grease']} at temperature_c = {cfg['temperature_c']:g} degC, "
+                  f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N")
+        fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
+    if 2.7 / decay <= 2.5 / w_ball:
+        cause = (f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
+                 f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s")
+    else:
+        cause = (f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m "
+                 f"{source})")
+        fix = "the step must shrink"
+    raise StepTooLarge(
+        f"solver.step_s: the RK4 step in use, {step_s:.3g} s (solver.step_s = {cfg['solver.step_s']:g} s "
+        f"at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for stability: {cause}, "
+        f"stable only up to {limit:.3g} s; {fix}, or give a smaller solver.step_s "
+        f"(allowed up to {limit:.3g} s)", "solver.step_s", limit, step_s)
 
 
 class BearingSimulator:
@@ -210,7 +289,7 @@ class BearingSimulator:
         self.n_balls = geom.n_balls
         self.sample_rate_hz = float(config["sample_rate_hz"])
         self.steps_per_sample = steps_per_sample(config)
-        self.step_s = 1.0 / (self.sample_rate_hz * self.steps_per_sample)
+        self.step_s = step_in_use(config)
         self._p = np.zeros(K.N_PARAMS)
         self._fill_params(config, self.derived)
         self._check_step_stability()
@@ -247,39 +326,8 @@ class BearingSimulator:
         self._noise = math.hypot(config["noise_stddev"], extra)
 
     def _check_step_stability(self) -> None:
-        """Refuse a step beyond RK4's stability limit for the fastest mode (a ball between its raceways)."""
-        if self.config["solver.scheme"] != "rk4":
-            return _check_exp_step_stability(self)
-        d = self.derived
-        q_ref = max(5.0 * d.radial_load, 50.0)  # impact loads run to a few times the static load
-        k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
-        w_ball = math.sqrt(k_lin / d.ball_mass)
-        decay = 2.0 * d.ball_damping / d.ball_mass
-        # RK4 is stable for |lambda h| up to about 2.8 on the imaginary axis and 2.78 on the real one.
-        # The ball's radial mode is underdamped when loaded (|lambda| ~ w_ball); an unloaded ball sits in
-        # the grease film alone, a real eigenvalue near -decay.
-        limit = min(2.5 / w_ball, 2.7 / decay)
-        if self.step_s > limit:
-            cfg = self.config
-            if cfg["damping_ns_per_m"]:
-                source = "set by damping_ns_per_m"
-                fix = "lower damping_ns_per_m"
-            else:
-                source = (f"from the grease model: {cfg['grease']} at temperature_c = {cfg['temperature_c']:g} degC, "
-                          f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N")
-                fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
-            if 2.7 / decay <= 2.5 / w_ball:
-                cause = (f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
-                         f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s")
-            else:
-                cause = (f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m "
-                         f"{source})")
-                fix = "the step must shrink"
-            raise ConfigError(
-                f"solver.step_s: the RK4 step in use, {self.step_s:.3g} s (solver.step_s = {cfg['solver.step_s']:g} s "
-                f"at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for stability: {cause}, "
-                f"stable only up to {limit:.3g} s; {fix}, or give a smaller solver.step_s "
-                f"(allowed up to {limit:.3g} s)")
+        """:func:`check_step_stability` on this simulator's configuration (needs ``config``, ``derived``)."""
+        check_step_stability(self.config, self.derived)
 
     # ------------------------------------------------------------------ state
     def _static_equilibrium(self) -> np.ndarray:

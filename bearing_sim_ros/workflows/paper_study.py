@@ -44,7 +44,7 @@ class Case:
 
 def simulate_case(config: SimConfig, grease: str, load_n: float, speed_rpm: float, duration_s: float) -> Case:
     """One working point: acceleration plus a trace of ring centres and contact forces."""
-    from ..analysis.calibration import _stable_config
+    from .calibration import _stable_config
     from ..model.simulator import BearingSimulator, derive
 
     cfg = config.replace({"grease": grease, "load_n": load_n, "speed_rpm": speed_rpm})

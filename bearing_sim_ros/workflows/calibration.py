@@ -31,15 +31,17 @@ import numpy as np
 from scipy import optimize
 
 from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
-from bearing_sim_ros.model.config import SimConfig
-from bearing_sim_ros.model.simulator import BearingSimulator, derive
+from bearing_sim_ros.model.config import GREASES, SimConfig
+from bearing_sim_ros.model.constants import PAPER_WORKING_POINTS
+from bearing_sim_ros.model.simulator import BearingSimulator, derive, stable_step_config
 
 __all__ = ["CalibrationResult", "ModelDamping", "ring_band", "model_damping", "calibrate_damping",
-           "measured_damping", "figure9_table", "WORKING_POINTS", "FIG9_GREASES"]
+           "measured_damping", "figure9_table", "stable_config", "WORKING_POINTS", "FIG9_GREASES"]
 
 #: The paper's working points: (load N, speed r/min).
-WORKING_POINTS: tuple[tuple[float, float], ...] = ((23.0, 1200.0), (23.0, 1800.0), (42.6, 1200.0), (42.6, 1800.0))
-FIG9_GREASES: tuple[str, ...] = ("LGHP2", "LGMT2", "LGEV2")
+WORKING_POINTS: tuple[tuple[float, float], ...] = PAPER_WORKING_POINTS
+#: The greases of the paper's figure 9 (all of the grease model's).
+FIG9_GREASES: tuple[str, ...] = GREASES
 
 
 @dataclass
@@ -105,20 +107,17 @@ def model_ring_band(config: SimConfig) -> tuple[float, float]:
     return (0.55 * f0, min(1.65 * f0, 0.45 * fs))
 
 
-def _stable_config(config: SimConfig, c_b: float) -> SimConfig:
-    """``config`` with ``damping_ns_per_m = c_b`` and a solver step inside RK4's stability limit.
+def stable_config(config: SimConfig, c_b: float) -> SimConfig:
+    """``config`` with ``damping_ns_per_m = c_b`` (N s/m) and a step inside the active scheme's stability limit.
 
     Large ``c_b`` makes the ball's radial mode stiff (decay rate 2 c_b / m_b); the simulator refuses a
-    step beyond the limit, so the step is reduced here (same formula as the simulator's check)."""
-    cfg = config.replace({"damping_ns_per_m": float(c_b)})
-    d = derive(cfg)
-    q_ref = max(5.0 * d.radial_load, 50.0)
-    k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
-    lam = math.hypot(math.sqrt(k_lin / d.ball_mass), 2.0 * d.ball_damping / d.ball_mass)
-    limit = 0.9 * 2.5 / lam
-    if cfg["solver.step_s"] > limit:
-        cfg = cfg.replace({"solver.step_s": limit})
-    return cfg
+    step beyond the limit, so the active scheme's step parameter is reduced here to 0.9 times the limit
+    (:func:`bearing_sim_ros.model.simulator.stable_step_config`: the simulator's own formula)."""
+    return stable_step_config(config.replace({"damping_ns_per_m": float(c_b)}))
+
+
+#: The former private name (the paper study used it).
+_stable_config = stable_config
 
 
 def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m: float | None = None,
@@ -132,7 +131,7 @@ def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m
     cfg = config if isinstance(config, SimConfig) else SimConfig(dict(config or {}))
     if damping_ns_per_m is None:
         damping_ns_per_m = derive(cfg).ball_damping
-    cfg = _stable_config(cfg, damping_ns_per_m)
+    cfg = stable_config(cfg, damping_ns_per_m)
     sim = BearingSimulator(cfg)
     fs = sim.sample_rate_hz
     x = sim.advance(int(round(duration_s * fs)))
