@@ -45,17 +45,18 @@ POINTS = {
 
 def plain_rhs_factory(sim: BearingSimulator):
     """The same equations of motion written plainly with numpy (what a user would write first)."""
-    p = sim._p.copy()
+    p = sim.parameter_vector()
     nb = sim.n_balls
-    nq = 5 + nb
-    base = 2 * np.pi * np.arange(nb) / nb
+    nq = K.n_positions(nb)
+    balls = K.ball_slice(nb)
+    base = sim.ball_angles(0.0)
     d = sim.derived
 
     def rhs(t, y):
         theta = base + p[K.P_WC] * t
         c, s = np.cos(theta), np.sin(theta)
         q, v = y[:nq], y[nq:]
-        rho, drho = q[4:4 + nb], v[4:4 + nb]
+        rho, drho = q[balls], v[balls]
         bx, by = rho * c, rho * s
         bvx = drho * c - rho * p[K.P_WC] * s
         bvy = drho * s + rho * p[K.P_WC] * c
@@ -93,12 +94,12 @@ def plain_rhs_factory(sim: BearingSimulator):
         dy = np.empty_like(y)
         dy[:nq] = v
         radial = f_in * (uix * c + uiy * s) - f_out * (uox * c + uoy * s)
-        dy[nq + 4:nq + 4 + nb] = radial / p[K.P_MB] + rho * p[K.P_WC] ** 2 - p[K.P_G] * s
+        dy[nq + K.BALL_DOF0:nq + K.BALL_DOF0 + nb] = radial / p[K.P_MB] + rho * p[K.P_WC] ** 2 - p[K.P_G] * s
         dy[nq + 0] = (-np.sum(f_in * uix) - p[K.P_KS] * q[0] - p[K.P_CS] * v[0]) / p[K.P_MIN]
         dy[nq + 1] = (-np.sum(f_in * uiy) - p[K.P_KS] * q[1] - p[K.P_CS] * v[1] - p[K.P_MIN] * p[K.P_G]) / p[K.P_MIN]
         dy[nq + 2] = np.sum(f_out * uox) / p[K.P_MOUT]
         dy[nq + 3] = (np.sum(f_out * uoy) - p[K.P_FL] - p[K.P_MOUT] * p[K.P_G]) / p[K.P_MOUT]
-        dy[nq + 4 + nb] = 0.0
+        dy[nq + K.sensor_index(nb)] = 0.0
         return dy
 
     return rhs
@@ -184,9 +185,9 @@ def main() -> None:
     # The plain model from the same state.
     ref = BearingSimulator(config)
     rhs = plain_rhs_factory(ref)
-    y0 = ref._y.copy()
+    y0 = ref.state
     # The plain model's ball angles start at theta = 2 pi j / Z + w_c t; shift time to match the phase.
-    t_start = ref._phase[0] / ref._p[K.P_WC]
+    t_start = ref.cage_angle_rad / ref.parameter_vector()[K.P_WC]
     t0 = time.perf_counter()
     sol = solve_ivp(rhs, (t_start, t_start + args.ivp_seconds), y0, method="RK45", rtol=1e-6, atol=1e-12,
                     max_step=ref.step_s)
@@ -197,7 +198,7 @@ def main() -> None:
     # Same physics: outer-ring vertical displacement after the interval agrees.
     acc_ref = BearingSimulator(config)
     acc_ref.advance(int(round(args.ivp_seconds * fs)))
-    print(f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref._y[3] * 1e6:.5f} um, "
+    print(f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref.state[3] * 1e6:.5f} um, "
           f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um")
     print(f"speed-up over solve_ivp: reference RK4 {rtf / rtf_ivp:.0f}x, {args.scheme} {rtf_exp / rtf_ivp:.0f}x")
     conv = [int(v) for v in args.convergence.split(",") if v.strip()]

@@ -150,7 +150,7 @@ def _simulator(model: BearingSimulator | SimConfig | Mapping[str, Any] | None) -
 
 
 def _params(sim: BearingSimulator) -> np.ndarray:
-    p = sim._p.copy()
+    p = sim.parameter_vector()
     p[K.P_DEF_ON] = 0.0
     p[K.P_SLIP_STD] = 0.0
     p[K.P_UNB] = 0.0  # a rotating force has no static equilibrium
@@ -183,10 +183,10 @@ def equilibrium(sim: BearingSimulator, cage_phase: float = 0.0) -> np.ndarray:
     rates at rest); Levenberg-Marquardt on the accelerations times masses (N). Raises ``RuntimeError``
     if the force residual stays above 1e-6 N."""
     nb = sim.n_balls
-    nq = 5 + nb
+    nq = K.n_positions(nb)
     d = sim.derived
     p = _params(sim)
-    angles = sim._th_base + cage_phase
+    angles = sim.ball_angles(cage_phase)
     masses = np.concatenate([[p[K.P_MIN]] * 2, [p[K.P_MOUT]] * 2, np.full(nb, p[K.P_MB])])
     approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
     q0 = np.zeros(nq - 1)
@@ -199,7 +199,7 @@ def equilibrium(sim: BearingSimulator, cage_phase: float = 0.0) -> np.ndarray:
     q_ball = ball_loads(approach, angles, d.clearance, d.k_series)
     q_ball = q_ball + p[K.P_MB] * (0.5 * d.geometry.pitch_diameter_m * p[K.P_WC] ** 2 + p[K.P_G])
     delta_o = (q_ball / p[K.P_KO]) ** (2.0 / 3.0)
-    q0[4:4 + nb] = d.outer_race_radius - d.ball_radius + delta_o + q0[3] * np.sin(angles)
+    q0[K.ball_slice(nb)] = d.outer_race_radius - d.ball_radius + delta_o + q0[3] * np.sin(angles)
     y = np.zeros(2 * nq)
 
     def solve(start: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, float]:
@@ -226,16 +226,16 @@ def equilibrium(sim: BearingSimulator, cage_phase: float = 0.0) -> np.ndarray:
         for _ in range(3):
             # A ball the solver leaves unbalanced sits in the clearance, where no force depends on its
             # position (a flat zone the solver cannot cross): move it onto the raceway it is pushed towards.
-            res = equilibrium.last_residual[4:4 + nb]
+            res = equilibrium.last_residual[K.ball_slice(nb)]
             stuck = np.flatnonzero(np.abs(res) > 1e-6)
             if stuck.size == 0:
                 break
             for j in stuck:
                 if res[j] < 0.0:  # pushed inwards: onto the inner raceway
-                    q[4 + j] = d.inner_race_radius + d.ball_radius - 1e-9 + q[1] * np.sin(angles[j]) \
+                    q[K.BALL_DOF0 + j] = d.inner_race_radius + d.ball_radius - 1e-9 + q[1] * np.sin(angles[j]) \
                         + q[0] * np.cos(angles[j])
                 else:
-                    q[4 + j] = d.outer_race_radius - d.ball_radius + 1e-9 + q[3] * np.sin(angles[j]) \
+                    q[K.BALL_DOF0 + j] = d.outer_race_radius - d.ball_radius + 1e-9 + q[3] * np.sin(angles[j]) \
                         + q[2] * np.cos(angles[j])
             q, err = solve(q, p_frac)
     if err > 1e-6:
@@ -255,11 +255,11 @@ def jacobian(sim: BearingSimulator, state: np.ndarray, cage_phase: float = 0.0,
     (the sensor-resonance state is left out). See the module docstring for the step sizes.
     """
     nb = sim.n_balls
-    nq = 5 + nb
-    n = 4 + nb
+    nq = K.n_positions(nb)
+    n = K.n_positions(nb) - K.SENSOR_DOFS
     keep = np.r_[0:n, nq:nq + n]
     p = _params(sim)
-    angles = sim._th_base + cage_phase
+    angles = sim.ball_angles(cage_phase)
     jac = np.zeros((2 * n, 2 * n))
     for col, idx in enumerate(keep):
         h = position_step_m if idx < nq else velocity_step_m_s
@@ -280,7 +280,7 @@ def _modes(jac: np.ndarray, masses: np.ndarray, names: tuple[str, ...], strike_b
     # the ring is pushed up, the ball inwards.
     b = np.zeros(2 * n)
     b[n + 3] = 1.0 / masses[3]
-    b[n + 4 + strike_ball] = -1.0 / masses[4 + strike_ball]
+    b[n + K.BALL_DOF0 + strike_ball] = -1.0 / masses[K.BALL_DOF0 + strike_ball]
     c = np.zeros(2 * n)
     c[n + 3] = 1.0  # output: housing vertical acceleration = d(v_yo)/dt
     modes = []
@@ -314,10 +314,10 @@ def linearize(model: BearingSimulator | SimConfig | Mapping[str, Any] | None = N
     nb = sim.n_balls
     state = equilibrium(sim, cage_phase)
     jac = jacobian(sim, state, cage_phase, velocity_step_m_s=velocity_step_m_s)
-    p = sim._p
+    p = sim.parameter_vector()
     masses = np.concatenate([[p[K.P_MIN]] * 2, [p[K.P_MOUT]] * 2, np.full(nb, p[K.P_MB])])
     names = DOF_NAMES(nb)
-    angles = sim._th_base + cage_phase
+    angles = sim.ball_angles(cage_phase)
     strike_ball = int(np.argmax(np.cos(angles - sim.derived.defect.angle_rad)))
     vals, modes = _modes(jac, masses, names, strike_ball)
     structural = [m for m in modes if sum(m.energy_share[nm] for nm in names[:4]) > 0.5]
@@ -326,9 +326,9 @@ def linearize(model: BearingSimulator | SimConfig | Mapping[str, Any] | None = N
     # The housing mode: the ring mode that dominates the housing's vertical acceleration after a strike.
     housing = max(structural, key=lambda m: m.strike_response)
     forces = np.zeros((2, nb))
-    _rhs(state, sim._th_base + cage_phase, _params(sim), nb, forces)
+    _rhs(state, sim.ball_angles(cage_phase), _params(sim), nb, forces)
     return Linearization(state=state, jacobian=jac, eigenvalues=vals, modes=modes, housing_mode=housing,
-                         cage_phase=float(cage_phase), ball_angles_rad=sim._th_base + cage_phase,
+                         cage_phase=float(cage_phase), ball_angles_rad=sim.ball_angles(cage_phase),
                          ball_damping_ns_per_m=float(p[K.P_CB]), outer_forces_n=forces[1].copy())
 
 

@@ -505,6 +505,24 @@ class BearingSimulator:
         """The c_b in use (N s/m)."""
         return float(self._p[K.P_CB])
 
+    def parameter_vector(self) -> np.ndarray:
+        """A copy of the kernel's parameter vector in use (:data:`kernel.PARAM_SLOTS` order, SI units)."""
+        return self._p.copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the current state (m, m/s; layout :func:`kernel.n_positions`, :func:`kernel.ball_slice`)."""
+        return self._y.copy()
+
+    @property
+    def cage_angle_rad(self) -> float:
+        """The cage's current angle (rad): ball ``j`` is at ``2 pi j / Z`` plus this."""
+        return float(self._phase[0])
+
+    def ball_angles(self, cage_phase: float = 0.0) -> np.ndarray:
+        """Ball angles (rad) with the cage at ``cage_phase`` (rad): ``2 pi j / Z + cage_phase``."""
+        return self._th_base + cage_phase
+
     def ring_positions(self) -> dict[str, float]:
         """Current ring-centre positions (m)."""
         y = self._y
