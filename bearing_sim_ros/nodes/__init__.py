@@ -87,8 +87,9 @@ def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_node(program: str, make_node: Callable[[], Any], args=None, *, until: Callable[[Any], bool] | None = None,
-             drain_s: float = 0.0, close: Callable[[Any], None] | None = None, doc: str | None = None,
+def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None = None, *,
+             until: Callable[[Any], bool] | None = None, drain_s: float = 0.0,
+             close: Callable[[Any], None] | None = None, doc: str | None = None,
              specs: Iterable[Any] | None = None) -> int:
     """The life of one node process: init, build, spin until SIGINT/SIGTERM (or ``until(node)``), take what is
     still queued for ``drain_s`` seconds, ``close(node)`` while the context is valid, destroy, shut down.

@@ -28,7 +28,8 @@ from typing import Any, Callable, Iterable, Mapping
 from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
 
 
-def ros_type(spec: ParamSpec):
+def ros_type(spec: ParamSpec) -> Any:
+    """The ``rclpy.parameter.Parameter.Type`` of a spec."""
     from rclpy.parameter import Parameter
 
     if spec.type is bool:
@@ -68,7 +69,7 @@ def description_text(spec: ParamSpec) -> str:
     return text
 
 
-def descriptor(spec: ParamSpec):
+def descriptor(spec: ParamSpec) -> Any:
     """The ``rcl_interfaces/ParameterDescriptor`` of one spec."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
@@ -151,13 +152,13 @@ def check_value(spec: ParamSpec, value: Any) -> Any:
         raise ConfigError(text) from None
 
 
-def coercer(specs: Mapping[str, ParamSpec]):
+def coercer(specs: Mapping[str, ParamSpec]) -> Callable[[list], list]:
     """An ``add_pre_set_parameters_callback`` callback: each parameter of ``specs`` in a set request (``ros2
     param set``/``load``, a parameter service call) is converted by :func:`coerce` before rclpy checks its
     type, so ``ros2 param set /bearing_sensor load_n 23`` sets 23.0."""
     from rclpy.parameter import Parameter
 
-    def callback(parameters):
+    def callback(parameters: list) -> list:
         out = []
         for p in parameters:
             spec = specs.get(p.name)
@@ -197,7 +198,8 @@ def declare(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
 
     Also registers one pre-set callback per node (:func:`coercer`, over the specs of every ``declare`` call on
     that node), so that run-time sets get the same conversion. (rclpy concatenates what several pre-set
-    callbacks return, so a node using ``declare`` must not add a pre-set callback of its own.) Cross-parameter checks are the caller's (e.g. :class:`SimConfig`)."""
+    callbacks return, so a node using ``declare`` must not add a pre-set callback of its own.)
+    Cross-parameter checks are the caller's (e.g. :class:`SimConfig`)."""
     specs = list(specs)
     overrides = _overrides(node)
     values = {}
@@ -231,7 +233,7 @@ def changes_from(parameters) -> dict[str, Any]:
 
 
 def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], None],
-              current: Callable[[str], Any] | None = None):
+              current: Callable[[str], Any] | None = None) -> Callable[[list], Any]:
     """An ``add_on_set_parameters_callback`` callback: all-or-nothing.
 
     Each parameter of ``specs`` is checked against its spec (:func:`check_value`). With ``current`` (name ->
