@@ -122,3 +122,31 @@ def test_no_private_reach_ins_outside_the_simulator() -> None:
                    and node.attr in ("_p", "_y", "_th_base", "_phase", "_coef", "_fill_params",
                                      "_static_equilibrium", "_check_step_stability")}
         assert not private, f"{path.name} reaches into {sorted(private)}"
+
+
+def test_a_value_is_checked_once(monkeypatch) -> None:
+    """SimConfig.replace and load_config check each given value once, and the values already in the config
+    not again (a run-time update checks only its change)."""
+    from bearing_sim_ros.model import config as C
+
+    base = SimConfig({"load_n": 30.0})
+    calls: list[str] = []
+    real = C.ParamSpec.check
+
+    def counting(self, value):
+        calls.append(self.name)
+        return real(self, value)
+
+    monkeypatch.setattr(C.ParamSpec, "check", counting)
+    cfg = base.replace({"load_n": 23.0, "speed_rpm": 1200})
+    assert sorted(calls) == ["load_n", "speed_rpm"] and cfg["speed_rpm"] == 1200.0
+    calls.clear()
+    sim_cfg = C.load_config(None, ["load_n=23", "grease=lgev2"])
+    assert sorted(calls) == ["grease", "load_n"] and sim_cfg["grease"] == "LGEV2"
+    calls.clear()
+    sim = BearingSimulator(SimConfig({"solver.settle_s": 0.0}))
+    calls.clear()
+    sim.update({"speed_rpm": 1500.0})
+    assert calls == ["speed_rpm"]
+    with pytest.raises(ConfigError, match="^load_n: "):
+        base.replace({"load_n": -1.0})

@@ -254,16 +254,18 @@ class SimConfig(Mapping):
     """A complete, validated set of parameters (immutable mapping of dotted name -> value)."""
 
     def __init__(self, values: Mapping[str, Any] | None = None):
-        specs = param_specs()
-        merged = {name: spec.default for name, spec in specs.items()}
-        for name, value in (values or {}).items():
-            if name not in specs:
-                raise ConfigError(f"{clip(name, 80)}: unknown parameter{_suggest(name, specs)}")
-            if value is None and name == "damping_ns_per_m":
-                value = 0.0
-            merged[name] = specs[name].check(value)
+        merged = {name: spec.default for name, spec in param_specs().items()}
+        merged.update(_checked(values or {}))
         _check_cross_fields(merged)
         self._values = merged
+
+    @classmethod
+    def _from_valid(cls, values: dict[str, Any]) -> "SimConfig":
+        """A config from a complete set of values each already checked by its spec (cross-field check only)."""
+        _check_cross_fields(values)
+        obj = cls.__new__(cls)
+        obj._values = values
+        return obj
 
     def __getitem__(self, name: str) -> Any:
         return self._values[name]
@@ -275,11 +277,17 @@ class SimConfig(Mapping):
         return len(self._values)
 
     def replace(self, changes: Mapping[str, Any] | None = None, **kwargs: Any) -> "SimConfig":
-        """A new validated config with ``changes`` applied; ``self`` is untouched on error."""
+        """A new validated config with ``changes`` applied; ``self`` is untouched on error. Only the changed
+        values are checked (the others were checked when ``self`` was made)."""
+        given = dict(changes or {})
+        given.update(kwargs)
+        # checked in schema order, unknown names last (the first problem reported is the same as for
+        # SimConfig(merged))
+        ordered = {k: given[k] for k in self._values if k in given}
+        ordered.update({k: v for k, v in given.items() if k not in self._values})
         merged = dict(self._values)
-        merged.update(changes or {})
-        merged.update(kwargs)
-        return SimConfig(merged)
+        merged.update(_checked(ordered))
+        return SimConfig._from_valid(merged)
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self._values)
@@ -296,6 +304,20 @@ class SimConfig(Mapping):
 
     def __repr__(self) -> str:
         return f"SimConfig({self.changed_from_default()!r})"
+
+
+def _checked(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Each of ``values`` checked and coerced by its spec (``damping_ns_per_m: None`` means 0: the grease
+    model); raises :class:`ConfigError` naming an unknown parameter or the first bad value."""
+    specs = param_specs()
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if name not in specs:
+            raise ConfigError(f"{clip(name, 80)}: unknown parameter{_suggest(name, specs)}")
+        if value is None and name == "damping_ns_per_m":
+            value = 0.0
+        out[name] = specs[name].check(value)
+    return out
 
 
 def _suggest(name: str, specs: Mapping[str, ParamSpec]) -> str:
@@ -403,7 +425,9 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] = (), o
     for text in overrides:
         key, value = parse_assignment(text)
         values.update(check_values({key: value}, "--set", " "))
-    return SimConfig(values)
+    merged = {name: spec.default for name, spec in param_specs().items()}
+    merged.update(values)  # each value checked once, by read_parameter_file or check_values
+    return SimConfig._from_valid(merged)
 
 
 def _strip_ros_wrapper(data: Mapping[str, Any], where: str = "") -> Mapping[str, Any]:
