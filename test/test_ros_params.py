@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -146,6 +147,7 @@ def test_samples_per_message_bounded_at_run_time(ros2_ws, sensor):
     ("bearing_sensor", ["-p", "samples_per_message:=2"], ["samples_per_message", ">= 40"]),
     ("bearing_sensor", ["-p", "damping_ns_per_m:=5000"], ["damping_ns_per_m", "solver.step_s"]),
     ("bearing_monitor", ["-p", "window_s:=0.0"], ["window_s", "[0.05, 60]"]),
+    ("bearing_recorder", ["-p", "duration_s:=-1"], ["duration_s", "[0, 1e+07]"]),
 ])
 def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
     code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, "--ros-args", *args], DOM + 1)
@@ -219,3 +221,22 @@ def test_help_prints_usage_without_a_node(ros2_ws, tmp_path, exe, flag):
 def test_run_all_help(ros2_ws, tmp_path):
     got = ros2_ws.run([sys.executable, "-m", "bearing_sim_ros.nodes.run_all", "--help"], DOM + 1, cwd=tmp_path)
     assert got.returncode == 0 and "usage:" in got.stdout and "--duration" in got.stdout, got.stderr
+
+
+def test_monitor_takes_whole_numbers_and_numeric_strings(ros2_ws):
+    """The same semantics in the monitor (through params.declare): a whole number for a double, a number for
+    the string preset, then shown in the declared type."""
+    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_monitor", "--ros-args", "-p", "window_s:=2",
+                          "-p", "bearing:=6205"], DOM + 2, name="params_monitor")
+    try:
+        shown = {}
+        for _ in range(30):
+            shown = {n: ros2_ws.run(["ros2", "param", "get", "/bearing_monitor", n], DOM + 2).stdout.strip()
+                     for n in ("window_s", "bearing")}
+            if all(shown.values()) or not proc.alive():
+                break
+            time.sleep(1.0)
+        assert shown == {"window_s": "Double value is: 2.0", "bearing": "String value is: 6205"}, (
+            shown, proc.log()[-3000:])
+    finally:
+        assert proc.stop() == 0, proc.log()[-3000:]
