@@ -150,3 +150,23 @@ def test_a_value_is_checked_once(monkeypatch) -> None:
     assert calls == ["speed_rpm"]
     with pytest.raises(ConfigError, match="^load_n: "):
         base.replace({"load_n": -1.0})
+
+
+def test_one_static_equilibrium_solver() -> None:
+    """The simulator's starting state and the linearisation's equilibrium come from the same solver: at cage
+    phase 0 without damping it gives exactly the simulator's start (same residual force, bit for bit); with
+    the grease term (LGEV 2, where the former separate solver failed) the equilibrium balances every force."""
+    from bearing_sim_ros.model import linearize as L
+    from bearing_sim_ros.model.simulator import static_equilibrium
+
+    cfg = SimConfig({"solver.settle_s": 0.0})
+    sim = BearingSimulator(cfg)
+    y, residual = static_equilibrium(sim.derived, sim.parameter_vector(), sim.ball_angles(0.0))
+    assert residual == sim.static_residual_n < 1e-6
+    assert np.all(y[K.n_positions(sim.n_balls):] == 0.0)  # at rest
+    lin = L.linearize(SimConfig({"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0}))
+    assert 0.0 < lin.housing_mode.zeta < 1.0
+    s2 = L._simulator(SimConfig({"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0}))
+    p = L._params(s2)
+    _, res = static_equilibrium(s2.derived, p, s2.ball_angles(lin.cage_phase), p[K.P_CB], start=lin.state)
+    assert res < 1e-6

@@ -32,9 +32,12 @@ Method
   mode (near 510 Hz, both rings together on the shaft stiffness) carries more of the housing's kinetic
   energy but is hardly excited by the strike and weighs less in acceleration.
 
-Limitation: with the grease term always on, the rolling motion gives deformation rates at rest, and at
-large ``c_b`` (above about 250 N s/m at the default point) some unloaded balls have no equilibrium on the
-outer raceway; the solver then stops with a ``RuntimeError`` naming the residual force.
+* The equilibrium is the simulator's own solver (:func:`bearing_sim_ros.model.simulator.static_equilibrium`:
+  bisection on each ball's radial balance, Levenberg-Marquardt on the rings) at the frozen ball angles,
+  with the grease term switched on by continuation in ``c_b`` (with the grease term always on, the rolling
+  motion gives deformation rates at rest). It finds the equilibrium at least up to ``c_b = 1000 N s/m``
+  and with LGEV 2 at the paper's working points (an earlier all-coordinate Levenberg-Marquardt solver
+  stopped near 250 N s/m); a force residual above 1e-6 N stops it with a ``RuntimeError``.
 
 Usage: ``linearize(SimConfig()).housing_mode`` -> frequency_hz, damped_hz, zeta, energy_share.
 """
@@ -47,12 +50,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from . import kernel as K
 from .config import SimConfig
-from .simulator import BearingSimulator
-from .statics import static_approach
+from .simulator import BearingSimulator, stable_step_config, static_equilibrium
 
 __all__ = ["Mode", "Linearization", "HousingModeSweep", "equilibrium", "jacobian", "linearize",
            "housing_mode_over_cage", "impact_cage_phase", "DOF_NAMES"]
@@ -146,7 +147,8 @@ def _simulator(model: BearingSimulator | SimConfig | Mapping[str, Any] | None) -
         return model
     config = model if isinstance(model, SimConfig) else SimConfig(dict(model or {}))
     # Only the parameter vector and the derived model are needed: no settling run.
-    return BearingSimulator(config.replace({"solver.settle_s": 0.0}))
+    # (and a stable step: linearize integrates nothing, the step must not stop it)
+    return BearingSimulator(stable_step_config(config.replace({"solver.settle_s": 0.0})))
 
 
 def _params(sim: BearingSimulator) -> np.ndarray:
@@ -178,73 +180,19 @@ def _rhs(y: np.ndarray, angles: np.ndarray, p: np.ndarray, nb: int, forces: np.n
 def equilibrium(sim: BearingSimulator, cage_phase: float = 0.0) -> np.ndarray:
     """Equilibrium state at a frozen cage phase (zero velocities, defect off, damping on).
 
-    Starts from the rigid-ring load distribution at these ball angles (as the simulator does), solves the
-    undamped balance, then the balance with the grease term (the rolling speed gives small deformation
-    rates at rest); Levenberg-Marquardt on the accelerations times masses (N). Raises ``RuntimeError``
-    if the force residual stays above 1e-6 N."""
-    nb = sim.n_balls
-    nq = K.n_positions(nb)
-    d = sim.derived
+    The simulator's solver (:func:`bearing_sim_ros.model.simulator.static_equilibrium`) at these ball
+    angles: first undamped, then with the grease term switched on by continuation in c_b (a quarter at a
+    time, each solve starting from the last; the rolling speed gives small deformation rates at rest).
+    Raises ``RuntimeError`` if the force residual stays above 1e-6 N."""
     p = _params(sim)
     angles = sim.ball_angles(cage_phase)
-    masses = np.concatenate([[p[K.P_MIN]] * 2, [p[K.P_MOUT]] * 2, np.full(nb, p[K.P_MB])])
-    approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
-    q0 = np.zeros(nq - 1)
-    y_i = -(d.radial_load + p[K.P_MIN] * p[K.P_G]) / p[K.P_KS] if p[K.P_KH] == 0 else 0.0
-    q0[1] = y_i
-    q0[3] = y_i - approach
-    # Each ball pressed onto the outer raceway by its share of the load plus its centrifugal force (a ball
-    # exactly touching would sit on the Hertz law's flat zero and stall the solver).
-    from .statics import ball_loads
-    q_ball = ball_loads(approach, angles, d.clearance, d.k_series)
-    q_ball = q_ball + p[K.P_MB] * (0.5 * d.geometry.pitch_diameter_m * p[K.P_WC] ** 2 + p[K.P_G])
-    delta_o = (q_ball / p[K.P_KO]) ** (2.0 / 3.0)
-    q0[K.ball_slice(nb)] = d.outer_race_radius - d.ball_radius + delta_o + q0[3] * np.sin(angles)
-    y = np.zeros(2 * nq)
-
-    def solve(start: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, float]:
-        def residual(q_scaled: np.ndarray) -> np.ndarray:
-            y[:] = 0.0
-            y[:nq - 1] = q_scaled * 1e-6
-            y[nq - 1] = y[3]
-            return _rhs(y, angles, params, nb)[nq:2 * nq - 1] * masses
-
-        sol = least_squares(residual, start * 1e6, xtol=1e-15, ftol=1e-15, gtol=1e-15, method="lm",
-                            max_nfev=20000)
-        equilibrium.last_residual = sol.fun
-        return sol.x * 1e-6, float(np.max(np.abs(sol.fun)))
-
-    p_static = p.copy()
-    p_static[K.P_CB] = 0.0
-    q, err = solve(q0, p_static)
-    # The grease term switches on by continuation in c_b (its clipped, kinked forces can stall a single
-    # Levenberg-Marquardt run at large c_b).
+    y, err = static_equilibrium(sim.derived, p, angles)
     for frac in (0.25, 0.5, 0.75, 1.0):
-        p_frac = p.copy()
-        p_frac[K.P_CB] = frac * p[K.P_CB]
-        q, err = solve(q, p_frac)
-        for _ in range(3):
-            # A ball the solver leaves unbalanced sits in the clearance, where no force depends on its
-            # position (a flat zone the solver cannot cross): move it onto the raceway it is pushed towards.
-            res = equilibrium.last_residual[K.ball_slice(nb)]
-            stuck = np.flatnonzero(np.abs(res) > 1e-6)
-            if stuck.size == 0:
-                break
-            for j in stuck:
-                if res[j] < 0.0:  # pushed inwards: onto the inner raceway
-                    q[K.BALL_DOF0 + j] = d.inner_race_radius + d.ball_radius - 1e-9 + q[1] * np.sin(angles[j]) \
-                        + q[0] * np.cos(angles[j])
-                else:
-                    q[K.BALL_DOF0 + j] = d.outer_race_radius - d.ball_radius + 1e-9 + q[3] * np.sin(angles[j]) \
-                        + q[2] * np.cos(angles[j])
-            q, err = solve(q, p_frac)
+        y, err = static_equilibrium(sim.derived, p, angles, frac * p[K.P_CB], start=y)
     if err > 1e-6:
         raise RuntimeError(f"linearize: no equilibrium found at cage phase {cage_phase:.4f} rad "
                            f"(force residual {err:.3g} N)")
-    out = np.zeros(2 * nq)
-    out[:nq - 1] = q
-    out[nq - 1] = out[3]
-    return out
+    return y
 
 
 def jacobian(sim: BearingSimulator, state: np.ndarray, cage_phase: float = 0.0,

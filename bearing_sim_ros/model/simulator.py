@@ -275,6 +275,91 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
         f"(allowed up to {limit:.3g} s)", "solver.step_s", limit, step_s)
 
 
+def static_equilibrium(derived: DerivedModel, params: np.ndarray, angles: np.ndarray, damping_ns_per_m: float = 0.0,
+                       start: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The static equilibrium of the defect-free bearing with the balls frozen at ``angles`` (rad): the ONE
+    solver, for the simulator's starting state (undamped, cage at 0) and the linearisation's equilibrium.
+
+    ``params``: the kernel's parameter vector (the defect is switched off here, the ball-raceway damping
+    replaced by ``damping_ns_per_m``, N s/m: with the rolling speed the grease term acts at rest).
+    ``start``: a state to start from (e.g. the equilibrium at a smaller damping); default: the rigid-ring
+    load distribution, each ball pressed onto the outer raceway. Each ball's radial balance for fixed rings
+    is solved by bisection on all balls at once (a monotonic 1-D problem: no Newton step can throw a ball
+    off the flat zero of the Hertz law), the four ring coordinates by Levenberg-Marquardt on their net
+    forces. Returns ``(state, residual)``: positions, zero velocities, and the largest net force left (N)."""
+    d = derived
+    nb = d.geometry.n_balls
+    nq = K.n_positions(nb)
+    balls = K.ball_slice(nb)
+    w_c = params[K.P_WC]
+    m_in = params[K.P_MIN]
+    if start is None:
+        # Starting guess from the rigid-ring load distribution.
+        approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
+        y_i = -(d.radial_load + m_in * GRAVITY) / params[K.P_KS] if params[K.P_KH] == 0 else 0.0
+        q0 = np.zeros(nq)
+        q0[1] = y_i
+        q0[3] = y_i - approach
+        # Balls pressed onto the outer raceway by their centrifugal force less their weight, so that the
+        # solver does not start on the flat zero of the Hertz law.
+        rho = d.outer_race_radius - d.ball_radius
+        press = d.ball_mass * (rho * w_c**2 - GRAVITY * np.sin(angles))
+        # (rho is measured from the bearing axis, the contact from the displaced outer ring's centre).
+        q0[balls] = (rho + (np.clip(press, 1e-3, None) / d.k_outer) ** (2.0 / 3.0)
+                     + q0[2] * np.cos(angles) + q0[3] * np.sin(angles))
+    else:
+        q0 = np.array(start[:nq], dtype=float)
+    p_static = params.copy()
+    p_static[K.P_CB] = damping_ns_per_m
+    p_static[K.P_DEF_ON] = 0.0
+    cth, sth = np.cos(angles), np.sin(angles)
+    y = np.zeros(2 * nq)
+    dy = np.zeros(2 * nq)
+    forces = np.zeros((2, nb))
+    masses = np.concatenate([[m_in, m_in, params[K.P_MOUT], params[K.P_MOUT]], np.full(nb, d.ball_mass)])
+
+    work = np.zeros((12, nb))
+
+    def forces_at(q_free: np.ndarray) -> np.ndarray:
+        y[:nq - 1] = q_free
+        y[nq - 1] = q_free[3]
+        y[nq:] = 0.0
+        # Balls roll: their tangential velocity enters the deformation rates only through damping.
+        K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, work)
+        return dy[nq:2 * nq - 1] * masses  # net forces (N)
+
+    def balance_balls(q_free: np.ndarray) -> np.ndarray:
+        """Each ball's radial balance for fixed rings, by bisection on all balls at once."""
+        lo = q_free[balls] - 30e-6
+        hi = q_free[balls] + 30e-6
+        q = q_free.copy()
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            q[balls] = mid
+            outward = forces_at(q)[balls] > 0.0
+            lo = np.where(outward, mid, lo)
+            hi = np.where(outward, hi, mid)
+        q[balls] = 0.5 * (lo + hi)
+        return q
+
+    def ring_residual(rings_um: np.ndarray) -> np.ndarray:
+        q = q0[:nq - 1].copy()
+        q[:4] = rings_um * 1e-6
+        q = balance_balls(q)
+        q0[balls] = q[balls]  # warm start for the next evaluation
+        return forces_at(q)[:4]
+
+    sol = least_squares(ring_residual, q0[:4] * 1e6, xtol=1e-12, ftol=1e-12, gtol=1e-12, method="lm")
+    q = q0[:nq - 1].copy()
+    q[:4] = sol.x * 1e-6
+    q = balance_balls(q)
+    residual = float(np.max(np.abs(forces_at(q))))
+    y[:] = 0.0
+    y[:nq - 1] = q
+    y[nq - 1] = q[3]
+    return y.copy(), residual
+
+
 class BearingSimulator:
     """Stateful simulator of the defective bearing; see the module docstring."""
 
@@ -332,75 +417,8 @@ class BearingSimulator:
     # ------------------------------------------------------------------ state
     def _static_equilibrium(self) -> np.ndarray:
         """Positions at static equilibrium of the undamped, defect-free bearing (velocities: zero)."""
-        d = self.derived
-        nb = self.n_balls
-        nq = 5 + nb
-        angles = self._th_base.copy()
-        w_c = self._p[K.P_WC]
-        # Starting guess from the rigid-ring load distribution.
-        approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
-        m_in = self._p[K.P_MIN]
-        y_i = -(d.radial_load + m_in * GRAVITY) / self._p[K.P_KS] if self._p[K.P_KH] == 0 else 0.0
-        q0 = np.zeros(nq)
-        q0[1] = y_i
-        q0[3] = y_i - approach
-        # Balls pressed onto the outer raceway by their centrifugal force less their weight, so that the
-        # solver does not start on the flat zero of the Hertz law.
-        rho = d.outer_race_radius - d.ball_radius
-        press = d.ball_mass * (rho * w_c**2 - GRAVITY * np.sin(angles))
-        # (rho is measured from the bearing axis, the contact from the displaced outer ring's centre).
-        q0[4:4 + nb] = (rho + (np.clip(press, 1e-3, None) / d.k_outer) ** (2.0 / 3.0)
-                        + q0[2] * np.cos(angles) + q0[3] * np.sin(angles))
-        p_static = self._p.copy()
-        p_static[K.P_CB] = 0.0
-        p_static[K.P_DEF_ON] = 0.0
-        cth, sth = np.cos(angles), np.sin(angles)
-        y = np.zeros(2 * nq)
-        dy = np.zeros(2 * nq)
-        forces = np.zeros((2, nb))
-        masses = np.concatenate([[m_in, m_in, self._p[K.P_MOUT], self._p[K.P_MOUT]], np.full(nb, d.ball_mass)])
-
-        work = np.zeros((12, nb))
-
-        def forces_at(q_free: np.ndarray) -> np.ndarray:
-            y[:nq - 1] = q_free
-            y[nq - 1] = q_free[3]
-            y[nq:] = 0.0
-            # Balls roll: their tangential velocity enters the deformation rates only through damping (off).
-            K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, work)
-            return dy[nq:2 * nq - 1] * masses  # net forces (N)
-
-        def balance_balls(q_free: np.ndarray) -> np.ndarray:
-            """Each ball's radial balance for fixed rings: a monotonic 1-D problem, solved by bisection
-            on all balls at once (no Newton step can throw a ball off the flat zero of the Hertz law)."""
-            lo = q_free[4:4 + nb] - 30e-6
-            hi = q_free[4:4 + nb] + 30e-6
-            q = q_free.copy()
-            for _ in range(80):
-                mid = 0.5 * (lo + hi)
-                q[4:4 + nb] = mid
-                outward = forces_at(q)[4:4 + nb] > 0.0
-                lo = np.where(outward, mid, lo)
-                hi = np.where(outward, hi, mid)
-            q[4:4 + nb] = 0.5 * (lo + hi)
-            return q
-
-        def ring_residual(rings_um: np.ndarray) -> np.ndarray:
-            q = q0[:nq - 1].copy()
-            q[:4] = rings_um * 1e-6
-            q = balance_balls(q)
-            q0[4:4 + nb] = q[4:4 + nb]  # warm start for the next evaluation
-            return forces_at(q)[:4]
-
-        sol = least_squares(ring_residual, q0[:4] * 1e6, xtol=1e-12, ftol=1e-12, gtol=1e-12, method="lm")
-        q = q0[:nq - 1].copy()
-        q[:4] = sol.x * 1e-6
-        q = balance_balls(q)
-        self.static_residual_n = float(np.max(np.abs(forces_at(q))))
-        y[:] = 0.0
-        y[:nq - 1] = q
-        y[nq - 1] = q[3]
-        return y.copy()
+        y, self.static_residual_n = static_equilibrium(self.derived, self._p, self._th_base)
+        return y
 
     # ------------------------------------------------------------------ stepping
     def _run(self, n_out: int, trace_stride: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
