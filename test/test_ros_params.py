@@ -160,6 +160,23 @@ def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
         assert name in lines[0], (name, lines[0])
 
 
+@pytest.mark.parametrize("case", ["missing file", "broken file", "bad -p rule"])
+def test_unparsable_ros_arguments_are_one_line(ros2_ws, tmp_path, case):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("/**:\n  ros__parameters:\n    load_n: [1, 2\n")
+    args = {"missing file": ["--params-file", str(tmp_path / "nowhere.yaml")],
+            "broken file": ["--params-file", str(broken)], "bad -p rule": ["-p", "load_n"]}[case]
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", *args],
+                           DOM + 1)
+    print(out)
+    assert code is not None and code != 0 and "Traceback" not in out
+    ours = [line for line in out.splitlines() if line.startswith("bearing_sensor: ")]
+    assert len(ours) == 1 and "invalid ROS arguments" in ours[0], out
+    # besides rcl's own "[ERROR] [rcl]: Failed to parse global arguments", nothing else
+    others = [line for line in error_lines(out) if line not in ours and "[rcl]" not in line]
+    assert others == [], others
+
+
 def test_recorder_existing_output_is_one_line(ros2_ws, tmp_path):
     existing = tmp_path / "bag"
     existing.mkdir()

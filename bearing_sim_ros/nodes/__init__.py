@@ -96,7 +96,9 @@ def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None 
 
     ``-h`` / ``--help`` before ``--ros-args`` prints :func:`usage_text` (``doc`` and ``specs``; by default the
     docstring and ``NODE_PARAMS`` of the module that defines ``make_node``) and returns 0 without creating a
-    node; another word before ``--ros-args`` is refused (exit 2). A bad parameter at start-up -- a
+    node; another word before ``--ros-args`` is refused (exit 2), and so are ``--ros-args`` that rcl cannot
+    parse (a malformed ``-p`` rule, a missing or broken ``--params-file``: our one line after rcl's own
+    "Failed to parse global arguments"). A bad parameter at start-up -- a
     :class:`~bearing_sim_ros.model.config.ConfigError` (it names the parameter and its range) or rclpy's own
     parameter exceptions -- is printed as one line ``program: invalid parameter: ...``; exit code 2.
     """
@@ -120,7 +122,13 @@ def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None 
 
     from ..model.config import ConfigError
 
-    init_without_signal_handlers(rclpy, args)
+    try:
+        init_without_signal_handlers(rclpy, args)
+    except Exception as exc:  # rclpy's RCLError: unparsable --ros-args (-p rule, --params-file)
+        if type(exc).__name__ != "RCLError":
+            raise
+        print(f"{program}: invalid ROS arguments: {rcl_message(exc)}", file=sys.stderr)
+        return 2
     node = None
     try:
         try:
@@ -149,3 +157,9 @@ def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None 
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line (rclpy's parameter exceptions span several)."""
     return " ".join(str(exc).split())
+
+
+def rcl_message(exc: BaseException) -> str:
+    """An rcl error on one line, without rcl's source locations (", at /project/src/...c:239")."""
+    text = re.sub(r",? at /\S+:\d+", "", one_line(exc))
+    return text.replace("failed to initialize rcl: ", "")
