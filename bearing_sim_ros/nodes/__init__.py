@@ -15,9 +15,13 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 
-def spin_until_signal(node, rclpy, until=None) -> None:
+def spin_until_signal(node: Any, rclpy: Any, until: Callable[[], bool] | None = None) -> dict:
     """Spin ``node`` until SIGINT/SIGTERM (or ``until()`` is true), with our own signal handlers so that the
-    caller can still use the context to finish cleanly (flush files, stop threads, log)."""
+    caller can still use the context to finish cleanly (flush files, stop threads, log).
+
+    On return (or an exception) SIGINT and SIGTERM stay ignored: a second one (``ros2 launch`` forwards
+    Ctrl-C to a process group that got it already) must not interrupt the bounded clean-up. Returns the
+    previous handlers; the caller restores them when done."""
     stop = {"flag": False}
 
     def on_signal(signum, frame):
@@ -28,8 +32,9 @@ def spin_until_signal(node, rclpy, until=None) -> None:
         while rclpy.ok() and not stop["flag"] and not (until is not None and until()):
             rclpy.spin_once(node, timeout_sec=0.05)
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+        for s in old:
+            signal.signal(s, lambda signum, frame: None)
+    return old
 
 
 def init_without_signal_handlers(rclpy, args=None) -> None:
@@ -130,27 +135,33 @@ def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None 
         print(f"{program}: invalid ROS arguments: {rcl_message(exc)}", file=sys.stderr)
         return 2
     node = None
+    old_handlers: dict | None = None
     try:
         try:
             node = make_node()
         except (ConfigError, ParameterException) as exc:
             print(f"{program}: invalid parameter: {one_line(exc)}", file=sys.stderr)
             return 2
-        spin_until_signal(node, rclpy, until=None if until is None else (lambda: until(node)))
+        # on return a second SIGINT / SIGTERM is ignored: the drain, close() and destroy_node() are bounded
+        old_handlers = spin_until_signal(node, rclpy, until=None if until is None else (lambda: until(node)))
         deadline = time.monotonic() + drain_s
         while rclpy.ok() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            try:
-                if close is not None:
-                    close(node)
-            finally:
-                node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        try:
+            if node is not None:
+                try:
+                    if close is not None:
+                        close(node)
+                finally:
+                    node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
+        finally:
+            for s, h in (old_handlers or {}).items():
+                signal.signal(s, h)
     return 0
 
 

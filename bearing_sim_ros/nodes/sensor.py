@@ -236,6 +236,10 @@ class SensorNode(Node):
     def _stream(self) -> None:
         fs = self.fs
         realtime = self._values["realtime"]
+        if self.sim.config["effects.slip.enabled"]:
+            # numba's random generator (the slip jitter) is per thread, seeded by the simulator's constructor
+            # in the thread that builds it: rebuilt here, the stream is the seeded one, the same as offline
+            self.sim = BearingSimulator(self.sim.config)
         if not self._wait_for_subscribers():
             return
         self.start_ns = time.time_ns()
