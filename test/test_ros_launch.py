@@ -51,8 +51,15 @@ def _wait_topics(ws, dom: int, predicate, timeout: float = 60.0) -> list[str]:
     return topics
 
 
-def _param(ws, dom: int, node: str, name: str) -> str:
-    return ws.run(["ros2", "param", "get", node, name], dom, timeout=60).stdout.strip()
+def _param(ws, dom: int, node: str, name: str, tries: int = 30) -> str:
+    """``ros2 param get`` once the node is in the graph (right after start-up the CLI may not see it yet:
+    "Node not found"); polled, at most ``tries`` times a second apart."""
+    for _ in range(tries):
+        got = ws.run(["ros2", "param", "get", node, name], dom, timeout=60)
+        if got.returncode == 0 and got.stdout.strip():
+            return got.stdout.strip()
+        time.sleep(1.0)
+    return got.stdout.strip() + got.stderr.strip()
 
 
 def test_launch_namespace_parameter_files_and_imu_only_when_enabled(ros2_ws, tmp_path):

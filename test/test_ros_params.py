@@ -40,6 +40,17 @@ def ros2(ws, *args: str, timeout: float = 60.0):
     return ws.run(["ros2", *args], DOM, timeout=timeout)
 
 
+def param_get(ws, node: str, name: str, dom: int = DOM, tries: int = 30):
+    """``ros2 param get`` once the node is in the graph (right after start-up the CLI may answer "Node not
+    found"); polled, at most ``tries`` times a second apart."""
+    for _ in range(tries):
+        got = ws.run(["ros2", "param", "get", node, name], dom, timeout=60)
+        if got.returncode == 0 and got.stdout.strip():
+            return got
+        time.sleep(1.0)
+    return got
+
+
 def run_to_end(ws, args: list[str], dom: int, timeout: float = 120.0, cwd: Path | None = None):
     """Run a command that should end by itself: (exit code or None if it did not, its output). In its own
     process group, so a node that does not end (the defect) is stopped with its group, not orphaned."""
@@ -72,6 +83,7 @@ def sensor(ros2_ws):
     try:
         if not proc.wait_for(r"simulator ready", timeout=120):
             pytest.fail("the sensor did not start:\n" + proc.log()[-3000:])
+        param_get(ros2_ws, "/bearing_sensor", "load_n")  # the CLI sees the node (each test may run alone)
         yield proc
     finally:
         code = proc.stop()
@@ -85,7 +97,7 @@ def test_whole_numbers_and_numeric_strings_at_startup(ros2_ws, sensor):
     for name, shown in (("speed_rpm", "Double value is: 1500.0"), ("bearing", "String value is: 6205"),
                         ("sample_rate_hz", "Double value is: 10000.0"),
                         ("samples_per_message", "Integer value is: 500")):
-        got = ros2(ros2_ws, "param", "get", "/bearing_sensor", name)
+        got = param_get(ros2_ws, "/bearing_sensor", name)
         assert got.returncode == 0 and shown in got.stdout, (name, got.stdout, got.stderr)
     described = ros2(ros2_ws, "param", "describe", "/bearing_sensor", "speed_rpm")
     assert "Type: double" in described.stdout and "Max value: 20000.0" in described.stdout, described.stdout
@@ -206,7 +218,7 @@ def test_shipped_parameter_file_applies_in_a_namespace(ros2_ws, tmp_path):
         assert proc.wait_for(r"simulator ready", timeout=120), proc.log()[-3000:]
         for name, shown in (("load_n", "Double value is: 31.5"), ("grease", "String value is: LGEV2"),
                             ("samples_per_message", "Integer value is: 400")):
-            got = ros2_ws.run(["ros2", "param", "get", "/line1/b3/bearing_sensor", name], DOM + 2)
+            got = param_get(ros2_ws, "/line1/b3/bearing_sensor", name, DOM + 2)
             assert shown in got.stdout, (name, got.stdout, got.stderr)
     finally:
         assert proc.stop() == 0, proc.log()[-3000:]
