@@ -115,6 +115,11 @@ def test_whole_number_at_run_time(ros2_ws, sensor):
     bad = ros2(ros2_ws, "param", "set", "/bearing_sensor", "load_n", "-4")
     assert "Setting parameter failed" in bad.stdout + bad.stderr and "load_n" in bad.stdout + bad.stderr
     assert "Double value is: 23.0" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "load_n").stdout
+    # in range, but the step would be unstable: refused at once (checked in the set callback), with the cause
+    unstable = ros2(ros2_ws, "param", "set", "/bearing_sensor", "damping_ns_per_m", "5000")
+    out = unstable.stdout + unstable.stderr
+    assert "Setting parameter failed" in out and "damping_ns_per_m" in out, out
+    assert "Double value is: 0.0" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "damping_ns_per_m").stdout
     described = ros2(ros2_ws, "param", "describe", "/bearing_sensor", "load_n")
     assert "Type: double" in described.stdout and "Min value: 0.0" in described.stdout
     assert "Max value: 5000.0" in described.stdout, described.stdout

@@ -40,7 +40,6 @@ import math
 import sys
 import threading
 import time
-from types import SimpleNamespace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -48,7 +47,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 
 from ..model.config import ConfigError, SimConfig, param_specs
-from ..model.simulator import BearingSimulator, derive, steps_per_sample
+from ..model.simulator import BearingSimulator, check_step_stability
 from . import messages as M
 from .params import declare, declare_config, node_spec, validator
 
@@ -99,11 +98,8 @@ def check_message_rate(samples_per_message: int, sample_rate_hz: float) -> None:
 
 def check_config(config: SimConfig) -> None:
     """The simulator's own step-stability check on a candidate configuration, without building (or touching)
-    a simulator; raises :class:`ConfigError` naming the parameters to change."""
-    fs = float(config["sample_rate_hz"])
-    probe = SimpleNamespace(config=config, derived=derive(config),
-                            step_s=1.0 / (fs * steps_per_sample(config)))
-    BearingSimulator._check_step_stability(probe)
+    a simulator; raises :class:`ConfigError` (``StepTooLarge``) naming the parameters to change."""
+    check_step_stability(config)
 
 
 class SensorNode(Node):
