@@ -179,8 +179,8 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
     for j in range(nb):
         c = cth[j]
         s = sth[j]
-        rho = y[4 + j]
-        drho = y[nq + 4 + j]
+        rho = y[BALL_DOF0 + j]
+        drho = y[nq + BALL_DOF0 + j]
         bx = rho * c
         by = rho * s
         bvx = drho * c - rho * w_c * s
@@ -271,8 +271,8 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
         c = cth[j]
         s = sth[j]
         radial = f_in * (uix[j] * c + uiy[j] * s) - f_out * (uox[j] * c + uoy[j] * s)
-        dy[4 + j] = y[nq + 4 + j]
-        dy[nq + 4 + j] = radial * inv_mb + y[4 + j] * w_c * w_c - g * s
+        dy[BALL_DOF0 + j] = y[nq + BALL_DOF0 + j]
+        dy[nq + BALL_DOF0 + j] = radial * inv_mb + y[BALL_DOF0 + j] * w_c * w_c - g * s
         fxi -= f_in * uix[j]
         fyi -= f_in * uiy[j]
         fxo += f_out * uox[j]
@@ -298,10 +298,10 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
     # Sprung sensor mass driven by the housing's vertical motion (base excitation).
     w_n = p[P_RES_W]
     zeta = p[P_RES_Z]
-    ys = y[4 + nb]
-    vys = y[nq + 4 + nb]
-    dy[4 + nb] = vys
-    dy[nq + 4 + nb] = -2.0 * zeta * w_n * (vys - vyo) - w_n * w_n * (ys - yo)
+    ys = y[BALL_DOF0 + nb]
+    vys = y[nq + BALL_DOF0 + nb]
+    dy[BALL_DOF0 + nb] = vys
+    dy[nq + BALL_DOF0 + nb] = -2.0 * zeta * w_n * (vys - vyo) - w_n * w_n * (ys - yo)
 
 
 @njit(cache=True)
@@ -347,7 +347,7 @@ def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, 
     ch = math.cos(0.5 * h * w_c)
     sh = math.sin(0.5 * h * w_c)
     res_on = p[P_RES_ON] > 0.5
-    acc_index = nq + 4 + nb if res_on else nq + 3
+    acc_index = nq + BALL_DOF0 + nb if res_on else nq + 3
     slip_std = p[P_SLIP_STD]
     two_pi = 2.0 * math.pi
     total_steps = n_out * steps_per_out
@@ -660,8 +660,8 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
     ld = np.empty(nb)   # n_j c_b / m_b of the step (1/s)
     lvl = np.zeros(nb, dtype=np.int64)
     rate = p[P_CB] / p[P_MB]
-    r0 = 4
-    v0 = nq + 4
+    r0 = BALL_DOF0
+    v0 = nq + BALL_DOF0
     for j in range(nb):
         cb[j] = math.cos(th_base[j])
         sb[j] = math.sin(th_base[j])
@@ -671,7 +671,7 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
     ch = math.cos(0.5 * h * w_c)
     sh = math.sin(0.5 * h * w_c)
     res_on = p[P_RES_ON] > 0.5
-    acc_index = nq + 4 + nb if res_on else nq + 3
+    acc_index = nq + BALL_DOF0 + nb if res_on else nq + 3
     slip_std = p[P_SLIP_STD]
     two_pi = 2.0 * math.pi
     half_h = 0.5 * h

@@ -448,7 +448,7 @@ class BearingSimulator:
 
     def _check_state(self, status: int) -> None:
         nb = self.n_balls
-        rho = self._y[4:4 + nb]
+        rho = self._y[K.ball_slice(nb)]
         centre = 0.5 * self.derived.geometry.pitch_diameter_m
         bad = status != K.STATUS_OK or not np.all(np.isfinite(self._y))
         bad = bad or bool(np.any(np.abs(rho - centre) > self.derived.ball_radius))
