@@ -66,10 +66,10 @@ def test_speed_change_moves_fault_line_without_jump():
     fs = sim.sample_rate_hz
     before = sim.advance(int(fs))
     phase_before = sim._phase.copy()
-    state_before = sim._y.copy()
+    state_before = sim.state
     sim.update({"speed_rpm": 1200.0})
     # The change touches no state: positions, velocities and ball angles carry on.
-    np.testing.assert_array_equal(sim._y, state_before)
+    np.testing.assert_array_equal(sim.state, state_before)
     np.testing.assert_array_equal(sim._phase, phase_before)
     after = sim.advance(int(fs))
     ff = sim.fault_frequencies()
@@ -102,13 +102,13 @@ def test_noise_is_seeded_and_has_the_asked_deviation():
 def test_runtime_update_rejects_bad_values_and_changes_nothing():
     sim = BearingSimulator()
     config = sim.config
-    p = sim._p.copy()
+    p = sim.parameter_vector()
     with pytest.raises(ConfigError, match="load_n"):
         sim.update({"speed_rpm": 1500.0, "load_n": -1.0})
     with pytest.raises(ConfigError, match="restart"):
         sim.update({"sample_rate_hz": 10000.0})
     assert sim.config is config
-    np.testing.assert_array_equal(sim._p, p)
+    np.testing.assert_array_equal(sim.parameter_vector(), p)
     sim.update({"grease": "LGEV2"})
     assert sim.ball_raceway_damping > p[10]
 
