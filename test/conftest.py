@@ -1,4 +1,5 @@
-"""Shared test fixtures: the data directory and a fast numba cache."""
+"""Shared test fixtures: ``shared_data`` (the directory of the real CWRU / MFPT recordings, skipping when it is
+absent) and ``ros2_ws`` (this package colcon-built into a scratch workspace for the real ros2 CLI)."""
 
 from __future__ import annotations
 

@@ -36,7 +36,7 @@ def test_cwru_outer_race(rel, expected_hz):
     assert res.decision == "outer_race"
     bpfo = res.fault_frequencies.bpfo
     assert bpfo == pytest.approx(expected_hz, abs=0.1)
-    line = res.metrics["bpfo"]["harmonics"][0]["frequency_hz"]
+    line = res.metrics["bpfo"].harmonics[0].frequency_hz
     assert abs(line / bpfo - 1) < 0.01
     assert res.confidence > 0.3
 
@@ -44,7 +44,7 @@ def test_cwru_outer_race(rel, expected_hz):
 def test_cwru_inner_race():
     _, res = run("cwru/12k_Drive_End_IR007_0_105.mat", "6205")
     assert res.decision == "inner_race"
-    assert abs(res.metrics["bpfi"]["harmonics"][0]["frequency_hz"] / res.fault_frequencies.bpfi - 1) < 0.01
+    assert abs(res.metrics["bpfi"].harmonics[0].frequency_hz / res.fault_frequencies.bpfi - 1) < 0.01
 
 
 def test_mfpt_outer_race():
@@ -52,7 +52,7 @@ def test_mfpt_outer_race():
     assert rec.bearing_hint == "mfpt" and rec.sample_rate_hz == 48828.0
     assert res.fault_frequencies.bpfo == pytest.approx(rec.metadata["BPFO"], rel=1e-3)  # file's own 81.125 Hz
     assert res.decision == "outer_race"
-    assert abs(res.metrics["bpfo"]["harmonics"][0]["frequency_hz"] / 81.125 - 1) < 0.02
+    assert abs(res.metrics["bpfo"].harmonics[0].frequency_hz / 81.125 - 1) < 0.02
 
 
 def test_cwru_healthy_is_none_at_48k():

@@ -2,10 +2,20 @@
 
 import math
 
+import numpy as np
 import pytest
 
+from bearing_sim_ros.analysis import faults
+from bearing_sim_ros.analysis.faults import FaultMetrics, Harmonic
 from bearing_sim_ros.analysis.health import (
-    FAULT_KINDS, FaultLine, HealthLevel, HealthThresholds, assess, assess_result, decided_line, fault_kind,
+    FAULT_KINDS,
+    FaultLine,
+    HealthLevel,
+    HealthThresholds,
+    assess,
+    assess_result,
+    decided_line,
+    fault_kind,
     stream_health,
 )
 
@@ -23,6 +33,24 @@ def test_fault_kind_table_is_the_one_mapping():
                                                         "ball": "2bsf", "cage": "ftf"}
     assert fault_kind("none") is None
     assert fault_kind("inner_race").line_name == "BPFI"
+    assert FAULT_KINDS is faults.FAULT_KINDS and fault_kind is faults.fault_kind  # one table, kept in faults
+
+
+def test_diagnose_decides_through_the_table():
+    # a lone strong line at each kind's fundamental is decided as that kind (and nothing else is a candidate)
+    f = np.linspace(0.0, 500.0, 5001)
+    rng = np.random.default_rng(3)
+    for kind in FAULT_KINDS:
+        ses = rng.exponential(1.0, f.size)
+        ff = faults.FaultFrequencies(shaft_hz=29.95, ftf=11.9, bpfo=107.3, bpfi=162.1, bsf=70.5)
+        f0 = {"bpfo": ff.bpfo, "bpfi": ff.bpfi, "2bsf": 2 * ff.bsf, "ftf": ff.ftf}[kind.key]
+        for k in range(1, 4):
+            ses[int(round(k * f0 / 0.1))] = 400.0
+        metrics = faults.fault_band_metrics(f, ses, ff)
+        decision, confidence, scores = faults.diagnose(metrics)
+        assert decision == kind.decision, (kind, scores)
+        assert 0.0 < confidence <= 1.0 and set(scores) <= {k.key for k in FAULT_KINDS}
+        assert metrics[kind.key].to_jsonable()["harmonics"][0]["order"] == 1
 
 
 def test_no_fault_is_ok():
@@ -71,10 +99,12 @@ def test_stale_data_is_stale_not_ok_or_error():
 
 
 def test_decided_line_reads_the_right_metrics():
-    metrics = {
-        "bpfo": {"harmonics": [{"frequency_hz": 92.0, "amplitude": 0.3}], "snr_db": 20.0},
-        "bsf": {"harmonics": [{"frequency_hz": 40.0, "amplitude": 0.1}], "snr_db": 7.0},
-    }
+    def fm(freq: float, amp: float, snr: float) -> FaultMetrics:
+        h = Harmonic(order=1, expected_hz=freq, frequency_hz=freq, amplitude=amp, floor=amp / 10, snr_db=snr,
+                     evidence=5.0, n_bins=9)
+        return FaultMetrics(fundamental_hz=freq, harmonics=(h,), band_power=amp ** 2, snr_db=snr)
+
+    metrics = {"bpfo": fm(92.0, 0.3, 20.0), "bsf": fm(40.0, 0.1, 7.0)}
     assert decided_line("outer_race", metrics) == FaultLine("bpfo", 92.0, 0.3, 20.0)
     assert decided_line("ball", metrics).key == "bsf"  # no 2xBSF entry: the BSF line
     assert decided_line("none", metrics) is None

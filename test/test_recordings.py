@@ -79,7 +79,7 @@ def test_csv_same_signal_as_npz(tmp_path):
     np.savez(tmp_path / "a.npz", t=t, accel=x, sample_rate_hz=fs, metadata=json.dumps(meta))
     with open(tmp_path / "a.csv", "w", encoding="utf-8") as fh:
         fh.write(f"# test; metadata={json.dumps(meta)}\nt,accel\n")
-        for ti, xi in zip(t, x):
+        for ti, xi in zip(t, x, strict=True):
             fh.write(f"{ti:.9f},{xi:.9g}\n")
     a, b = read_recording(tmp_path / "a.npz"), read_recording(tmp_path / "a.csv")
     np.testing.assert_allclose(b.signal, a.signal, rtol=0, atol=1e-8)

@@ -27,12 +27,12 @@ def test_monitor_sees_bpfo_and_grease_changes_damping_and_line():
     ev, _ = run_monitor({"grease": "LGEV2"})
     bpfo = sim.fault_frequencies().bpfo
     assert hp.decision == ev.decision == "outer_race"
-    line_hp = hp.metrics["bpfo"]["harmonics"][0]
-    line_ev = ev.metrics["bpfo"]["harmonics"][0]
-    assert abs(line_hp["frequency_hz"] - bpfo) <= 1.0
+    line_hp = hp.metrics["bpfo"].harmonics[0]
+    line_ev = ev.metrics["bpfo"].harmonics[0]
+    assert abs(line_hp.frequency_hz - bpfo) <= 1.0
     # Thicker grease: more damping of the ring-downs, a smaller fault line (the paper's figure 12 trend).
     assert ev.damping.zeta > 1.5 * hp.damping.zeta
-    assert line_ev["amplitude"] < 0.8 * line_hp["amplitude"]
+    assert line_ev.amplitude < 0.8 * line_hp.amplitude
     # The estimate's interval is honest about its size.
     assert 0 < hp.damping.zeta_std < 0.2 * hp.damping.zeta
 
@@ -53,7 +53,7 @@ def test_monitor_counts_a_gap_and_resets_on_restart():
 def test_speed_change_moves_reported_fault_frequency():
     result, _ = run_monitor({"speed_rpm": 1200.0}, band=None)
     assert result.fault_frequencies.bpfo == pytest.approx(92.188 * 1200 / 1800, rel=1e-4)
-    assert abs(result.metrics["bpfo"]["harmonics"][0]["frequency_hz"] - result.fault_frequencies.bpfo) <= 1.0
+    assert abs(result.metrics["bpfo"].harmonics[0].frequency_hz - result.fault_frequencies.bpfo) <= 1.0
 
 
 def test_window_statistics_rms_kurtosis_crest():

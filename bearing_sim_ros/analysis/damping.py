@@ -62,7 +62,8 @@ class DampingEstimate:
     method: str
     per_event: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, float | int | str]:
+        """The estimate without ``per_event`` as plain values (what ``bearing-sim analyze --json`` writes)."""
         return {"zeta": float(self.zeta), "zeta_std": float(self.zeta_std), "ringing_hz": float(self.ringing_hz),
                 "n_events": int(self.n_events), "method": self.method}
 
@@ -85,9 +86,9 @@ def find_impacts(
     The envelope of the band-passed signal (``band_hz``, Hz; None = whole band) is searched for
     peaks higher than ``threshold`` x its median (3.5 x median is a 1e-3 exceedance level for
     Gaussian noise; if that finds fewer than 30 % of the impacts expected from ``period_s``, as
-    with lightly damped overlapping ring-downs, half the 99th percentile is used) and spaced at least ``0.6 * period_s`` apart (``period_s``: expected fault
-    period, e.g. 1/BPFO; default 1 ms). Returns int array, increasing, at most ``max_events``
-    (the tallest ones).
+    with lightly damped overlapping ring-downs, half the 99th percentile is used) and spaced at least
+    ``0.6 * period_s`` apart (``period_s``: expected fault period, e.g. 1/BPFO; default 1 ms). Returns int
+    array, increasing, at most ``max_events`` (the tallest ones).
     """
     env = np.abs(analytic_band(x, fs, band_hz))
     dist = max(1, int(0.6 * (period_s if period_s else 1e-3) * fs))
@@ -145,7 +146,7 @@ def _stack(y: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndar
     L = int(lens.max())
     Y = np.zeros((starts.size, L))
     M = np.zeros((starts.size, L))
-    for i, (a, b) in enumerate(zip(starts, ends)):
+    for i, (a, b) in enumerate(zip(starts, ends, strict=True)):
         Y[i, : b - a] = y[a:b]
         M[i, : b - a] = 1.0
     return Y, M
@@ -285,7 +286,7 @@ def fit_damped_sinusoid(
     starts, ends = _windows(idx, y.size, skip, guard, spacing, min_len, env, floor)
     if starts.size == 0:
         raise ValueError("fit_damped_sinusoid: no ring-down long enough to fit")
-    segs = [y[a:b] for a, b in zip(starts, ends)]
+    segs = [y[a:b] for a, b in zip(starts, ends, strict=True)]
     z = matrix_pencil(segs, order=2)
     sig0, w0 = _dominant_pole(z, fs, band)
     # window: about 3 time constants of the seed, within the event spacing
@@ -317,11 +318,7 @@ def fit_damped_sinusoid(
     if n_ev >= 6:
         G = min(n_groups, n_ev)
         groups = np.arange(n_ev) % G
-        zs = []
-        for gi in range(G):
-            keep = groups != gi
-            zs.append(_zeta(*_refit(res.x, Y[keep], M[keep], t, fs)))
-        zs = np.asarray(zs)
+        zs = np.array([_zeta(*_refit(res.x, Y[groups != gi], M[groups != gi], t, fs)) for gi in range(G)])
         zstd = float(np.sqrt((G - 1) / G * np.sum((zs - zs.mean()) ** 2)))
     return DampingEstimate(zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev,
                            method="damped_sinusoid_fit")
@@ -385,14 +382,14 @@ def log_decrement_damping(
             continue
         zetas.append(float(zeta_from_log_decrement(slope)))
         periods.append(float(np.mean(np.diff(pk[:n_use]))) / fsu)
-    zetas = np.asarray(zetas)
-    if zetas.size == 0:
+    per_event = np.asarray(zetas)
+    if per_event.size == 0:
         return DampingEstimate(float("nan"), float("nan"), float("nan"), 0, "log_decrement")
-    med = float(np.median(zetas))
-    mad = float(np.median(np.abs(zetas - med))) * 1.4826
-    se = 1.2533 * mad / np.sqrt(zetas.size) if zetas.size > 1 else float("nan")
+    med = float(np.median(per_event))
+    mad = float(np.median(np.abs(per_event - med))) * 1.4826
+    se = 1.2533 * mad / np.sqrt(per_event.size) if per_event.size > 1 else float("nan")
     return DampingEstimate(zeta=med, zeta_std=float(se), ringing_hz=float(1.0 / np.median(periods)),
-                           n_events=int(zetas.size), method="log_decrement", per_event=zetas)
+                           n_events=int(per_event.size), method="log_decrement", per_event=per_event)
 
 
 def estimate_damping(

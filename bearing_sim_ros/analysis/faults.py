@@ -14,26 +14,33 @@ amplitude with probability ``exp(-ln2 * r**2)``. The tallest of ``M`` bins in th
 exceeds it with ``p = 1 - (1 - exp(-ln2 r^2))**M``. For each harmonic we report this
 false-alarm probability and the evidence ``-log10 p``.
 
-Decision rule (documented, see :func:`diagnose`)
------------------------------------------------
-1. The *fundamental* (order 1; for the ball, the 2xBSF line) of a fault must be detected:
-   evidence >= ``min_evidence`` (default 3, i.e. p <= 1e-3 against local noise).
-2. A fault's score is the sum of the evidences of its detected harmonics (each capped at
-   ``cap`` so that a single huge line cannot dominate), counting only harmonics whose peak
-   frequency is not already explained by a harmonic of a fault with a stronger fundamental
-   (e.g. 3xBSF of the 6205 lies 1.5 % from 2xBPFO), and not within the search band of a
-   shaft-rate harmonic that is taller than the line (mains and shaft lines in healthy
-   machines), unless the fault line is itself clearly separated.
-3. The decision is the fault with the largest score if that score is at least
-   ``min_score``; otherwise ``'none'``.
-4. The confidence is ``s1 / (s1 + s2 + min_score)`` mapped to 0..1 for a fault (s1, s2 the best
-   and second-best scores), and ``1 - s1 / min_score`` (clipped) for ``'none'``.
+Decision rule (what :func:`diagnose` does)
+------------------------------------------
+1. A harmonic counts when it is *detected* (evidence >= ``min_evidence``, default 3, i.e. false-alarm
+   probability <= 1e-3 against the local floor), is not *masked* by a shaft-rate harmonic within the
+   tolerance that is at least as tall, and is not *explained* by a fault already chosen (within
+   ``max(0.5 %, 2 bins)`` of ``k * f1 + j * spacing`` of that fault, ``f1`` its measured fundamental,
+   ``|j| <= n_sidebands``, spacing = shaft rate, FTF for the ball). Its *excess* is its SNR minus the SNR
+   at the detection threshold (dB, :func:`detection_threshold_db`).
+2. A fault's score is the sum of the excesses of its counted harmonics, and 0 unless its fundamental
+   counts. The candidates are the line keys of :data:`FAULT_KINDS` (BPFO, BPFI, 2xBSF -- a ball strikes
+   both races, so at twice the ball spin -- and FTF); the BSF line is measured but not a candidate.
+3. Greedy explaining-away: the best-scoring fault is chosen, its harmonics and sidebands are marked as
+   explained, the others are re-scored, and so on.
+4. The decision is the first chosen fault's :attr:`FaultKind.decision` if its score s1 >= ``min_score_db``
+   (default 6 dB), else ``'none'``. Confidence: ``(s1 - s2) / (s1 + min_score_db)`` for a fault (s2 the
+   re-scored runner-up), ``1 - s1 / min_score_db`` for ``'none'``; both clipped to 0..1.
+
+Results are typed: :func:`fault_band_metrics` returns ``{line key: FaultMetrics}`` (:class:`FaultMetrics`,
+:class:`Harmonic`, :class:`Sideband`), :func:`diagnose` a :class:`Diagnosis`; ``to_jsonable()`` gives the
+plain dicts that ``bearing-sim analyze --json`` writes.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -41,17 +48,113 @@ from bearing_sim_ros.model.geometry import FaultFrequencies
 
 __all__ = [
     "FAULT_NAMES",
-    "DECISIONS",
+    "FAULT_KINDS",
+    "FaultKind",
+    "fault_kind",
     "FaultBand",
+    "Sideband",
+    "Harmonic",
+    "FaultMetrics",
+    "Diagnosis",
     "fault_bands",
     "fault_band_metrics",
     "diagnose",
     "detection_threshold_db",
 ]
 
-FAULT_NAMES = ("bpfo", "bpfi", "bsf", "2bsf", "ftf")
-DECISIONS = {"bpfo": "outer_race", "bpfi": "inner_race", "2bsf": "ball", "bsf": "ball", "ftf": "cage"}
+FAULT_NAMES = ("bpfo", "bpfi", "bsf", "2bsf", "ftf")  # the lines measured by fault_band_metrics
 LN2 = math.log(2.0)
+
+
+@dataclass(frozen=True)
+class FaultKind:
+    """One fault kind: the analysis' decision name, the fault-frequency key of its line, and display names."""
+
+    decision: str      # as :func:`diagnose` returns it, e.g. 'outer_race'
+    key: str           # fault-frequency / metrics key of its line, e.g. 'bpfo' ('2bsf': a ball strikes at 2 BSF)
+    line_name: str     # display name of the line, e.g. 'BPFO'
+    display: str       # display name of the fault, e.g. 'outer race'
+
+
+#: The one table of fault kinds (decision name -> line key -> display names), in the order of the decisions.
+FAULT_KINDS: tuple[FaultKind, ...] = (
+    FaultKind("outer_race", "bpfo", "BPFO", "outer race"),
+    FaultKind("inner_race", "bpfi", "BPFI", "inner race"),
+    FaultKind("ball", "2bsf", "2xBSF", "ball"),
+    FaultKind("cage", "ftf", "FTF", "cage"),
+)
+_BY_DECISION = {k.decision: k for k in FAULT_KINDS}
+_BY_KEY = {k.key: k for k in FAULT_KINDS}
+
+
+def fault_kind(decision: str) -> FaultKind | None:
+    """The :class:`FaultKind` of a decision name; None for 'none' (or anything not in :data:`FAULT_KINDS`)."""
+    return _BY_DECISION.get(decision)
+
+
+@dataclass(frozen=True)
+class Sideband:
+    """A sideband of a harmonic: nominal ``offset_hz`` from the harmonic, measured ``frequency_hz`` (Hz) and
+    ``amplitude`` of its tallest bin (SES units, (m/s^2)^2 for an acceleration)."""
+
+    offset_hz: float
+    frequency_hz: float
+    amplitude: float
+
+
+@dataclass(frozen=True)
+class Harmonic:
+    """One harmonic of a fault line in the squared envelope spectrum.
+
+    order : harmonic order (1 = fundamental).  expected_hz : ``order * f_fault`` (Hz).
+    frequency_hz : frequency of the tallest bin in the search band (parabola-refined, Hz).
+    amplitude : its SES amplitude ((m/s^2)^2).  floor : median SES around it (same unit).
+    snr_db : ``20 log10(amplitude / floor)`` (dB).  evidence : ``-log10`` false-alarm probability.
+    n_bins : bins in the search band.  sidebands : measured sidebands (:class:`Sideband`).
+    """
+
+    order: int
+    expected_hz: float
+    frequency_hz: float
+    amplitude: float
+    floor: float
+    snr_db: float
+    evidence: float
+    n_bins: int
+    sidebands: tuple[Sideband, ...] = ()
+
+
+@dataclass(frozen=True)
+class FaultMetrics:
+    """Fault-band metrics of one fault line.
+
+    fundamental_hz : nominal fault frequency (Hz).  harmonics : orders 1.. below the spectrum's end.
+    band_power : sum over the harmonic search bands of ``ses**2 / 2`` (SES units squared).
+    snr_db : ``10 log10(sum amplitude^2 / sum floor^2)`` over the harmonics (dB).
+    """
+
+    fundamental_hz: float
+    harmonics: tuple[Harmonic, ...] = field(default=())
+    band_power: float = 0.0
+    snr_db: float = -math.inf
+
+    @property
+    def first(self) -> Harmonic | None:
+        """The fundamental (order 1), None when the spectrum does not reach it."""
+        return self.harmonics[0] if self.harmonics else None
+
+    def to_jsonable(self) -> dict[str, Any]:
+        """Plain dicts and lists, the field names as keys (the ``metrics`` entries of ``analyze --json``)."""
+        return asdict(self)
+
+
+class Diagnosis(NamedTuple):
+    """The fault decision of :func:`diagnose`: ``decision`` ('none' or a :attr:`FaultKind.decision`),
+    ``confidence`` (0..1) and ``scores`` (line key -> score, dB above the detection threshold)."""
+
+    decision: str
+    confidence: float
+    scores: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -135,7 +238,7 @@ def fault_band_metrics(
     tolerance: float = 0.02,
     n_sidebands: int = 1,
     floor_halfwidth: float | None = None,
-) -> dict:
+) -> dict[str, FaultMetrics]:
     """Fault-band metrics of the squared envelope spectrum ``ses`` on the axis ``f`` (Hz, uniform).
 
     Parameters
@@ -152,24 +255,18 @@ def fault_band_metrics(
 
     Returns
     -------
-    dict keyed by fault name (``bpfo``, ``bpfi``, ``bsf``, ``2bsf``, ``ftf``), each a dict with
-
-    * ``fundamental_hz`` nominal fault frequency (Hz),
-    * ``harmonics``: list of dicts ``order``, ``expected_hz``, ``frequency_hz`` (of the tallest
-      bin), ``amplitude`` (SES units), ``floor`` (median SES around), ``snr_db``
-      (``20 log10(amplitude / floor)``), ``evidence`` (``-log10`` false-alarm probability),
-      ``sidebands``: list of ``offset_hz``, ``frequency_hz``, ``amplitude``;
-    * ``band_power``: sum over the harmonic search bands of ``ses**2 / 2`` (SES units squared),
-    * ``snr_db``: ``10 log10(sum amplitude^2 / sum floor^2)`` over the harmonics.
+    ``{fault name: FaultMetrics}`` for ``bpfo``, ``bpfi``, ``bsf``, ``2bsf``, ``ftf`` (:data:`FAULT_NAMES`):
+    the nominal fundamental, the :class:`Harmonic` lines (with their :class:`Sideband` s), the band power and
+    the line SNR over the harmonics (see :class:`FaultMetrics`).
     """
     f = np.asarray(f, dtype=float)
     s = np.asarray(ses, dtype=float)
     if f.shape != s.shape or f.ndim != 1 or f.size < 8:
         raise ValueError("fault_band_metrics: f and ses must be 1-D arrays of equal length >= 8")
     df = float(f[1] - f[0])
-    out: dict = {}
+    out: dict[str, FaultMetrics] = {}
     for name, (base, spacing) in _base_and_sideband(ff).items():
-        harmonics = []
+        harmonics: list[Harmonic] = []
         bp = 0.0
         num = den = 0.0
         fw = floor_halfwidth if floor_halfwidth is not None else max(0.25 * base, 20 * df)
@@ -183,33 +280,24 @@ def fault_band_metrics(
             i0, i1 = np.searchsorted(f, c - half), np.searchsorted(f, c + half, side="right")
             bp += float(np.sum(s[i0:i1] ** 2) / 2.0)
             ratio = amp / fl if fl > 0 else float("inf")
-            sbs = []
+            sbs: list[Sideband] = []
             for j in range(1, n_sidebands + 1):
                 for sign in (-1.0, 1.0):
                     cs = c + sign * j * spacing
                     if cs - half <= f[1] or cs + half >= f[-1]:
                         continue
                     sf, sa, _ = _peak(f, s, cs - half, cs + half)
-                    sbs.append({"offset_hz": sign * j * spacing, "frequency_hz": sf, "amplitude": sa})
-            harmonics.append({
-                "order": k,
-                "expected_hz": c,
-                "frequency_hz": freq,
-                "amplitude": amp,
-                "floor": fl,
-                "snr_db": 20.0 * math.log10(ratio) if 0 < ratio < float("inf") else (float("inf") if amp > 0 else -float("inf")),
-                "evidence": _evidence(ratio, nb),
-                "n_bins": nb,
-                "sidebands": sbs,
-            })
+                    sbs.append(Sideband(sign * j * spacing, sf, sa))
+            if 0 < ratio < float("inf"):
+                snr = 20.0 * math.log10(ratio)
+            else:
+                snr = float("inf") if amp > 0 else -float("inf")
+            harmonics.append(Harmonic(order=k, expected_hz=c, frequency_hz=freq, amplitude=amp, floor=fl, snr_db=snr,
+                                      evidence=_evidence(ratio, nb), n_bins=nb, sidebands=tuple(sbs)))
             num += amp * amp
             den += fl * fl
-        out[name] = {
-            "fundamental_hz": base,
-            "harmonics": harmonics,
-            "band_power": bp,
-            "snr_db": 10.0 * math.log10(num / den) if den > 0 and num > 0 else -float("inf"),
-        }
+        snr_total = 10.0 * math.log10(num / den) if den > 0 and num > 0 else -float("inf")
+        out[name] = FaultMetrics(fundamental_hz=base, harmonics=tuple(harmonics), band_power=bp, snr_db=snr_total)
     return out
 
 
@@ -223,7 +311,7 @@ def detection_threshold_db(n_bins: int, min_evidence: float = 3.0) -> float:
 
 
 def diagnose(
-    metrics: dict,
+    metrics: dict[str, FaultMetrics],
     ff: FaultFrequencies | None = None,
     f: np.ndarray | None = None,
     ses: np.ndarray | None = None,
@@ -231,8 +319,8 @@ def diagnose(
     min_score_db: float = 6.0,
     tolerance: float = 0.02,
     n_sidebands: int = 2,
-) -> tuple[str, float, dict]:
-    """Fault decision from :func:`fault_band_metrics` output.
+) -> Diagnosis:
+    """Fault decision from :func:`fault_band_metrics` output (the rule in the module docstring).
 
     Rule
     ----
@@ -250,9 +338,9 @@ def diagnose(
     * Confidence: ``(s1 - s2) / (s1 + min_score_db)`` for a fault (s2 = best re-scored rival),
       ``1 - s1 / min_score_db`` for ``'none'``; both clipped to 0..1.
 
-    Returns ``(decision, confidence, scores)``; ``scores`` maps fault name to its score (dB).
+    Returns a :class:`Diagnosis` ``(decision, confidence, scores)``; ``scores`` maps fault name to its score (dB).
     """
-    cands = [n for n in ("bpfo", "bpfi", "2bsf", "ftf") if n in metrics and metrics[n]["harmonics"]]
+    cands = [k.key for k in FAULT_KINDS if k.key in metrics and metrics[k.key].harmonics]
     df = float(f[1] - f[0]) if f is not None and len(f) > 1 else 0.0
 
     def shaft_masked(freq: float, amp: float) -> bool:
@@ -274,21 +362,21 @@ def diagnose(
     def is_explained(freq: float) -> bool:
         return any(abs(freq - c) <= w for c, w in explained)
 
-    def excess(h: dict) -> float:
-        if h["evidence"] < min_evidence or is_explained(h["frequency_hz"]):
+    def excess(h: Harmonic) -> float:
+        if h.evidence < min_evidence or is_explained(h.frequency_hz):
             return 0.0
-        if shaft_masked(h["frequency_hz"], h["amplitude"]):
+        if shaft_masked(h.frequency_hz, h.amplitude):
             return 0.0
-        return max(0.0, h["snr_db"] - detection_threshold_db(h.get("n_bins", 1), min_evidence))
+        return max(0.0, h.snr_db - detection_threshold_db(h.n_bins, min_evidence))
 
     def score(n: str) -> float:
-        h = metrics[n]["harmonics"]
+        h = metrics[n].harmonics
         if excess(h[0]) <= 0.0:
             return 0.0
         return float(sum(excess(hk) for hk in h))
 
     remaining = list(cands)
-    scores: dict = {}
+    scores: dict[str, float] = {}
     chosen: list[str] = []
     while remaining:
         cur = {n: score(n) for n in remaining}
@@ -296,12 +384,12 @@ def diagnose(
         scores[best] = cur[best]
         remaining.remove(best)
         chosen.append(best)
-        f1 = metrics[best]["harmonics"][0]["frequency_hz"]
+        f1 = metrics[best].harmonics[0].frequency_hz
         if cur[best] <= 0 or not np.isfinite(f1):
             for n in remaining:
                 scores[n] = cur[n]
             break
-        fmax_ = float(f[-1]) if f is not None else 10.0 * f1 * len(metrics[best]["harmonics"])
+        fmax_ = float(f[-1]) if f is not None else 10.0 * f1 * len(metrics[best].harmonics)
         for k in range(1, int(fmax_ / f1) + 1):
             for j in range(-n_sidebands, n_sidebands + 1):
                 c = k * f1 + j * spacing[best]
@@ -310,6 +398,6 @@ def diagnose(
     s1 = scores[chosen[0]] if chosen else 0.0
     s2 = scores[chosen[1]] if len(chosen) > 1 else 0.0
     if s1 < min_score_db:
-        return "none", float(np.clip(1.0 - s1 / min_score_db, 0.0, 1.0)), scores
+        return Diagnosis("none", float(np.clip(1.0 - s1 / min_score_db, 0.0, 1.0)), scores)
     conf = float(np.clip((s1 - s2) / (s1 + min_score_db), 0.0, 1.0))
-    return DECISIONS[chosen[0]], conf, scores
+    return Diagnosis(_BY_KEY[chosen[0]].decision, conf, scores)

@@ -11,7 +11,8 @@ Rule, in order:
    ROS clock, minus the sample's stamp), the result is STALE whatever the spectrum says: a verdict on data a
    minute old is not the bearing's state now. The decided fault and values are still reported.
 2. **No fault decided** (``decision == 'none'``): OK.
-3. **A fault decided:** its line (:data:`FAULT_KINDS`: decision -> fault-frequency key) is compared with the
+3. **A fault decided:** its line (:data:`~bearing_sim_ros.analysis.faults.FAULT_KINDS`, the one table of fault
+   kinds, kept in :mod:`~bearing_sim_ros.analysis.faults`: decision -> fault-frequency key) is compared with the
    thresholds: ERROR when the line SNR >= ``error_snr_db`` or (``error_amplitude > 0`` and the first-harmonic
    amplitude >= ``error_amplitude``); else WARN on the same tests with the ``warn_*`` thresholds; else OK
    ("signature below thresholds").
@@ -22,9 +23,12 @@ Levels are the numbers of ``diagnostic_msgs/DiagnosticStatus`` (0 OK, 1 WARN, 2 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Any, Mapping
+from typing import Any
+
+from bearing_sim_ros.analysis.faults import FAULT_KINDS, FaultKind, FaultMetrics, fault_kind
 
 __all__ = ["FAULT_KINDS", "FaultKind", "FaultLine", "HealthLevel", "HealthThresholds", "Assessment",
            "fault_kind", "decided_line", "assess", "assess_result", "stream_health"]
@@ -37,31 +41,6 @@ class HealthLevel(IntEnum):
     WARN = 1
     ERROR = 2
     STALE = 3
-
-
-@dataclass(frozen=True)
-class FaultKind:
-    """One fault kind: the analysis' decision name, the fault-frequency key of its line, and display names."""
-
-    decision: str      # as :func:`bearing_sim_ros.analysis.faults.diagnose` returns it, e.g. 'outer_race'
-    key: str           # fault-frequency / metrics key of its line, e.g. 'bpfo' ('2bsf': a ball strikes at 2 BSF)
-    line_name: str     # display name of the line, e.g. 'BPFO'
-    display: str       # display name of the fault, e.g. 'outer race'
-
-
-#: The one table of fault kinds (decision name -> line key -> display names).
-FAULT_KINDS: tuple[FaultKind, ...] = (
-    FaultKind("outer_race", "bpfo", "BPFO", "outer race"),
-    FaultKind("inner_race", "bpfi", "BPFI", "inner race"),
-    FaultKind("ball", "2bsf", "2xBSF", "ball"),
-    FaultKind("cage", "ftf", "FTF", "cage"),
-)
-_BY_DECISION = {k.decision: k for k in FAULT_KINDS}
-
-
-def fault_kind(decision: str) -> FaultKind | None:
-    """The :class:`FaultKind` of a decision name; None for 'none' (or anything not in :data:`FAULT_KINDS`)."""
-    return _BY_DECISION.get(decision)
 
 
 @dataclass(frozen=True)
@@ -95,7 +74,7 @@ class HealthThresholds:
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> "HealthThresholds":
+    def from_mapping(cls, values: Mapping[str, Any]) -> HealthThresholds:
         """From a mapping holding (some of) the field names, e.g. the monitor's parameter values."""
         names = cls.__dataclass_fields__
         return cls(**{k: float(v) for k, v in values.items() if k in names})
@@ -144,7 +123,7 @@ class Assessment:
         return self.level == HealthLevel.STALE
 
 
-def decided_line(decision: str, metrics: Mapping[str, Mapping[str, Any]]) -> FaultLine | None:
+def decided_line(decision: str, metrics: Mapping[str, FaultMetrics]) -> FaultLine | None:
     """The line of the decided fault from the analysis' fault-band ``metrics`` (None for 'none' or no line).
 
     A ball decision reads the 2xBSF line, or the BSF line when the metrics have no 2xBSF entry."""
@@ -155,12 +134,12 @@ def decided_line(decision: str, metrics: Mapping[str, Mapping[str, Any]]) -> Fau
     if key not in metrics and key == "2bsf":
         key = "bsf"
     m = metrics.get(key)
-    if not m:
+    if m is None:
         return None
-    h = m.get("harmonics") or []
-    freq = float(h[0]["frequency_hz"]) if h else float("nan")
-    amp = float(h[0]["amplitude"]) if h else 0.0
-    return FaultLine(key, freq, amp, float(m.get("snr_db", float("-inf"))))
+    h = m.first
+    freq = float(h.frequency_hz) if h is not None else float("nan")
+    amp = float(h.amplitude) if h is not None else 0.0
+    return FaultLine(key, freq, amp, float(m.snr_db))
 
 
 def assess(decision: str, line: FaultLine | None, thresholds: HealthThresholds,

@@ -14,8 +14,7 @@ import numpy as np
 
 from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
 from bearing_sim_ros.analysis.envelope import check_band, squared_envelope_spectrum
-from bearing_sim_ros.analysis.faults import diagnose, fault_band_metrics
-from bearing_sim_ros.analysis.health import fault_kind
+from bearing_sim_ros.analysis.faults import FaultMetrics, diagnose, fault_band_metrics, fault_kind
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
 from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
 
@@ -32,11 +31,11 @@ class MonitorResult:
     envelope_spectrum: np.ndarray    # squared-envelope spectrum amplitude, same length
     band_hz: tuple[float, float]
     fault_frequencies: FaultFrequencies
-    metrics: dict                    # per fault name: 'harmonics', 'band_power', 'snr_db', ...
-    decision: str                    # 'outer_race', 'inner_race', 'ball', 'cage' or 'none'
+    metrics: dict[str, FaultMetrics]  # per fault line key ('bpfo', 'bpfi', 'bsf', '2bsf', 'ftf')
+    decision: str                    # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage') or 'none'
     confidence: float                # 0..1
     damping: DampingEstimate | None
-    scores: dict | None = None       # per-fault decision scores (dB above detection threshold)
+    scores: dict[str, float] | None = None  # per-fault decision scores (dB above detection threshold)
     kurtogram: Kurtogram | None = None
     rms: float = float("nan")        # of the window, mean removed (m/s^2)
     kurtosis: float = float("nan")   # 4th standardised moment of the window (3 for Gaussian noise)
@@ -58,7 +57,8 @@ def window_statistics(x: np.ndarray) -> tuple[float, float, float]:
     return rms, float(np.mean(d ** 4) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
 
 
-def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3, n_sidebands: int = 2) -> tuple[float, float]:
+def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3,
+                     n_sidebands: int = 2) -> tuple[float, float]:
     """``(min_bandwidth_hz, fmin_hz)`` for the kurtogram band choice.
 
     The highest envelope frequency analysed is ``f_env = N * max(BPFO, BPFI, 2 BSF) +
@@ -122,8 +122,9 @@ def analyze_window(
     metrics = fault_band_metrics(f, ses, ff, n_harmonics=n_harmonics, tolerance=tolerance)
     decision, conf, scores = diagnose(metrics, ff, f, ses, tolerance=tolerance)
     damp = None
-    if damping and decision != "none":
-        f1 = metrics[fault_kind(decision).key]["harmonics"][0]["frequency_hz"]
+    kind = fault_kind(decision)
+    if damping and kind is not None:
+        f1 = metrics[kind.key].harmonics[0].frequency_hz
         try:
             # Ring-downs are measured around the dominant structural resonance, not in the kurtogram's
             # band: the latter can sit where only the band-pass filter's own ringing is seen.
@@ -164,7 +165,7 @@ class StreamingMonitor:
         self.geometry = geometry
         self.n_harmonics = int(n_harmonics)
         self._shaft_hz: float | None = None
-        self._band: tuple[float, float] | None = None
+        self._band: tuple[float, float] | str | None = None
         self._buf = np.zeros(0)
         self._count = 0  # valid samples in the buffer (at its end)
         self._next_index: int | None = None
@@ -260,7 +261,7 @@ class StreamingMonitor:
         median ~15-45 ms, 95th percentile < 100 ms including the kurtogram every
         :attr:`kurtogram_every` calls.
         """
-        if not self.ready:
+        if not self.ready or self._shaft_hz is None:
             raise RuntimeError("StreamingMonitor.analyze: window not full or shaft speed unknown")
         x = self._buf
         kg = None

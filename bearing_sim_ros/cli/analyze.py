@@ -14,13 +14,20 @@ import sys
 
 import numpy as np
 
+from bearing_sim_ros.analysis.faults import FAULT_KINDS, fault_kind
 from bearing_sim_ros.io.jsonable import to_jsonable
 
-from .common import (OneLineParser, add_force_arg, check_output_file, float_range, int_range, plot_suffixes,
-                     positive_float, read_input_recording)
+from .common import (
+    OneLineParser,
+    add_force_arg,
+    check_output_file,
+    float_range,
+    int_range,
+    plot_suffixes,
+    positive_float,
+    read_input_recording,
+)
 from .errors import UserError
-
-_FAULT_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "cage": "ftf"}
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -130,14 +137,15 @@ def _plot(path, rec, res, kg):
         ax[1].imshow(kmap, aspect="auto", origin="upper", interpolation="nearest",
                      extent=[edges[0], edges[-1], len(kg.levels) - 0.5, -0.5])
         ax[1].set_yticks(range(len(kg.levels)), [f"{lv:.1f}" for lv in kg.levels])
-        ax[1].set(xlabel="frequency (Hz)", ylabel="level", title=f"fast kurtogram, band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz")
+        ax[1].set(xlabel="frequency (Hz)", ylabel="level",
+                  title=f"fast kurtogram, band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz")
     else:
         ax[1].text(0.5, 0.5, f"band given: {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz", ha="center")
     ax[2].plot(res.frequencies_hz, res.envelope_spectrum, lw=0.7, color="k")
-    colors = {"bpfo": "tab:red", "bpfi": "tab:blue", "2bsf": "tab:green", "ftf": "tab:purple"}
-    for name, col in colors.items():
-        for h in res.metrics[name]["harmonics"]:
-            ax[2].axvline(h["expected_hz"], color=col, ls="--", lw=0.8, label=name if h["order"] == 1 else None)
+    colors = ("tab:red", "tab:blue", "tab:green", "tab:purple")
+    for kind, col in zip(FAULT_KINDS, colors, strict=True):
+        for h in res.metrics[kind.key].harmonics:
+            ax[2].axvline(h.expected_hz, color=col, ls="--", lw=0.8, label=kind.key if h.order == 1 else None)
     ax[2].legend()
     ax[2].set(xlabel="frequency (Hz)", ylabel="SES ((m/s$^2$)$^2$)",
               title=f"squared envelope spectrum: {res.decision} (confidence {res.confidence:.2f})")
@@ -158,7 +166,7 @@ def check_outputs(args) -> None:
 
 def run(args) -> int:
     """Run the analysis for parsed ``args``; returns 0, or 2 on bad input."""
-    from bearing_sim_ros.analysis.damping import estimate_damping
+    from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping
     from bearing_sim_ros.analysis.streaming import analyze_window
     from bearing_sim_ros.io.recordings import check_recording
 
@@ -186,34 +194,41 @@ def run(args) -> int:
     except (ValueError, OSError, UserError) as exc:
         print(f"bearing-sim analyze: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
-    damping = {}
-    if res.decision != "none":
-        f1 = res.metrics[_FAULT_OF[res.decision]]["harmonics"][0]["frequency_hz"]
+    damping: dict[str, DampingEstimate | str] = {}  # per method: the estimate, or why there is none
+    kind = fault_kind(res.decision)
+    if kind is not None:
+        f1 = res.metrics[kind.key].harmonics[0].frequency_hz
         for method in ("fit", "log_decrement"):
             try:
                 damping[method] = estimate_damping(rec.signal, rec.sample_rate_hz, res.band_hz, 1.0 / f1,
-                                                   method=method).to_dict()
+                                                   method=method)
             except (ValueError, np.linalg.LinAlgError) as exc:
-                damping[method] = {"error": str(exc)}
+                damping[method] = str(exc)
     ff = res.fault_frequencies
     print(f"{rec.source} [{rec.channel}]  fs {rec.sample_rate_hz:g} Hz  {rec.rpm:g} r/min  bearing {geom.name}")
     print(f"  fault frequencies: BPFO {ff.bpfo:.2f}  BPFI {ff.bpfi:.2f}  BSF {ff.bsf:.2f}  FTF {ff.ftf:.2f} Hz")
     print(f"  band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz" + (" (kurtogram)" if band is None else ""))
-    for name in ("bpfo", "bpfi", "2bsf", "ftf"):
-        h = res.metrics[name]["harmonics"]
-        if h:
-            print(f"  {name:5s} line {h[0]['frequency_hz']:8.2f} Hz  SNR {h[0]['snr_db']:5.1f} dB  score {res.scores.get(name, 0):6.1f}")
+    scores = res.scores or {}
+    for k in FAULT_KINDS:
+        h1 = res.metrics[k.key].first
+        if h1 is not None:
+            print(f"  {k.key:5s} line {h1.frequency_hz:8.2f} Hz  SNR {h1.snr_db:5.1f} dB  "
+                  f"score {scores.get(k.key, 0):6.1f}")
     print(f"  decision: {res.decision}  (confidence {res.confidence:.2f})")
     for m, d in damping.items():
-        if "zeta" in d:
-            print(f"  damping ({m}): zeta {d['zeta']:.4f} +- {d['zeta_std']:.4f} at {d['ringing_hz']:.0f} Hz, {d['n_events']} events")
+        if isinstance(d, DampingEstimate):
+            print(f"  damping ({m}): zeta {d.zeta:.4f} +- {d.zeta_std:.4f} at {d.ringing_hz:.0f} Hz, "
+                  f"{d.n_events} events")
     try:
         if args.json_out:
             out = {
                 "file": rec.source, "channel": rec.channel, "sample_rate_hz": rec.sample_rate_hz, "rpm": rec.rpm,
                 "bearing": geom.to_dict(), "fault_frequencies": ff.to_dict(), "band_hz": list(res.band_hz),
-                "band_from_kurtogram": band is None, "metrics": res.metrics, "scores": res.scores,
-                "decision": res.decision, "confidence": res.confidence, "damping": damping,
+                "band_from_kurtogram": band is None,
+                "metrics": {key: m.to_jsonable() for key, m in res.metrics.items()}, "scores": res.scores,
+                "decision": res.decision, "confidence": res.confidence,
+                "damping": {method: d.to_dict() if isinstance(d, DampingEstimate) else {"error": d}
+                            for method, d in damping.items()},
             }
             os.makedirs(os.path.dirname(os.path.abspath(args.json_out)), exist_ok=True)
             with open(args.json_out, "w", encoding="utf-8") as fh:

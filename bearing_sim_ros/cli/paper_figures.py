@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from ..workflows.paper_study import GREASE_PAIR, ORBIT_POINTS, Case, amplitude_spectrum, paper_trends
+from ..workflows.paper_study import GREASE_PAIR, ORBIT_POINTS, amplitude_spectrum, paper_trends
 from .common import add_config_args, add_force_arg, check_output_dir, config_from_args, float_range
 from .errors import UserError
 
@@ -58,7 +58,7 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
     a = max(0, k3 - int(1.6 * period_ball / dt))
     b = min(c.t.size, k3 + int(1.6 * period_ball / dt))
     fig, ax = plt.subplots(figsize=(8, 4.2))
-    for j, col in zip((1, 2, 3), ("tab:green", "tab:orange", "tab:purple")):
+    for j, col in zip((1, 2, 3), ("tab:green", "tab:orange", "tab:purple"), strict=True):
         ax.plot((c.t[a:b] - c.t[k3]) * 1e3, c.outer_force[a:b, j], color=col, label=f"ball {j + 1}")
     ax.set_xlabel("time from ball 3 at the defect (ms)")
     ax.set_ylabel("ball-outer raceway contact force (N)")
@@ -66,7 +66,7 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
     ax.legend()
     ax.grid(alpha=0.3)
     ins = ax.inset_axes([0.03, 0.45, 0.25, 0.35])
-    for j, col in zip((1, 2, 3), ("tab:green", "tab:orange", "tab:purple")):
+    for j, col in zip((1, 2, 3), ("tab:green", "tab:orange", "tab:purple"), strict=True):
         ins.plot((c.t[a:b] - c.t[k3]) * 1e3, c.outer_force[a:b, j], color=col)
     ins.set_ylim(0, 0.5)
     ins.set_title("unloaded: ~0.2 N", fontsize=8)
@@ -75,7 +75,7 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
 
     # Fig 11: one ball, two greases, both loads (one cage revolution centred on the defect passage).
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=False)
-    for ax, load in zip(axes, (42.6, 23.0)):
+    for ax, load in zip(axes, (42.6, 23.0), strict=True):
         for g in GREASE_PAIR:
             c = cases[(g, load, 1800.0)]
             dt = c.t[1] - c.t[0]
@@ -97,7 +97,7 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
 
     # Fig 12: spectra.
     fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    for ax, load in zip(axes, (42.6, 23.0)):
+    for ax, load in zip(axes, (42.6, 23.0), strict=True):
         for g in GREASE_PAIR:
             c = cases[(g, load, 1800.0)]
             f, s = amplitude_spectrum(c.accel, c.fs)

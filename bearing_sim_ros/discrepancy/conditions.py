@@ -96,11 +96,11 @@ def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
     except ValueError:
         band = (0.1 * fs, 0.4 * fs)
     f, s = squared_envelope_spectrum(x, fs, band, fmax=3.0 * ff.bpfo)
-    m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)["bpfo"]["harmonics"][0]
-    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m["frequency_hz"], "evidence": m["evidence"],
+    m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)["bpfo"].harmonics[0]
+    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m.frequency_hz, "evidence": m.evidence,
             "ses_band_hz": list(band)}
     warnings: list = []
-    if m["evidence"] >= 3.0:
+    if m.evidence >= 3.0:
         return warnings, info
     sel = (f > 0.7 * ff.bpfo) & (f < 1.3 * ff.bpfo)
     j = np.flatnonzero(sel)[int(np.argmax(s[sel]))]

@@ -192,15 +192,15 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     info["ses_band"] = ses_band
     fe, ses = squared_envelope_spectrum(x, fs, ses_band, fmax=min(6.0 * ff.bpfo, 0.5 * fs))
     m = fault_band_metrics(fe, ses, ff, n_harmonics=4, tolerance=0.02, n_sidebands=1)["bpfo"]
-    hs = m["harmonics"]
-    a1 = max(hs[0]["amplitude"], EPS)
+    hs = m.harmonics
+    a1 = max(hs[0].amplitude, EPS)
     names.append("ses_snr_db")
-    vals.append(20 * math.log10(a1 / max(hs[0]["floor"], EPS)))
+    vals.append(20 * math.log10(a1 / max(hs[0].floor, EPS)))
     for order in (2, 3, 4):
         names.append(f"ses_h{order}_db")
-        a = hs[order - 1]["amplitude"] if len(hs) >= order else float("nan")
+        a = hs[order - 1].amplitude if len(hs) >= order else float("nan")
         vals.append(20 * math.log10(max(a, EPS) / a1))
-    sb = [s["amplitude"] for s in hs[0]["sidebands"]]
+    sb = [s.amplitude for s in hs[0].sidebands]
     names.append("ses_sb_db")
     vals.append(20 * math.log10(max(float(np.mean(sb)) if sb else EPS, EPS) / a1))
     env = squared_envelope(x, fs, ses_band)

@@ -247,32 +247,20 @@ def _rpm_bearing(meta: dict) -> tuple[float | None, str | None]:
 
 
 def _read_mcap(path: str, channel: str | None) -> Recording:
+    """An ``accel/batch`` stream from a ``.mcap`` file or bag directory (``channel``: the topic, default
+    ``accel/batch``), via :func:`bearing_sim_ros.io.rosbag.read_acceleration_mcap` and its one return shape
+    ``(accel, sample_rate_hz, metadata)``; shaft speed and bearing from the metadata."""
+    from bearing_sim_ros.io.rosbag import read_acceleration_mcap
+
     try:
-        from bearing_sim_ros.io.rosbag import read_acceleration_mcap  # owned by the ROS engineer
-    except ImportError:
-        raise RecordingError(f"{path}: mcap reading: see bearing_sim_ros.io.rosbag (not available)") from None
-    try:
-        out = read_acceleration_mcap(path, channel) if channel is not None else read_acceleration_mcap(path)
+        sig, fs, meta = read_acceleration_mcap(path, channel) if channel is not None else read_acceleration_mcap(path)
     except RecordingError:
         raise
     except ValueError as exc:  # BagReadError and the like: already one line naming the file
         raise RecordingError(str(exc).splitlines()[0]) from None
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:  # noqa: BLE001 -- any reader failure is one line naming the file, not a traceback
         raise RecordingError(f"{path}: mcap reading failed ({type(exc).__name__}: {exc})") from None
-    if isinstance(out, Recording):
-        return out
-    # accept a (signal, fs[, rpm]) tuple or a mapping
-    if isinstance(out, dict):
-        return Recording(signal=np.asarray(out["signal"]), sample_rate_hz=float(out["sample_rate_hz"]),
-                         rpm=out.get("rpm"), channel=str(out.get("channel", channel or "accel")), source=path)
-    # ``read_acceleration_mcap`` returns ``(accel, sample_rate_hz, metadata)``; also accept
-    # ``(accel, fs)`` and ``(accel, fs, rpm)``
-    sig, fs, *rest = out
-    meta = rest[0] if rest and isinstance(rest[0], dict) else {}
-    if meta:
-        rpm, hint = _rpm_bearing(meta)
-    else:
-        rpm, hint = (float(rest[0]) if rest and rest[0] is not None else None), None
+    rpm, hint = _rpm_bearing(meta)
     return Recording(signal=np.asarray(sig), sample_rate_hz=float(fs), rpm=rpm, channel=channel or "accel",
                      source=path, bearing_hint=hint, channels=[channel or "accel"], metadata=meta)
 

@@ -46,14 +46,15 @@ import os
 import re
 import sys
 import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
-
-from mcap.writer import CompressionType, Writer as McapWriter
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 
 from .wire import (
     BATCH_FIELDS,
@@ -483,7 +484,7 @@ class BagWriter:
         info = bag_info(self.mcap_path.name, self._topic_rows(), self.min_ns, self.max_ns, self.custom_data)
         _write_atomic(self.bag_dir / "metadata.yaml", metadata_yaml_text(info))
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -586,7 +587,7 @@ def write_acceleration_mcap(path: str | os.PathLike, accel: np.ndarray, sample_r
     bounds.append(accel.size)
     with BagWriter(path, custom_data=meta) as bag:
         bag.add_topic(topic, TYPE_POINTCLOUD2, [qos_profile_dict()])
-        for a, b in zip(bounds[:-1], bounds[1:]):
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
             stamp = sample_time_ns(start_time_ns, a, fs)
             payload = encode_batch_payload(accel[a:b], a, fs)
             data = _cdr_pointcloud2(stamp, frame_id, BATCH_FIELDS, b - a, payload)

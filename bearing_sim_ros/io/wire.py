@@ -89,8 +89,8 @@ Malformed input: :func:`batch_from_msg` and :func:`shaft_hz_from_msg` raise :cla
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -175,7 +175,7 @@ class MessageError(ValueError):
 
 
 _DATATYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
-_MAX_INDEX = float(2 ** 53)
+_MAX_INDEX = float(2**53)
 
 
 def _fields_dtype(fields: Sequence[Any], point_step: int, bigendian: bool) -> np.dtype:
@@ -213,8 +213,10 @@ def table_from_msg(msg: Any) -> tuple[int, np.ndarray]:
         data = np.asarray(data, dtype=np.uint8)
     size = len(data)
     if size < n * point_step:
-        raise MessageError(f"data holds {size} bytes, width {msg.width} x height {msg.height} x point_step "
-                           f"{point_step} needs {n * point_step}")
+        raise MessageError(
+            f"data holds {size} bytes, width {msg.width} x height {msg.height} x point_step "
+            f"{point_step} needs {n * point_step}"
+        )
     rows = np.frombuffer(data, dtype=dtype, count=n)
     return stamp_ns(msg.header.stamp), rows
 
@@ -252,7 +254,6 @@ def batch_from_msg(msg: Any) -> Batch:
     return Batch(stamp, int(first), fs, accel, str(getattr(msg.header, "frame_id", "")))
 
 
-
 # ------------------------------------------------------------------------------------- decoders
 def speed_from_msg(msg: Any) -> float | None:
     """Shaft speed in Hz from a tachometer JointState (None when it carries no 'shaft' velocity)."""
@@ -286,7 +287,7 @@ def indicators_from_msg(msg: Any) -> dict[str, float]:
     names, values = list(msg.name), list(msg.position)
     if len(names) != len(values):
         raise MessageError(f"indicators: {len(names)} names but {len(values)} values")
-    return {str(k): float(v) for k, v in zip(names, values)}
+    return {str(k): float(v) for k, v in zip(names, values, strict=True)}
 
 
 def level_of(status: Any) -> int:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.health import FAULT_KINDS
+from ..analysis.faults import FAULT_KINDS
 from ..io.wire import (  # noqa: F401  (re-exported: the wire format, for the nodes, tests and bench)
     BATCH_DTYPE,
     BATCH_FIELDS,
@@ -47,8 +47,8 @@ from ..io.wire import (  # noqa: F401  (re-exported: the wire format, for the no
 
 # ------------------------------------------------------------------------------- ROS message builders
 def _header(stamp_ns_: int, frame_id: str):
-    from std_msgs.msg import Header
     from builtin_interfaces.msg import Time
+    from std_msgs.msg import Header
 
     sec, nsec = split_ns(stamp_ns_)
     return Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id)
@@ -125,15 +125,15 @@ def indicators_from_result(result: Any, shaft_hz: float, n_harmonics: int = 3, h
         if base in ffd:
             out[f"{key}_hz"] = float(ffd[base]) * (2.0 if key == "2bsf" else 1.0)
         m = result.metrics.get(key)
-        if not m:
+        if m is None:
             continue
-        for h in m.get("harmonics", []):
-            name = f"{key}_{h['order']}x_amplitude"
+        for h in m.harmonics:
+            name = f"{key}_{h.order}x_amplitude"
             if name in out:
-                out[name] = float(h["amplitude"])
-            if h["order"] == 1:
-                out[f"{key}_line_hz"] = float(h["frequency_hz"])
-        out[f"{key}_snr_db"] = float(m.get("snr_db", nan))
+                out[name] = float(h.amplitude)
+            if h.order == 1:
+                out[f"{key}_line_hz"] = float(h.frequency_hz)
+        out[f"{key}_snr_db"] = float(m.snr_db)
     for k in FAULT_KINDS:
         out[f"decision_{k.decision}"] = 1.0 if result.decision == k.decision else 0.0
     out["confidence"] = float(result.confidence)

@@ -18,8 +18,8 @@ with the time of the analysed window's last sample):
   empty. Level and message from :mod:`bearing_sim_ros.analysis.health`: OK / WARN / ERROR from the decided
   fault's line SNR and amplitude against the thresholds; STALE when the analysed data is older than
   ``max_data_age_s`` or the stream stopped for ``stale_timeout_s``; at least WARN while malformed messages
-  arrive (until 10 s after the last one). Key-values: the indicators, the decision by name, stream counters, ``bad_messages`` and
-  ``last_bad_message``.
+  arrive (until 10 s after the last one). Key-values: the indicators, the decision by name, stream counters,
+  ``bad_messages`` and ``last_bad_message``.
 
 Input checking: every ``accel/batch`` and ``speed`` message is validated (:class:`~bearing_sim_ros.nodes.
 messages.MessageError`); a malformed one is dropped, counted, logged (throttled) and reported -- it never stops

@@ -1,1 +1,2 @@
-"""Workflows that run the simulator: calibration, paper study, datasets (the discrepancy search stays in discrepancy/)."""
+"""Workflows that run the simulator: calibration, paper study, datasets (the discrepancy search stays in
+discrepancy/)."""
