@@ -6,6 +6,7 @@ Each check imports in a fresh interpreter, so what another test imported does no
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -44,3 +45,18 @@ def test_messages_reexports_the_wire_format() -> None:
 
     for name in ("Batch", "MessageError", "batch_from_msg", "encode_batch_payload", "TOPIC_BATCH", "BATCH_FIELDS"):
         assert getattr(messages, name) is getattr(wire, name), name
+
+
+def test_import_linter_contract_is_kept() -> None:
+    # the layers contract of pyproject.toml over the whole package (cli -> {workflows, discrepancy, nodes,
+    # plotting} -> analysis -> {model, io}); import-linter is in requirements-test.txt
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("lint-imports")
+    if not exe.exists():
+        assert not os.environ.get("CI"), "lint-imports missing under CI (requirements-test.txt)"
+        pytest.skip("lint-imports not installed (pip install -r requirements-test.txt)")
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([str(exe), "--no-cache"], cwd=root, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "1 kept, 0 broken" in out.stdout
