@@ -101,8 +101,8 @@
     samples_per_message: 1000
     # Frame of the accelerometer (z = measuring axis, up); fixed while running (restart the node to change)
     frame_id: "bearing_accel"
-    # hardware_id of the /diagnostics status; fixed while running (restart the node to change)
-    hardware_id: "bearing_sim"
+    # hardware_id of the /diagnostics status (empty: bearing_sim followed by the namespace, e.g. bearing_sim/line1/b3); fixed while running (restart the node to change)
+    hardware_id: ""
     # Also publish one sensor_msgs/Imu per sample on imu (low rates only)
     publish_imu: false
     # Pace the stream at wall-clock speed (false = as fast as possible); fixed while running (restart the node to change)

@@ -233,6 +233,19 @@ def test_two_bearings_distinct_diagnostics(bearings):
     assert seen.get(f"{NS1}/bearing_monitor: bearing 6204") == f"bearing_sim{NS1}"
     assert seen.get(f"{NS2}/bearing_monitor: bearing 6204") == f"bearing_sim{NS2}"
     assert len(set(seen.values())) == len(seen) >= 2
+    # the sensors report once per diagnostics_period_s: wait until both have
+    names = (f"{NS1}/bearing_sensor: accelerometer stream", f"{NS2}/bearing_sensor: accelerometer stream")
+
+    def sensor_statuses() -> dict:
+        return {st.name: st.hardware_id for _, arr in bearings.diag for st in arr.status
+                if "bearing_sensor" in st.name}
+
+    bearings.probe.wait_for(lambda: all(n in sensor_statuses() for n in names), timeout=60)
+    with bearings.probe.lock:
+        sensors = sensor_statuses()
+    print("sensor statuses:", sensors)
+    assert sensors.get(f"{NS1}/bearing_sensor: accelerometer stream") == f"bearing_sim{NS1}"
+    assert sensors.get(f"{NS2}/bearing_sensor: accelerometer stream") == f"bearing_sim{NS2}"
 
 
 def test_stale_data_is_reported_stale_not_error(bearings):

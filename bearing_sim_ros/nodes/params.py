@@ -327,3 +327,11 @@ def write_config_files(directory: str = "config") -> None:
     (out / "sensor.yaml").write_text(header + params_yaml(
         "bearing_sensor", list(param_specs().values()) + list(sensor.NODE_PARAMS)))
     (out / "monitor.yaml").write_text(header + params_yaml("bearing_monitor", monitor.NODE_PARAMS))
+
+
+def default_hardware_id(namespace: str) -> str:
+    """``bearing_sim`` followed by the node's namespace (``/line1/b3`` -> ``bearing_sim/line1/b3``; root:
+    ``bearing_sim``): the ``hardware_id`` of a node's /diagnostics status when its parameter is left empty, so
+    that the bearings of a machine are told apart."""
+    return "bearing_sim" + namespace.rstrip("/")
+

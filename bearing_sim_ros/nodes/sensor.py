@@ -49,7 +49,7 @@ from sensor_msgs.msg import Imu, JointState, PointCloud2
 from ..model.config import ConfigError, SimConfig, param_specs
 from ..model.simulator import BearingSimulator, check_step_stability
 from . import messages as M
-from .params import declare, declare_config, node_spec, validator
+from .params import declare, declare_config, default_hardware_id, node_spec, validator
 
 #: Most accel/batch messages per second the stream may need (``sample_rate_hz / samples_per_message``).
 MAX_MESSAGES_PER_S = 500.0
@@ -60,7 +60,8 @@ NODE_PARAMS = (
               100000),
     node_spec("frame_id", str, "bearing_accel", "Frame of the accelerometer (z = measuring axis, up)",
               runtime=False),
-    node_spec("hardware_id", str, "bearing_sim", "hardware_id of the /diagnostics status", runtime=False),
+    node_spec("hardware_id", str, "", "hardware_id of the /diagnostics status (empty: bearing_sim followed by "
+              "the namespace, e.g. bearing_sim/line1/b3)", runtime=False),
     node_spec("publish_imu", bool, False, "Also publish one sensor_msgs/Imu per sample on imu (low rates only)"),
     node_spec("realtime", bool, True, "Pace the stream at wall-clock speed (false = as fast as possible)",
               runtime=False),
@@ -343,8 +344,10 @@ class SensorNode(Node):
             level, text = 0, "streaming"
         self._late_in_period = 0
         self._skips_in_period = 0
-        status = M.diagnostic_status(f"{self.get_name()}: accelerometer stream", level, text,
-                                     self._values["hardware_id"], values)
+        # the fully qualified name and a per-namespace hardware_id tell several bearings apart
+        status = M.diagnostic_status(f"{self.get_fully_qualified_name()}: accelerometer stream", level, text,
+                                     self._values["hardware_id"] or default_hardware_id(self.get_namespace()),
+                                     values)
         self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
 
     def stop(self) -> None:
