@@ -48,8 +48,8 @@ def test_messages_reexports_the_wire_format() -> None:
 
 
 def test_import_linter_contract_is_kept() -> None:
-    # the layers contract of pyproject.toml over the whole package (cli -> {workflows, discrepancy, nodes,
-    # plotting} -> analysis -> {model, io}); import-linter is in requirements-test.txt
+    # the contracts of pyproject.toml over the whole package: the layers (cli -> {workflows, discrepancy, nodes,
+    # plotting} -> analysis -> {model, io}) and no rclpy in the library; import-linter is in requirements-test.txt
     from pathlib import Path
 
     exe = Path(sys.executable).with_name("lint-imports")
@@ -59,4 +59,4 @@ def test_import_linter_contract_is_kept() -> None:
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([str(exe), "--no-cache"], cwd=root, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
-    assert "1 kept, 0 broken" in out.stdout
+    assert " 0 broken" in out.stdout and "Layers: cli" in out.stdout and "never imports rclpy KEPT" in out.stdout
