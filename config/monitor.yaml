@@ -1,5 +1,5 @@
 # Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node parameters).
-# Regenerate: python -c "from bearing_sim_ros.nodes.params import write_config_files; write_config_files()"
+# Regenerate: python -m bearing_sim_ros.nodes.config_files
 # Parameters of bearing_monitor (wildcard key: any namespace)
 /**:
   ros__parameters:

@@ -9,6 +9,7 @@ BIN=.venv/bin
 [ -x "$BIN/ruff" ] || BIN="$(dirname "$(command -v ruff || echo /usr/bin/ruff)")"
 FORMATTED=(
   bearing_sim_ros/io/wire.py
+  bearing_sim_ros/nodes/config_files.py
   bearing_sim_ros/workflows/__init__.py
   bearing_sim_ros/workflows/paper_study.py
   test/test_layers.py

@@ -5,7 +5,7 @@ from pathlib import Path
 import yaml
 
 from bearing_sim_ros.model.config import SimConfig, flatten
-from bearing_sim_ros.nodes.params import write_config_files
+from bearing_sim_ros.nodes.config_files import write_config_files
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -14,7 +14,7 @@ def test_ros_parameter_files_match_the_schema(tmp_path):
     write_config_files(str(tmp_path))
     for name in ("sensor.yaml", "monitor.yaml"):
         assert (tmp_path / name).read_text() == (REPO / "config" / name).read_text(), (
-            f"config/{name} is stale: regenerate with write_config_files()")
+            f"config/{name} is stale: regenerate with python -m bearing_sim_ros.nodes.config_files")
 
 
 def test_sensor_defaults_are_the_model_defaults():

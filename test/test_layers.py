@@ -60,3 +60,4 @@ def test_import_linter_contract_is_kept() -> None:
     out = subprocess.run([str(exe), "--no-cache"], cwd=root, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert " 0 broken" in out.stdout and "Layers: cli" in out.stdout and "never imports rclpy KEPT" in out.stdout
+    assert "do not import the nodes" in out.stdout

@@ -314,21 +314,6 @@ def params_yaml(node_name: str, specs: Iterable[ParamSpec]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_config_files(directory: str = "config") -> None:
-    """Regenerate ``config/sensor.yaml`` and ``config/monitor.yaml`` from the schema."""
-    from pathlib import Path
-
-    from . import monitor, sensor
-
-    header = ("# Generated from the parameter schema (bearing_sim_ros/model/config.py param_specs() + node "
-              "parameters).\n# Regenerate: python -c \"from bearing_sim_ros.nodes.params import "
-              "write_config_files; write_config_files()\"\n")
-    out = Path(directory)
-    (out / "sensor.yaml").write_text(header + params_yaml(
-        "bearing_sensor", list(param_specs().values()) + list(sensor.NODE_PARAMS)))
-    (out / "monitor.yaml").write_text(header + params_yaml("bearing_monitor", monitor.NODE_PARAMS))
-
-
 def default_hardware_id(namespace: str) -> str:
     """``bearing_sim`` followed by the node's namespace (``/line1/b3`` -> ``bearing_sim/line1/b3``; root:
     ``bearing_sim``): the ``hardware_id`` of a node's /diagnostics status when its parameter is left empty, so
