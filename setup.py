@@ -1,8 +1,17 @@
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 package_name = "bearing_sim_ros"
+HERE = Path(__file__).resolve().parent
+
+
+def _requirements() -> list[str]:
+    """The requirement lines of requirements.txt (comments and blank lines dropped)."""
+    lines = (HERE / "requirements.txt").read_text().splitlines()
+    return [r for r in (line.split("#", 1)[0].strip() for line in lines) if r]
+
 
 setup(
     name=package_name,
@@ -15,17 +24,10 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     # ROS wheels stay out of install_requires so that colcon builds on a full ROS install do not pull them.
-    install_requires=[
-        "numpy>=1.26",
-        "scipy>=1.11",
-        "numba>=0.59",
-        "pyyaml>=6.0",
-        "matplotlib>=3.8",
-        "tqdm>=4.66",
-        "mcap>=1.1",
-        "mcap-ros2-support>=0.5",
-    ],
-    extras_require={"test": ["pytest>=8.0", "rosbags>=0.10"]},
+    # One list of the library's dependencies: requirements.txt (also what `pip install -r` reads on a full ROS
+    # install, where colcon builds the package itself).
+    install_requires=_requirements(),
+    extras_require={"test": ["pytest>=8.0,<9", "rosbags>=0.10"]},
     zip_safe=True,
     maintainer="bearing_sim_ros maintainers",
     maintainer_email="bearing-sim@example.org",
