@@ -14,8 +14,9 @@ def _pyplot():
     return plt
 
 
-def plot_signal_overview(accel: np.ndarray, fs: float, path: str, title: str = "",
-                         band_hz: tuple[float, float] | None = None) -> None:
+def plot_signal_overview(
+    accel: np.ndarray, fs: float, path: str, title: str = "", band_hz: tuple[float, float] | None = None
+) -> None:
     """Three panels: the first 50 ms of the signal, its amplitude spectrum, its squared envelope spectrum."""
     from .analysis.envelope import squared_envelope_spectrum
 
@@ -34,7 +35,10 @@ def plot_signal_overview(accel: np.ndarray, fs: float, path: str, title: str = "
         band_hz = (0.05 * fs, 0.4 * fs)
     f, ses = squared_envelope_spectrum(accel, fs, band_hz, fmax=1000.0)
     axes[2].plot(f, ses, lw=0.8)
-    axes[2].set(xlabel="frequency (Hz)", ylabel="amplitude (m$^2$/s$^4$)",
-                title=f"squared envelope spectrum, band {band_hz[0]:.0f}-{band_hz[1]:.0f} Hz")
+    axes[2].set(
+        xlabel="frequency (Hz)",
+        ylabel="amplitude (m$^2$/s$^4$)",
+        title=f"squared envelope spectrum, band {band_hz[0]:.0f}-{band_hz[1]:.0f} Hz",
+    )
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,6 +1,7 @@
 """Hidden-effect benchmark of the discrepancy workflow: confusion matrix, parameter errors, gap, timing.
 
-    python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --jobs 2 --json docs/bench_discrepancy.json
+    python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --jobs 2 \\
+        --json docs/bench_discrepancy.json
 
 Each case: the generator (bearing_sim_ros.discrepancy.generator, kept apart from the workflow) simulates a
 record with hidden effects at random parameters inside the catalogue bounds, random sensor noise and a random
@@ -43,9 +44,18 @@ def run_case(case):
             lo, hi = found[eff]["unc"].get(k, [est, est])
             rel = abs(est - v) / abs(v)
             perr[k] = {"truth": v, "fit": est, "rel_err": rel, "ok": bool(rel <= 0.2 or lo <= v <= hi)}
-    return {"hidden": list(effects), "found": list(found), "seed": seed, "gap_before": res.baseline.gap,
-            "gap_after": res.final.gap, "param_errors": perr, "elapsed_s": elapsed, "n_sims": res.problem.n_evals,
-            "gain": truth["gain"], "noise_fraction": truth["noise_fraction"]}
+    return {
+        "hidden": list(effects),
+        "found": list(found),
+        "seed": seed,
+        "gap_before": res.baseline.gap,
+        "gap_after": res.final.gap,
+        "param_errors": perr,
+        "elapsed_s": elapsed,
+        "n_sims": res.problem.n_evals,
+        "gain": truth["gain"],
+        "noise_fraction": truth["noise_fraction"],
+    }
 
 
 def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_resonance", "slip")) -> dict:
@@ -63,15 +73,33 @@ def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_reson
         path = Path(d) / "meas.csv"
         np.savetxt(path, np.column_stack([np.arange(x.size) / fs, x]), delimiter=",", header="t,accel", comments="")
         cond = Path(d) / "cond.yaml"
-        cond.write_text("\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}"
-                                  for k, v in truth["base"].items()) + "\n")
+        cond.write_text(
+            "\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}" for k, v in truth["base"].items()) + "\n"
+        )
         t0 = time.perf_counter()
-        cli(["discrepancy", "--measured", str(path), "--conditions", str(cond), "--duration", str(duration),
-             "--out", str(Path(d) / "out"), "--quiet"])
+        cli(
+            [
+                "discrepancy",
+                "--measured",
+                str(path),
+                "--conditions",
+                str(cond),
+                "--duration",
+                str(duration),
+                "--out",
+                str(Path(d) / "out"),
+                "--quiet",
+            ]
+        )
         el = time.perf_counter() - t0
         rep = json.loads((Path(d) / "out" / "report.json").read_text())
-    return {"duration_s": duration, "hidden": list(effects), "found": rep["conclusion"], "elapsed_s": el,
-            "n_simulations": rep["n_simulations"]}
+    return {
+        "duration_s": duration,
+        "hidden": list(effects),
+        "found": rep["conclusion"],
+        "elapsed_s": el,
+        "n_simulations": rep["n_simulations"],
+    }
 
 
 def main():
@@ -86,29 +114,44 @@ def main():
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--json")
-    ap.add_argument("--only", default="", help="run only the cases (same seeds) whose hidden effects include one "
-                    "of these (comma-separated); with --merge: after a change that concerns these effects")
-    ap.add_argument("--kinds", default="none,single,pair", help="which cases to run (same seeds): none, single, "
-                    "pair (comma-separated)")
-    ap.add_argument("--merge", metavar="JSON", help="a previous run's JSON: its cases are kept except those run "
-                    "now (same seed), and the table is printed over the merged set")
-    ap.add_argument("--timing-duration", type=float, default=2.0, help="time the whole CLI workflow on a record "
-                    "this long (0: skip)")
+    ap.add_argument(
+        "--only",
+        default="",
+        help="run only the cases (same seeds) whose hidden effects include one "
+        "of these (comma-separated); with --merge: after a change that concerns these effects",
+    )
+    ap.add_argument(
+        "--kinds",
+        default="none,single,pair",
+        help="which cases to run (same seeds): none, single, pair (comma-separated)",
+    )
+    ap.add_argument(
+        "--merge",
+        metavar="JSON",
+        help="a previous run's JSON: its cases are kept except those run "
+        "now (same seed), and the table is printed over the merged set",
+    )
+    ap.add_argument(
+        "--timing-duration", type=float, default=2.0, help="time the whole CLI workflow on a record this long (0: skip)"
+    )
     a = ap.parse_args()
     effs = [e for e in a.effects.split(",") if e]
     cases = []
     s = a.seed
     for e in effs:
         for _ in range(a.draws):
-            cases.append(((e,), s, a.duration)); s += 1
+            cases.append(((e,), s, a.duration))
+            s += 1
     for _ in range(a.none):
-        cases.append(((), s, a.duration)); s += 1
+        cases.append(((), s, a.duration))
+        s += 1
     pairs = list(itertools.combinations(effs, 2))
     rng = np.random.default_rng(a.seed)
     # distinct pairs (random order) while there are any left, so that a few pairs cover many combinations
     picks = [j for _ in range(-(-a.pairs // len(pairs))) for j in rng.permutation(len(pairs))][: a.pairs]
     for j in picks:
-        cases.append((tuple(pairs[j]), s, a.duration)); s += 1
+        cases.append((tuple(pairs[j]), s, a.duration))
+        s += 1
     only = {e for e in a.only.split(",") if e}
     if only:
         cases = [c for c in cases if only & set(c[0])]
@@ -119,11 +162,13 @@ def main():
     results = []
     with ProcessPoolExecutor(a.jobs) if a.jobs > 1 else contextlib.nullcontext() as ex:
         # results arrive in case order; each is printed (and kept in the JSON) as soon as it is there
-        for r in (ex.map(run_case, cases) if ex else map(run_case, cases)):
-            print(f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
-                  f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
-                  + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
-                  flush=True)
+        for r in ex.map(run_case, cases) if ex else map(run_case, cases):
+            print(
+                f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
+                f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
+                + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
+                flush=True,
+            )
             results.append(r)
             if a.json:  # keep what is done if a later case fails
                 with open(a.json, "w") as fh:
@@ -141,56 +186,78 @@ def main():
         wall += old.get("wall_s", 0.0)
         print(f"merged with {a.merge}: {len(rerun)} case(s) re-run, {len(results)} in all; wall time is the sum")
     labels = ["none"] + effs + ["multiple"]
-    conf = {h: {l: 0 for l in labels} for h in ["none"] + effs}
+    conf = {h: {lab: 0 for lab in labels} for h in ["none"] + effs}
     singles = [r for r in results if len(r["hidden"]) <= 1]
     for r in singles:
         h = r["hidden"][0] if r["hidden"] else "none"
         f = r["found"][0] if len(r["found"]) == 1 else ("none" if not r["found"] else "multiple")
         conf[h][f] += 1
     print("\nconfusion matrix (rows: hidden, columns: named; single-effect and none cases)")
-    w = max(len(l) for l in labels) + 1
-    print(" " * w + "".join(f"{l[:10]:>11s}" for l in labels))
+    w = max(len(lab) for lab in labels) + 1
+    print(" " * w + "".join(f"{lab[:10]:>11s}" for lab in labels))
     for h in conf:
-        print(f"{h:{w}s}" + "".join(f"{conf[h][l]:11d}" for l in labels))
+        print(f"{h:{w}s}" + "".join(f"{conf[h][lab]:11d}" for lab in labels))
     one = [r for r in results if len(r["hidden"]) == 1]
     named = sum(r["found"] == r["hidden"] for r in one)
     perr = [v for r in one for v in r["param_errors"].values()]
     shrink = sum(r["gap_after"] <= 0.5 * r["gap_before"] for r in one)
-    floor = sum(r["gap_after"] > 0.5 * r["gap_before"] and r["gap_before"] < 1.0 and r["gap_after"] <= 0.5
-                for r in one)
+    floor = sum(r["gap_after"] > 0.5 * r["gap_before"] and r["gap_before"] < 1.0 and r["gap_after"] <= 0.5 for r in one)
     none = [r for r in results if not r["hidden"]]
     two = [r for r in results if len(r["hidden"]) == 2]
     both = sum(set(r["hidden"]) <= set(r["found"]) for r in two)
-    print(f"\none hidden: named exactly {named}/{len(one)} ({100 * named / max(len(one), 1):.0f} %); "
-          f"parameters within 20 % or inside the reported range {sum(p['ok'] for p in perr)}/{len(perr)}; "
-          f"gap shrinks by >= half {shrink}/{len(one)} (+{floor} with a baseline gap < 1 ending <= 0.5)")
+    print(
+        f"\none hidden: named exactly {named}/{len(one)} ({100 * named / max(len(one), 1):.0f} %); "
+        f"parameters within 20 % or inside the reported range {sum(p['ok'] for p in perr)}/{len(perr)}; "
+        f"gap shrinks by >= half {shrink}/{len(one)} (+{floor} with a baseline gap < 1 ending <= 0.5)"
+    )
     # the issue's criterion per case: the hidden effect named and all its parameters within 20 % or range
     whole = sum(r["found"] == r["hidden"] and all(v["ok"] for v in r["param_errors"].values()) for r in one)
-    print(f"one hidden, named with every parameter within 20 % or inside the range: {whole}/{len(one)} "
-          f"({100 * whole / max(len(one), 1):.0f} %)")
+    print(
+        f"one hidden, named with every parameter within 20 % or inside the range: {whole}/{len(one)} "
+        f"({100 * whole / max(len(one), 1):.0f} %)"
+    )
     if perr:
-        print("parameter relative errors: median {:.3f}, max {:.3f}".format(
-            float(np.median([p['rel_err'] for p in perr])), float(np.max([p['rel_err'] for p in perr]))))
+        print(
+            "parameter relative errors: median {:.3f}, max {:.3f}".format(
+                float(np.median([p["rel_err"] for p in perr])), float(np.max([p["rel_err"] for p in perr]))
+            )
+        )
     print(f"nothing hidden: concluded none {sum(not r['found'] for r in none)}/{len(none)}")
-    print(f"two hidden: found both {both}/{len(two)}; gap shrinks by >= half "
-          f"{sum(r['gap_after'] <= 0.5 * r['gap_before'] for r in two)}/{len(two)}")
+    print(
+        f"two hidden: found both {both}/{len(two)}; gap shrinks by >= half "
+        f"{sum(r['gap_after'] <= 0.5 * r['gap_before'] for r in two)}/{len(two)}"
+    )
     ratios = [r["gap_after"] / r["gap_before"] for r in results if r["hidden"]]
     if ratios:
         print(f"gap ratio after/before (hidden cases): median {np.median(ratios):.3f}, max {np.max(ratios):.3f}")
     el = [r["elapsed_s"] for r in results]
-    print(f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
-          f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))")
+    print(
+        f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
+        f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))"
+    )
     timing = old.get("timing_full_workflow") if a.merge else None
     if a.timing_duration > 0:
         timing = time_full_workflow(a.seed + 999, a.timing_duration)
-        print(f"whole workflow (CLI, {timing['duration_s']:g} s record, hidden {'+'.join(timing['hidden'])}, found "
-              f"{timing['found']}): {timing['elapsed_s']:.0f} s, {timing['n_simulations']} simulations "
-              f"(limit 600 s)")
+        print(
+            f"whole workflow (CLI, {timing['duration_s']:g} s record, hidden {'+'.join(timing['hidden'])}, found "
+            f"{timing['found']}): {timing['elapsed_s']:.0f} s, {timing['n_simulations']} simulations "
+            f"(limit 600 s)"
+        )
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump({"results": results, "confusion": conf, "wall_s": wall, "timing_full_workflow": timing,
-                       "rerun_seeds": sorted(rerun),
-                       "args": vars(a)}, fh, indent=2, default=float)
+            json.dump(
+                {
+                    "results": results,
+                    "confusion": conf,
+                    "wall_s": wall,
+                    "timing_full_workflow": timing,
+                    "rerun_seeds": sorted(rerun),
+                    "args": vars(a),
+                },
+                fh,
+                indent=2,
+                default=float,
+            )
 
 
 if __name__ == "__main__":

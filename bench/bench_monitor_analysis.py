@@ -54,7 +54,7 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
             mon.push(xx[:n_win], 0)
         # keep absolute indices contiguous
         first = mon._next_index  # noqa: SLF001 - benchmark only
-        mon.push(xx[pos:pos + step], first)
+        mon.push(xx[pos : pos + step], first)
         pos += step
         t0 = time.perf_counter()
         r = mon.analyze()
@@ -64,12 +64,20 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
             zetas.append(r.damping.zeta)
             fitted += 1
     t = np.asarray(times) * 1e3
-    out = {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)), "max_ms": float(t.max()),
-           "decision": max(set(decisions), key=decisions.count),
-           "zeta_median": float(np.median(zetas)) if zetas else float("nan"), "fresh_fits": fitted, "n": repeats}
-    print(f"{name:28s} analyze(): median {out['median_ms']:6.1f} ms  p95 {out['p95_ms']:6.1f} ms  "
-          f"max {out['max_ms']:6.1f} ms  ({repeats} windows; decision {out['decision']}, "
-          f"zeta {out['zeta_median']:.4f}, {fitted} windows with a damping estimate)")
+    out = {
+        "median_ms": float(np.median(t)),
+        "p95_ms": float(np.percentile(t, 95)),
+        "max_ms": float(t.max()),
+        "decision": max(set(decisions), key=decisions.count),
+        "zeta_median": float(np.median(zetas)) if zetas else float("nan"),
+        "fresh_fits": fitted,
+        "n": repeats,
+    }
+    print(
+        f"{name:28s} analyze(): median {out['median_ms']:6.1f} ms  p95 {out['p95_ms']:6.1f} ms  "
+        f"max {out['max_ms']:6.1f} ms  ({repeats} windows; decision {out['decision']}, "
+        f"zeta {out['zeta_median']:.4f}, {fitted} windows with a damping estimate)"
+    )
     return out
 
 
@@ -88,8 +96,10 @@ def damping_part(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: fl
             analyze_window(w, fs, g, shaft_hz, kurtogram=kg, damping=d, damping_max_events=25)
             ts[d].append(time.perf_counter() - t0)
     a, b = 1e3 * np.median(ts[True]), 1e3 * np.median(ts[False])
-    print(f"{name:28s} analyze_window (cached kurtogram): {a:6.1f} ms with damping, {b:6.1f} ms without "
-          f"-> damping {a - b:5.1f} ms")
+    print(
+        f"{name:28s} analyze_window (cached kurtogram): {a:6.1f} ms with damping, {b:6.1f} ms without "
+        f"-> damping {a - b:5.1f} ms"
+    )
 
 
 def main(argv=None) -> int:
@@ -110,8 +120,11 @@ def main(argv=None) -> int:
     # At the defaults the kurtogram picks 5-10 kHz where each impact is a filter-length pulse, so the
     # damping fit finds no ring-down and is skipped; with the housing resonance (3 kHz, zeta 0.03) and
     # sensor noise the fit runs on every window, which is the case that matters for the node.
-    cfg2 = {"effects.housing_resonance.enabled": True, "effects.transmission.enabled": True,
-            "effects.transmission.noise_stddev": 0.5}
+    cfg2 = {
+        "effects.housing_resonance.enabled": True,
+        "effects.transmission.enabled": True,
+        "effects.transmission.noise_stddev": 0.5,
+    }
     sim2 = BearingSimulator(cfg2)
     x2 = sim2.advance(2 * int(fs))
     bench("sim + resonance + noise", x2, fs, str(cfg["bearing"]), float(cfg["speed_rpm"]) / 60.0, args.repeats)

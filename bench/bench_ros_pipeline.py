@@ -27,8 +27,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "test"))
 sys.path.insert(0, str(HERE.parent))
 
-from ros_harness import NodeProcess, Probe, cpu_seconds, pick_domain_id  # noqa: E402
 from ros2_cli import Ros2Workspace, ros2_available  # noqa: E402
+from ros_harness import NodeProcess, Probe, cpu_seconds, pick_domain_id  # noqa: E402
 
 from bearing_sim_ros.io import wire as M  # noqa: E402
 
@@ -43,8 +43,9 @@ def main() -> int:
     ap.add_argument("--python-m", action="store_true", help="python -m processes instead of ros2 launch")
     args = ap.parse_args()
     if not args.python_m and not ros2_available():
-        print("bench_ros_pipeline: the ros2 CLI is not installed (scripts/setup-venv.sh); use --python-m",
-              file=sys.stderr)
+        print(
+            "bench_ros_pipeline: the ros2 CLI is not installed (scripts/setup-venv.sh); use --python-m", file=sys.stderr
+        )
         return 2
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -74,11 +75,16 @@ def main() -> int:
         metrics = probe.subscribe(JointState, M.TOPIC_INDICATORS)
         diag = probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         if args.python_m:
-            monitor = NodeProcess("bearing_sim_ros.nodes.monitor", {"publish_rate_hz": 2.0}, domain,
-                                  args.log_dir, name="bench_monitor")
-            sensor = NodeProcess("bearing_sim_ros.nodes.sensor", {
-                "sample_rate_hz": args.fs, "samples_per_message": args.samples_per_message,
-                "wait_for_subscribers": 2}, domain, args.log_dir, name="bench_sensor")
+            monitor = NodeProcess(
+                "bearing_sim_ros.nodes.monitor", {"publish_rate_hz": 2.0}, domain, args.log_dir, name="bench_monitor"
+            )
+            sensor = NodeProcess(
+                "bearing_sim_ros.nodes.sensor",
+                {"sample_rate_hz": args.fs, "samples_per_message": args.samples_per_message, "wait_for_subscribers": 2},
+                domain,
+                args.log_dir,
+                name="bench_sensor",
+            )
             procs = [sensor, monitor]
             node_pids = {"bearing_sensor": sensor.pid, "bearing_monitor": monitor.pid}
             launch = None
@@ -88,9 +94,11 @@ def main() -> int:
             root = Path(tempfile.mkdtemp(prefix="bench_ros_pipeline_"))
             ws = Ros2Workspace(root / "ws")
             params = root / "sensor.yaml"
-            params.write_text("/**:\n  ros__parameters:\n"
-                              f"    sample_rate_hz: {args.fs!r}\n"
-                              f"    samples_per_message: {args.samples_per_message}\n")
+            params.write_text(
+                "/**:\n  ros__parameters:\n"
+                f"    sample_rate_hz: {args.fs!r}\n"
+                f"    samples_per_message: {args.samples_per_message}\n"
+            )
             cmd = ["ros2", "launch", "bearing_sim_ros", "bearing_sim.launch.py", f"sensor_params:={params}"]
             if not args.no_record:
                 bag = root / "bag"
@@ -123,19 +131,27 @@ def main() -> int:
                 elif "bearing_monitor" in st.name:
                     monitor_vals = vals
         how = "python -m" if args.python_m else "ros2 launch" + ("" if args.no_record else " record:=true")
-        print(f"bench_ros_pipeline ({how}): fs {args.fs:g} Hz, {args.samples_per_message} samples/message, "
-              f"{wall:.0f} s measured")
-        print(f"  samples received      {n} in {msgs} messages; {n / span:.1f} samples/s "
-              f"({(n / span / args.fs - 1) * 100:+.3f} % of fs)")
+        print(
+            f"bench_ros_pipeline ({how}): fs {args.fs:g} Hz, {args.samples_per_message} samples/message, "
+            f"{wall:.0f} s measured"
+        )
+        print(
+            f"  samples received      {n} in {msgs} messages; {n / span:.1f} samples/s "
+            f"({(n / span / args.fs - 1) * 100:+.3f} % of fs)"
+        )
         print(f"  lost samples          probe {expected - n}, monitor {monitor_vals.get('lost_samples', '?')}")
         for name in node_pids:
             print(f"  CPU {name:16s}  {(cpu1[name] - cpu0[name]) / wall * 100:.1f} % of one core")
         if lat.size:
-            print(f"  monitor latency       median {np.median(lat) * 1e3:.0f} ms, 95th {np.percentile(lat, 95) * 1e3:.0f}"
-                  f" ms, max {lat.max() * 1e3:.0f} ms over {lat.size} results (window end -> result received)")
-        print(f"  sensor headroom       model real-time factor {sensor_vals.get('real_time_factor', '?')} "
-              f"(simulated s per compute s), publish lag max {sensor_vals.get('max_lag_s', '?')} s, "
-              f"late batches {sensor_vals.get('messages_late', '?')}")
+            print(
+                f"  monitor latency       median {np.median(lat) * 1e3:.0f} ms, 95th {np.percentile(lat, 95) * 1e3:.0f}"
+                f" ms, max {lat.max() * 1e3:.0f} ms over {lat.size} results (window end -> result received)"
+            )
+        print(
+            f"  sensor headroom       model real-time factor {sensor_vals.get('real_time_factor', '?')} "
+            f"(simulated s per compute s), publish lag max {sensor_vals.get('max_lag_s', '?')} s, "
+            f"late batches {sensor_vals.get('messages_late', '?')}"
+        )
         ok = expected == n
         if bag is not None:
             published = int(float(sensor_vals.get("samples_published", "nan")))
@@ -144,9 +160,11 @@ def main() -> int:
             recorded = _bag_samples(bag)
             # the recorder stops after the sensor (SIGINT to the launch reaches all nodes together), so it
             # holds at least what the probe saw, from sample 0
-            print(f"  bag                   {recorded['samples']} samples from index {recorded['first_index']}, "
-                  f"{recorded['missing']} missing inside; sensor had published {published} at its last "
-                  f"/diagnostics, probe received {n}")
+            print(
+                f"  bag                   {recorded['samples']} samples from index {recorded['first_index']}, "
+                f"{recorded['missing']} missing inside; sensor had published {published} at its last "
+                f"/diagnostics, probe received {n}"
+            )
             ok = ok and recorded["missing"] == 0 and recorded["first_index"] == 0
         return 0 if ok else 2
     finally:
@@ -185,8 +203,11 @@ def _bag_samples(bag: Path) -> dict:
     from bearing_sim_ros.io.rosbag import read_acceleration_mcap
 
     accel, _fs, meta = read_acceleration_mcap(bag, allow_gaps=True)
-    return {"samples": int(np.isfinite(accel).sum()), "first_index": int(meta["first_index"]),
-            "missing": int(meta["missing_samples"])}
+    return {
+        "samples": int(np.isfinite(accel).sum()),
+        "first_index": int(meta["first_index"]),
+        "missing": int(meta["missing_samples"]),
+    }
 
 
 if __name__ == "__main__":

@@ -36,23 +36,31 @@ def run_mode(realtime: bool, fs: float, n_per: int, batches: int, domain: int) -
     qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
     got = probe.subscribe(PointCloud2, M.TOPIC_BATCH, qos=qos)
     with tempfile.TemporaryDirectory() as tmp:
-        node = NodeProcess("bearing_sim_ros.nodes.sensor", {
-            "sample_rate_hz": fs, "samples_per_message": n_per, "realtime": realtime,
-            "wait_for_subscribers": 1}, domain, tmp)
+        node = NodeProcess(
+            "bearing_sim_ros.nodes.sensor",
+            {"sample_rate_hz": fs, "samples_per_message": n_per, "realtime": realtime, "wait_for_subscribers": 1},
+            domain,
+            tmp,
+        )
         try:
             if not probe.wait_for(lambda: len(got) >= batches + 5, timeout=300):
                 raise SystemExit("bench_sensor_rate: too few batches\n" + node.log()[-2000:])
         finally:
             node.stop()
             probe.close()
-    items = [(t, M.batch_from_msg(m)) for t, m in got[5:batches + 5]]  # after the start-up transient
+    items = [(t, M.batch_from_msg(m)) for t, m in got[5 : batches + 5]]  # after the start-up transient
     recv = np.array([t for t, _ in items], dtype=np.float64) * 1e-9
     first = np.array([b.first_index for _, b in items])
     lag = recv - np.array([b.last_stamp_ns for _, b in items]) * 1e-9
     signal_s = (first[-1] - first[0]) / fs
-    return {"realtime": realtime, "signal_s": signal_s, "wall_s": recv[-1] - recv[0],
-            "rate": signal_s / (recv[-1] - recv[0]), "lag_median_s": float(np.median(lag)),
-            "lag_max_s": float(lag.max())}
+    return {
+        "realtime": realtime,
+        "signal_s": signal_s,
+        "wall_s": recv[-1] - recv[0],
+        "rate": signal_s / (recv[-1] - recv[0]),
+        "lag_median_s": float(np.median(lag)),
+        "lag_max_s": float(lag.max()),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,9 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     for realtime in (False, True):
         t0 = time.monotonic()
         r = run_mode(realtime, args.fs, args.samples_per_message, args.batches, domain)
-        print(f"realtime={str(realtime).lower():5s}: {r['signal_s']:.2f} s of signal in {r['wall_s']:.2f} s "
-              f"wall -> {r['rate']:.2f} simulated s per s; lag median {r['lag_median_s'] * 1e3:.1f} ms, "
-              f"max {r['lag_max_s'] * 1e3:.1f} ms (run {time.monotonic() - t0:.0f} s)", flush=True)
+        print(
+            f"realtime={str(realtime).lower():5s}: {r['signal_s']:.2f} s of signal in {r['wall_s']:.2f} s "
+            f"wall -> {r['rate']:.2f} simulated s per s; lag median {r['lag_median_s'] * 1e3:.1f} ms, "
+            f"max {r['lag_max_s'] * 1e3:.1f} ms (run {time.monotonic() - t0:.0f} s)",
+            flush=True,
+        )
     return 0
 
 

@@ -82,19 +82,24 @@ def plain_rhs_factory(sim: BearingSimulator):
                 x = half - abs(arc[j])
                 rb, ro = p[K.P_RB], p[K.P_RO]
                 drop = (rb - math.sqrt(rb * rb - x * x)) - (ro - math.sqrt(ro * ro - x * x))
-                rate_o[j] += (x / math.sqrt(rb * rb - x * x) - x / math.sqrt(ro * ro - x * x)) * np.sign(arc[j]) * ro * p[K.P_WC]
+                rate_o[j] += (
+                    (x / math.sqrt(rb * rb - x * x) - x / math.sqrt(ro * ro - x * x)) * np.sign(arc[j]) * ro * p[K.P_WC]
+                )
                 delta_o[j] -= drop
                 centre = math.copysign(half, arc[j])
             if delta_o[j] > 0:
                 b = p[K.P_BCOEF] * math.sqrt(delta_o[j])
-                g = lambda u: 0.75 * (np.clip(u, -1, 1) - np.clip(u, -1, 1) ** 3 / 3)
+
+                def g(u):
+                    return 0.75 * (np.clip(u, -1, 1) - np.clip(u, -1, 1) ** 3 / 3)
+
                 share[j] = 1 - (g((half - centre) / b) - g((-half - centre) / b))
         f_in = np.maximum(p[K.P_KI] * np.clip(delta_i, 0, None) ** 1.5 + p[K.P_CB] * rate_i, 0)
         f_out = np.maximum(share * p[K.P_KO] * np.clip(delta_o, 0, None) ** 1.5 + p[K.P_CB] * rate_o, 0)
         dy = np.empty_like(y)
         dy[:nq] = v
         radial = f_in * (uix * c + uiy * s) - f_out * (uox * c + uoy * s)
-        dy[nq + K.BALL_DOF0:nq + K.BALL_DOF0 + nb] = radial / p[K.P_MB] + rho * p[K.P_WC] ** 2 - p[K.P_G] * s
+        dy[nq + K.BALL_DOF0 : nq + K.BALL_DOF0 + nb] = radial / p[K.P_MB] + rho * p[K.P_WC] ** 2 - p[K.P_G] * s
         dy[nq + 0] = (-np.sum(f_in * uix) - p[K.P_KS] * q[0] - p[K.P_CS] * v[0]) / p[K.P_MIN]
         dy[nq + 1] = (-np.sum(f_in * uiy) - p[K.P_KS] * q[1] - p[K.P_CS] * v[1] - p[K.P_MIN] * p[K.P_G]) / p[K.P_MIN]
         dy[nq + 2] = np.sum(f_out * uox) / p[K.P_MOUT]
@@ -106,9 +111,11 @@ def plain_rhs_factory(sim: BearingSimulator):
 
 
 def time_to_first_sample() -> float:
-    code = ("import time; t0 = time.perf_counter(); "
-            "from bearing_sim_ros.model.simulator import BearingSimulator; "
-            "s = BearingSimulator(); s.advance(1); print(time.perf_counter() - t0)")
+    code = (
+        "import time; t0 = time.perf_counter(); "
+        "from bearing_sim_ros.model.simulator import BearingSimulator; "
+        "s = BearingSimulator(); s.advance(1); print(time.perf_counter() - t0)"
+    )
     env = dict(os.environ)
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, env=env)  # fills the cache
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env)
@@ -134,9 +141,11 @@ def real_time_factor(config: SimConfig, seconds: float) -> tuple[float, BearingS
 def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: list[int]) -> None:
     """Agreement of RK4 (default step) and ``scheme`` (default step, and each steps-per-sample in
     ``convergence``) with RK4 at ``ref_steps`` steps per sample, at each of :data:`POINTS`."""
-    print(f"\nagreement with classical RK4 at {ref_steps} steps per sample, {seconds:g} s of signal "
-          "(relative differences; band: max over 18 bands to 0.45 fs / within 20 dB of the strongest / "
-          "energy-weighted):")
+    print(
+        f"\nagreement with classical RK4 at {ref_steps} steps per sample, {seconds:g} s of signal "
+        "(relative differences; band: max over 18 bands to 0.45 fs / within 20 dB of the strongest / "
+        "energy-weighted):"
+    )
     for name, over in POINTS.items():
         base = SimConfig(over)
         fs = float(base["sample_rate_hz"])
@@ -147,8 +156,9 @@ def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: li
         runs = [("rk4", base)]
         runs.append((scheme, base.replace({"solver.scheme": scheme})))
         for m in convergence:
-            runs.append((f"{scheme} M={m}", base.replace({"solver.scheme": scheme,
-                                                          "solver.exp_step_s": 1.0 / (fs * m)})))
+            runs.append(
+                (f"{scheme} M={m}", base.replace({"solver.scheme": scheme, "solver.exp_step_s": 1.0 / (fs * m)}))
+            )
         print(f"  {name}:")
         for label, cfg in runs:
             try:
@@ -157,9 +167,11 @@ def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: li
                 print(f"    {label:22s} refused: {str(exc)[:150]}")
                 continue
             a = agreement(sim.advance(n), x_ref, fs, bpfo)
-            print(f"    {label:22s} step {sim.step_s * 1e6:6.2f} us: rms {a.rms:8.2e}  bpfo line {a.bpfo_line:8.2e}  "
-                  f"zeta {a.zeta:8.2e} (ref {a.zeta_ref:.4f})  band {a.band_max:8.2e} / {a.band_top:8.2e} / "
-                  f"{a.band_weighted:8.2e}  {'PASS' if a.worst() <= 0.01 and a.band_top <= 0.01 else 'FAIL'} 1 %")
+            print(
+                f"    {label:22s} step {sim.step_s * 1e6:6.2f} us: rms {a.rms:8.2e}  bpfo line {a.bpfo_line:8.2e}  "
+                f"zeta {a.zeta:8.2e} (ref {a.zeta_ref:.4f})  band {a.band_max:8.2e} / {a.band_top:8.2e} / "
+                f"{a.band_weighted:8.2e}  {'PASS' if a.worst() <= 0.01 and a.band_top <= 0.01 else 'FAIL'} 1 %"
+            )
 
 
 def main() -> None:
@@ -176,11 +188,15 @@ def main() -> None:
     config = SimConfig()
     rtf, sim = real_time_factor(config, args.seconds)
     fs = sim.sample_rate_hz
-    print(f"reference RK4:   real-time factor {rtf:6.2f} (step {sim.step_s * 1e6:.3f} us, {sim.steps_per_sample} "
-          f"steps per sample at {fs:g} Hz)")
+    print(
+        f"reference RK4:   real-time factor {rtf:6.2f} (step {sim.step_s * 1e6:.3f} us, {sim.steps_per_sample} "
+        f"steps per sample at {fs:g} Hz)"
+    )
     rtf_exp, sim_exp = real_time_factor(config.replace({"solver.scheme": args.scheme}), args.seconds)
-    print(f"{args.scheme}:  real-time factor {rtf_exp:6.2f} (step {sim_exp.step_s * 1e6:.3f} us, "
-          f"{sim_exp.steps_per_sample} steps per sample) -> {rtf_exp / rtf:.2f}x the reference")
+    print(
+        f"{args.scheme}:  real-time factor {rtf_exp:6.2f} (step {sim_exp.step_s * 1e6:.3f} us, "
+        f"{sim_exp.steps_per_sample} steps per sample) -> {rtf_exp / rtf:.2f}x the reference"
+    )
 
     # The plain model from the same state.
     ref = BearingSimulator(config)
@@ -189,17 +205,22 @@ def main() -> None:
     # The plain model's ball angles start at theta = 2 pi j / Z + w_c t; shift time to match the phase.
     t_start = ref.cage_angle_rad / ref.parameter_vector()[K.P_WC]
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (t_start, t_start + args.ivp_seconds), y0, method="RK45", rtol=1e-6, atol=1e-12,
-                    max_step=ref.step_s)
+    sol = solve_ivp(
+        rhs, (t_start, t_start + args.ivp_seconds), y0, method="RK45", rtol=1e-6, atol=1e-12, max_step=ref.step_s
+    )
     wall_ivp = time.perf_counter() - t0
     rtf_ivp = args.ivp_seconds / wall_ivp
-    print(f"plain numpy + solve_ivp(RK45, rtol 1e-6): {args.ivp_seconds:g} s simulated in {wall_ivp:.2f} s "
-          f"-> real-time factor {rtf_ivp:.4f} ({sol.nfev} right-hand-side calls)")
+    print(
+        f"plain numpy + solve_ivp(RK45, rtol 1e-6): {args.ivp_seconds:g} s simulated in {wall_ivp:.2f} s "
+        f"-> real-time factor {rtf_ivp:.4f} ({sol.nfev} right-hand-side calls)"
+    )
     # Same physics: outer-ring vertical displacement after the interval agrees.
     acc_ref = BearingSimulator(config)
     acc_ref.advance(int(round(args.ivp_seconds * fs)))
-    print(f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref.state[3] * 1e6:.5f} um, "
-          f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um")
+    print(
+        f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref.state[3] * 1e6:.5f} um, "
+        f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um"
+    )
     print(f"speed-up over solve_ivp: reference RK4 {rtf / rtf_ivp:.0f}x, {args.scheme} {rtf_exp / rtf_ivp:.0f}x")
     conv = [int(v) for v in args.convergence.split(",") if v.strip()]
     agreement_table(args.scheme, args.check_seconds, args.ref_steps, conv)

@@ -69,7 +69,7 @@ def bag_sample_count(bag: Path, topic_suffix: str = M.TOPIC_BATCH) -> dict:
             n += b.n
             first = b.first_index if first is None else min(first, b.first_index)
     indexes.sort()
-    holes = sum(1 for (a, na), (b, _) in zip(indexes, indexes[1:]) if b > a + na)
+    holes = sum(1 for (a, na), (b, _) in zip(indexes, indexes[1:], strict=False) if b > a + na)
     return {"samples": n, "messages": len(indexes), "first_index": first, "holes": holes}
 
 
@@ -120,11 +120,24 @@ def main() -> int:
     probe.subscribe(PointCloud2, M.TOPIC_BATCH, on_batch, qos=qos, keep=False)
     probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS, on_diag, keep=False)
     params = root / "sensor.yaml"
-    params.write_text("/**:\n  ros__parameters:\n"
-                      f"    sample_rate_hz: {args.fs!r}\n    samples_per_message: {args.samples_per_message}\n")
+    params.write_text(
+        "/**:\n  ros__parameters:\n"
+        f"    sample_rate_hz: {args.fs!r}\n    samples_per_message: {args.samples_per_message}\n"
+    )
     bag = root / "bag"
-    launch = ws.start(["ros2", "launch", "bearing_sim_ros", "bearing_sim.launch.py", "record:=true",
-                       f"bag:={bag}", f"sensor_params:={params}"], domain, name="soak_launch")
+    launch = ws.start(
+        [
+            "ros2",
+            "launch",
+            "bearing_sim_ros",
+            "bearing_sim.launch.py",
+            "record:=true",
+            f"bag:={bag}",
+            f"sensor_params:={params}",
+        ],
+        domain,
+        name="soak_launch",
+    )
     series: dict[str, list[tuple[float, float]]] = {}
     try:
         if not probe.wait_for(lambda: counter["msgs"] > 0, timeout=180):
@@ -141,8 +154,7 @@ def main() -> int:
                 series.setdefault(name, []).append((now, rss_kb(pid)))
             if time.monotonic() >= next_report:
                 with probe.lock:
-                    print(f"  {now / 60:5.1f} min: received {counter['n']} samples, lost {counter['lost']}",
-                          flush=True)
+                    print(f"  {now / 60:5.1f} min: received {counter['n']} samples, lost {counter['lost']}", flush=True)
                 next_report += 300.0
             assert launch.alive(), launch.log()[-4000:]
             time.sleep(min(args.sample_s, max(0.0, end - time.monotonic())))
@@ -157,17 +169,28 @@ def main() -> int:
         probe.close()
     recorded = bag_sample_count(bag)
     figures = {
-        "minutes": wall / 60.0, "sample_rate_hz": args.fs, "samples_per_message": args.samples_per_message,
-        "published": sensor.get("samples_published"), "received_by_probe": received,
-        "probe_first_index": first, "probe_lost": lost, "probe_gaps": gaps,
-        "recorded": recorded["samples"], "bag_first_index": recorded["first_index"],
+        "minutes": wall / 60.0,
+        "sample_rate_hz": args.fs,
+        "samples_per_message": args.samples_per_message,
+        "published": sensor.get("samples_published"),
+        "received_by_probe": received,
+        "probe_first_index": first,
+        "probe_lost": lost,
+        "probe_gaps": gaps,
+        "recorded": recorded["samples"],
+        "bag_first_index": recorded["first_index"],
         "bag_holes": recorded["holes"],
-        "late_batches": sensor.get("messages_late"), "max_lag_s": sensor.get("max_lag_s"),
-        "skips": sensor.get("skips"), "samples_skipped": sensor.get("samples_skipped"),
-        "monitor_lost_samples": monitor.get("lost_samples"), "monitor_bad_messages": monitor.get("bad_messages"),
+        "late_batches": sensor.get("messages_late"),
+        "max_lag_s": sensor.get("max_lag_s"),
+        "skips": sensor.get("skips"),
+        "samples_skipped": sensor.get("samples_skipped"),
+        "monitor_lost_samples": monitor.get("lost_samples"),
+        "monitor_bad_messages": monitor.get("bad_messages"),
         "monitor_max_latency_s": monitor.get("max_latency_s"),
         "launch_exit_code": code,
-        "memory_slope_kb_per_min": {}, "memory_kb_end": {}, "cpu_percent": {},
+        "memory_slope_kb_per_min": {},
+        "memory_kb_end": {},
+        "cpu_percent": {},
     }
     for name, pts in series.items():
         arr = np.array(pts)
@@ -175,15 +198,34 @@ def main() -> int:
         figures["memory_slope_kb_per_min"][name] = slope_kb_per_min(arr[keep, 0], arr[keep, 1])
         figures["memory_kb_end"][name] = float(arr[-1, 1])
         figures["cpu_percent"][name] = (cpu1[name] - cpu0[name]) / wall * 100.0
-    print(f"bench_soak: {figures['minutes']:.1f} min at {args.fs:g} Hz, {args.samples_per_message} samples/message "
-          "(ros2 launch record:=true)")
-    for key in ("published", "received_by_probe", "probe_first_index", "probe_lost", "probe_gaps", "recorded",
-                "bag_first_index", "bag_holes", "late_batches", "max_lag_s", "skips", "samples_skipped",
-                "monitor_lost_samples", "monitor_bad_messages", "monitor_max_latency_s", "launch_exit_code"):
+    print(
+        f"bench_soak: {figures['minutes']:.1f} min at {args.fs:g} Hz, {args.samples_per_message} samples/message "
+        "(ros2 launch record:=true)"
+    )
+    for key in (
+        "published",
+        "received_by_probe",
+        "probe_first_index",
+        "probe_lost",
+        "probe_gaps",
+        "recorded",
+        "bag_first_index",
+        "bag_holes",
+        "late_batches",
+        "max_lag_s",
+        "skips",
+        "samples_skipped",
+        "monitor_lost_samples",
+        "monitor_bad_messages",
+        "monitor_max_latency_s",
+        "launch_exit_code",
+    ):
         print(f"  {key:24s} {figures[key]}")
     for name in figures["memory_slope_kb_per_min"]:
-        print(f"  {name:24s} memory slope {figures['memory_slope_kb_per_min'][name]:+.1f} kB/min, "
-              f"RSS at end {figures['memory_kb_end'][name] / 1024:.1f} MB, CPU {figures['cpu_percent'][name]:.1f} %")
+        print(
+            f"  {name:24s} memory slope {figures['memory_slope_kb_per_min'][name]:+.1f} kB/min, "
+            f"RSS at end {figures['memory_kb_end'][name] / 1024:.1f} MB, CPU {figures['cpu_percent'][name]:.1f} %"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2, default=str))
     ws.remove()

@@ -23,8 +23,15 @@ class Rig:
     """Probe (reliable, deep queue) + recorder + sensor; the sensor waits for both subscribers so that the
     probe and the recorder both get the stream from sample 0."""
 
-    def __init__(self, tmp: Path, dom: int, output: Path, recorder_params: dict | None = None,
-                 sensor_params: dict | None = None, start_sensor: bool = True):
+    def __init__(
+        self,
+        tmp: Path,
+        dom: int,
+        output: Path,
+        recorder_params: dict | None = None,
+        sensor_params: dict | None = None,
+        start_sensor: bool = True,
+    ):
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
 
@@ -33,13 +40,22 @@ class Rig:
         self.probe = Probe(dom)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.batches = self.probe.subscribe(PointCloud2, "/accel/batch", qos=qos)
-        self.recorder = self.start("bearing_sim_ros.nodes.recorder",
-                                   {"output": str(output), "discovery_period_s": 0.05, **(recorder_params or {})})
+        self.recorder = self.start(
+            "bearing_sim_ros.nodes.recorder",
+            {"output": str(output), "discovery_period_s": 0.05, **(recorder_params or {})},
+        )
         self.sensor = None
         if start_sensor:
-            self.sensor = self.start("bearing_sim_ros.nodes.sensor", {
-                "sample_rate_hz": FS, "samples_per_message": N_PER, "speed_rpm": 1500.0,
-                "wait_for_subscribers": 2, **(sensor_params or {})})
+            self.sensor = self.start(
+                "bearing_sim_ros.nodes.sensor",
+                {
+                    "sample_rate_hz": FS,
+                    "samples_per_message": N_PER,
+                    "speed_rpm": 1500.0,
+                    "wait_for_subscribers": 2,
+                    **(sensor_params or {}),
+                },
+            )
 
     def start(self, module: str, params: dict, name: str | None = None) -> NodeProcess:
         p = NodeProcess(module, params, self.dom, self.tmp, name=name)

@@ -35,8 +35,7 @@ def require_ros2() -> None:
 
     if ros2_available():
         return
-    why = (f"the real ros2 CLI is not installed in {VENV_BIN} (scripts/setup-venv.sh installs it from "
-           "../shared/ros2cli)")
+    why = f"the real ros2 CLI is not installed in {VENV_BIN} (scripts/setup-venv.sh installs it from ../shared/ros2cli)"
     if os.environ.get("CI"):
         pytest.fail(why)
     pytest.skip(why)
@@ -44,8 +43,9 @@ def require_ros2() -> None:
 
 def _sourced_env(setup_bash: Path, base: dict[str, str]) -> dict[str, str]:
     """The environment after ``source setup_bash`` in bash, starting from ``base``."""
-    out = subprocess.run(["bash", "-c", f'source "{setup_bash}" >/dev/null && env -0'], env=base,
-                         capture_output=True, check=True)
+    out = subprocess.run(
+        ["bash", "-c", f'source "{setup_bash}" >/dev/null && env -0'], env=base, capture_output=True, check=True
+    )
     env = {}
     for item in out.stdout.split(b"\0"):
         if b"=" in item:
@@ -61,9 +61,15 @@ class Ros2Process:
         self.args = list(args)
         self.log_path = Path(log_path)
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(self.args, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
-                                     cwd=str(cwd) if cwd else None)
+        self.proc = subprocess.Popen(
+            self.args,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            cwd=str(cwd) if cwd else None,
+        )
         self.pid = self.proc.pid
 
     def alive(self) -> bool:
@@ -131,8 +137,13 @@ class Ros2Workspace:
         base["VIRTUAL_ENV"] = str(VENV_BIN.parent)
         base["AMENT_PREFIX_PATH"] = str(VENV_BIN.parent)
         base.pop("PYTHONPATH", None)
-        build = subprocess.run([str(VENV_BIN / "colcon"), "build", "--base-paths", "src"], cwd=self.root,
-                               env=base, capture_output=True, text=True)
+        build = subprocess.run(
+            [str(VENV_BIN / "colcon"), "build", "--base-paths", "src"],
+            cwd=self.root,
+            env=base,
+            capture_output=True,
+            text=True,
+        )
         if build.returncode != 0:
             raise RuntimeError(f"colcon build failed:\n{build.stdout[-3000:]}\n{build.stderr[-3000:]}")
         self.build_output = build.stdout
@@ -147,14 +158,22 @@ class Ros2Workspace:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         return env
 
-    def run(self, args: list[str], domain_id: int, timeout: float = 60.0, check: bool = False,
-            cwd: Path | None = None) -> subprocess.CompletedProcess:
+    def run(
+        self, args: list[str], domain_id: int, timeout: float = 60.0, check: bool = False, cwd: Path | None = None
+    ) -> subprocess.CompletedProcess:
         """Run a command to completion (text output captured)."""
-        return subprocess.run(args, env=self.env(domain_id), capture_output=True, text=True, timeout=timeout,
-                              check=check, stdin=subprocess.DEVNULL, cwd=str(cwd) if cwd else None)
+        return subprocess.run(
+            args,
+            env=self.env(domain_id),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=check,
+            stdin=subprocess.DEVNULL,
+            cwd=str(cwd) if cwd else None,
+        )
 
-    def start(self, args: list[str], domain_id: int, name: str | None = None,
-              cwd: Path | None = None) -> Ros2Process:
+    def start(self, args: list[str], domain_id: int, name: str | None = None, cwd: Path | None = None) -> Ros2Process:
         """Start a command in the background; :meth:`close` stops whatever is still running."""
         name = name or re.sub(r"[^A-Za-z0-9_.-]+", "_", "_".join(args[:4]))[:80]
         log_dir = self.root / "logs"

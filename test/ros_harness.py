@@ -14,8 +14,9 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -38,16 +39,30 @@ def pick_domain_id() -> int:
 class NodeProcess:
     """One node (``python -m module --ros-args ...``) in its own process group, output to a log file."""
 
-    def __init__(self, module: str, params: dict[str, Any] | None = None, domain_id: int = 0,
-                 log_dir: str | Path = "/tmp", name: str | None = None, extra_args: list[str] | None = None):
+    def __init__(
+        self,
+        module: str,
+        params: dict[str, Any] | None = None,
+        domain_id: int = 0,
+        log_dir: str | Path = "/tmp",
+        name: str | None = None,
+        extra_args: list[str] | None = None,
+    ):
         self.name = name or module.rsplit(".", 1)[-1]
         self.log_path = Path(log_dir) / f"{self.name}.log"
         args = [sys.executable, "-m", module] + list(extra_args or []) + ["--ros-args"]
         for k, v in (params or {}).items():
             args += ["-p", f"{k}:={_param_text(v)}"]
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(args, env=ros_env(domain_id), stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, cwd=str(REPO), preexec_fn=_die_with_parent)
+        self.proc = subprocess.Popen(
+            args,
+            env=ros_env(domain_id),
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            cwd=str(REPO),
+            preexec_fn=_die_with_parent,
+        )
         self.pid = self.proc.pid
 
     def alive(self) -> bool:

@@ -26,10 +26,13 @@ def run(rel, bearing=None):
     return rec, analyze_window(rec.signal, rec.sample_rate_hz, geom, rec.shaft_hz)
 
 
-@pytest.mark.parametrize("rel,expected_hz", [
-    ("cwru/12k_Drive_End_OR007@6_0_130.mat", 107.3),
-    ("cwru/12k_Drive_End_OR007@6_2_132.mat", 104.6),
-])
+@pytest.mark.parametrize(
+    "rel,expected_hz",
+    [
+        ("cwru/12k_Drive_End_OR007@6_0_130.mat", 107.3),
+        ("cwru/12k_Drive_End_OR007@6_2_132.mat", 104.6),
+    ],
+)
 def test_cwru_outer_race(rel, expected_hz):
     rec, res = run(rel, "6205")
     assert rec.sample_rate_hz == 12000.0

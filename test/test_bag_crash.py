@@ -42,13 +42,19 @@ def _flushed_batches(bag: Path) -> int:
         info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     except (OSError, yaml.YAMLError, TypeError, KeyError):
         return 0
-    return sum(t["message_count"] for t in info["topics_with_message_count"]
-               if t["topic_metadata"]["name"] == "/accel/batch")
+    return sum(
+        t["message_count"] for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/accel/batch"
+    )
 
 
 def _bag_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "bag", *args], cwd=REPO,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "bearing_sim_ros.cli.main", "bag", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def _check_repaired(bag: Path, n_recovered: int) -> None:
@@ -105,15 +111,23 @@ def test_sigkill_mid_run_bag_readable_then_reindexed(tmp_path):
         assert fs == FS
         n = _check_stream_is_probe_prefix(accel, meta, rig)
         assert flushed <= n <= n_probe, (flushed, n, n_probe)
-        assert any(re.search(r"truncated bag: no footer; recovered \d+ messages up to \d{4}-\d\d-\d\dT", w)
-                   for w in warnings), warnings
+        assert any(
+            re.search(r"truncated bag: no footer; recovered \d+ messages up to \d{4}-\d\d-\d\dT", w) for w in warnings
+        ), warnings
         assert meta["speed_rpm"] == pytest.approx(1500.0)
-        print(f"SIGKILL: flushed before the kill {flushed}, recovered {n}, probe {n_probe} batches "
-              f"(lost {n_probe - n} = {(n_probe - n) * N_PER / FS:.2f} s of stream)")
+        print(
+            f"SIGKILL: flushed before the kill {flushed}, recovered {n}, probe {n_probe} batches "
+            f"(lost {n_probe - n} = {(n_probe - n) * N_PER / FS:.2f} s of stream)"
+        )
 
         # the analysis CLI reads the cut-off bag directory too, with the warning on stderr, rpm from /speed
-        out = subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", str(bag),
-                              "--bearing", "6204"], cwd=REPO, capture_output=True, text=True, timeout=300)
+        out = subprocess.run(
+            [sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", str(bag), "--bearing", "6204"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert out.returncode == 0, out.stderr
         assert "truncated bag: no footer" in out.stderr and "Traceback" not in out.stderr
         assert "1500 r/min" in out.stdout
@@ -134,8 +148,12 @@ def test_sigkill_mid_run_bag_readable_then_reindexed(tmp_path):
 def _mount_tmpfs(mnt: Path, size: str = "3m") -> bool:
     mnt.mkdir()
     try:
-        res = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)],
-                             capture_output=True, text=True, timeout=30)
+        res = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
     except (OSError, subprocess.SubprocessError):
         return False
     return res.returncode == 0
@@ -182,8 +200,10 @@ def test_full_disk_one_line_nonzero_exit_bag_readable_sensor_unaffected(tmp_path
         res = _bag_cli("reindex", str(copy))
         assert res.returncode == 0, res.stderr
         _check_repaired(copy, n)
-        print(f"full disk ({'tmpfs 3 MB' if mounted else 'RLIMIT_FSIZE 3 MB'}): {n} batches recovered "
-              f"({n * N_PER / FS:.1f} s of stream)")
+        print(
+            f"full disk ({'tmpfs 3 MB' if mounted else 'RLIMIT_FSIZE 3 MB'}): {n} batches recovered "
+            f"({n * N_PER / FS:.1f} s of stream)"
+        )
     finally:
         if rig is not None:
             rig.close()
@@ -226,13 +246,14 @@ def test_writer_on_full_disk_fails_once_with_one_line(tmp_path):
 
     x = np.sin(np.arange(200_000) * 0.01)
     bag = tmp_path / "bag"
-    w = BagWriter(bag, custom_data={"a": 1}, chunk_size=64 * 1024, flush_period_s=None,
-                  opener=lambda p: _FullFile(p, 400_000))
+    w = BagWriter(
+        bag, custom_data={"a": 1}, chunk_size=64 * 1024, flush_period_s=None, opener=lambda p: _FullFile(p, 400_000)
+    )
     w.add_topic("/accel/batch", M.TYPE_POINTCLOUD2)
     errors = []
     for k in range(200):
         a = k * 1000
-        data = _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x[a:a + 1000], a, FS))
+        data = _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x[a : a + 1000], a, FS))
         try:
             w.write("/accel/batch", data, 10**18 + a * 50_000)
         except BagWriteError as exc:
@@ -248,7 +269,7 @@ def test_writer_on_full_disk_fails_once_with_one_line(tmp_path):
     accel, _fs, meta = read_acceleration_mcap(bag, warn=warnings.append)
     assert meta["first_index"] == 0 and meta["missing_samples"] == 0 and meta["a"] == 1
     n = accel.size // 1000
-    assert n >= 1 and np.array_equal(accel, x[:accel.size]) and len(warnings) == 1
+    assert n >= 1 and np.array_equal(accel, x[: accel.size]) and len(warnings) == 1
     out = reindex_bag(bag, warn=lambda m: None)
     assert out["rewritten"] and out["topics"]["/accel/batch"] == n
 
@@ -263,8 +284,9 @@ def test_recorder_refuses_existing_output_unless_overwrite(tmp_path):
     existing_dir.mkdir()
     (existing_dir / "notes.txt").write_text("mine")
     for target in (old, existing_dir):
-        p = NodeProcess("bearing_sim_ros.nodes.recorder", {"output": str(target)}, dom, tmp_path,
-                        name=f"refuse_{target.name}")
+        p = NodeProcess(
+            "bearing_sim_ros.nodes.recorder", {"output": str(target)}, dom, tmp_path, name=f"refuse_{target.name}"
+        )
         try:
             rc = p.proc.wait(60)
         finally:
@@ -276,15 +298,25 @@ def test_recorder_refuses_existing_output_unless_overwrite(tmp_path):
         assert str(target) in line and "overwrite:=true" in line
     assert old.read_bytes() == b"precious" and (existing_dir / "notes.txt").read_text() == "mine"
     # overwrite:=true replaces the file (a directory that holds more than a bag is still refused)
-    p = NodeProcess("bearing_sim_ros.nodes.recorder", {"output": str(old), "overwrite": True, "duration_s": 0.5},
-                    dom, tmp_path, name="overwrite")
+    p = NodeProcess(
+        "bearing_sim_ros.nodes.recorder",
+        {"output": str(old), "overwrite": True, "duration_s": 0.5},
+        dom,
+        tmp_path,
+        name="overwrite",
+    )
     try:
         assert p.proc.wait(60) == 0, p.log()
     finally:
         p.stop()
     assert inspect_mcap(old).complete
-    p = NodeProcess("bearing_sim_ros.nodes.recorder", {"output": str(existing_dir), "overwrite": True},
-                    dom, tmp_path, name="overwrite_dir")
+    p = NodeProcess(
+        "bearing_sim_ros.nodes.recorder",
+        {"output": str(existing_dir), "overwrite": True},
+        dom,
+        tmp_path,
+        name="overwrite_dir",
+    )
     try:
         assert p.proc.wait(60) == 2, p.log()
     finally:

@@ -46,8 +46,17 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from bag_helpers import Rig, domain  # noqa: E402
 
-QOS_KEYS = ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
-            "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
+QOS_KEYS = [
+    "history",
+    "depth",
+    "reliability",
+    "durability",
+    "deadline",
+    "lifespan",
+    "liveliness",
+    "liveliness_lease_duration",
+    "avoid_ros_namespace_conventions",
+]
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
@@ -85,7 +94,7 @@ def test_mcap_records_as_rosbag2_storage_mcap(recorded):
         assert reader.get_header().profile == "ros2"
         assert summary.statistics is not None and summary.statistics.message_count > 0
         types = {}
-        for cid, ch in summary.channels.items():
+        for _cid, ch in summary.channels.items():
             schema = summary.schemas[ch.schema_id]
             types[ch.topic] = schema.name
             assert schema.encoding == "ros2msg" and ch.message_encoding == "cdr"
@@ -112,17 +121,23 @@ def test_offered_qos_in_rosbag2_v9_spelling(recorded):
     probe_qos = recorded["probe_qos"]
     expected = {
         "history": "unknown" if probe_qos.history.name == "UNKNOWN" else probe_qos.history.name.lower(),
-        "depth": int(probe_qos.depth), "reliability": "reliable", "durability": "volatile",
-        "deadline": INFINITE, "lifespan": INFINITE, "liveliness": "automatic",
-        "liveliness_lease_duration": INFINITE, "avoid_ros_namespace_conventions": False,
+        "depth": int(probe_qos.depth),
+        "reliability": "reliable",
+        "durability": "volatile",
+        "deadline": INFINITE,
+        "lifespan": INFINITE,
+        "liveliness": "automatic",
+        "liveliness_lease_duration": INFINITE,
+        "avoid_ros_namespace_conventions": False,
     }
     fh, _reader, summary = _summary(recorded["bag"])
     with fh:
         (ch,) = [c for c in summary.channels.values() if c.topic == "/accel/batch"]
         from_channel = yaml.safe_load(ch.metadata["offered_qos_profiles"])
     info = yaml.safe_load((recorded["bag"] / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    (topic,) = [t["topic_metadata"] for t in info["topics_with_message_count"]
-                if t["topic_metadata"]["name"] == "/accel/batch"]
+    (topic,) = [
+        t["topic_metadata"] for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/accel/batch"
+    ]
     for profiles in (from_channel, topic["offered_qos_profiles"]):
         assert isinstance(profiles, list) and len(profiles) == 1
         assert list(profiles[0]) == QOS_KEYS
@@ -132,9 +147,20 @@ def test_offered_qos_in_rosbag2_v9_spelling(recorded):
 def test_metadata_yaml_as_rosbag2_v9(recorded):
     bag = recorded["bag"]
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert list(info) == ["version", "storage_identifier", "duration", "starting_time", "message_count",
-                          "topics_with_message_count", "compression_format", "compression_mode",
-                          "relative_file_paths", "files", "custom_data", "ros_distro"]
+    assert list(info) == [
+        "version",
+        "storage_identifier",
+        "duration",
+        "starting_time",
+        "message_count",
+        "topics_with_message_count",
+        "compression_format",
+        "compression_mode",
+        "relative_file_paths",
+        "files",
+        "custom_data",
+        "ros_distro",
+    ]
     assert info["version"] == 9 and info["storage_identifier"] == "mcap" and info["ros_distro"] == "jazzy"
     assert info["compression_format"] == "" and info["compression_mode"] == ""
     assert list(info["duration"]) == ["nanoseconds"] and list(info["starting_time"]) == ["nanoseconds_since_epoch"]
@@ -189,16 +215,31 @@ def test_offered_qos_dict_names_each_policy_from_its_own_enum():
     from bearing_sim_ros.io.rosbag import _qos_yaml
     from bearing_sim_ros.nodes.recorder import offered_qos_dict
 
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=7, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.MANUAL_BY_TOPIC,
-                     deadline=Duration(seconds=1, nanoseconds=5))
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=7,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        liveliness=LivelinessPolicy.MANUAL_BY_TOPIC,
+        deadline=Duration(seconds=1, nanoseconds=5),
+    )
     d = offered_qos_dict(qos)
     assert (d["history"], d["depth"], d["reliability"], d["durability"], d["liveliness"]) == (
-        "keep_last", 7, "reliable", "transient_local", "manual_by_topic")
+        "keep_last",
+        7,
+        "reliable",
+        "transient_local",
+        "manual_by_topic",
+    )
     assert d["deadline"] == {"sec": 1, "nsec": 5} and d["lifespan"] == {"sec": 0, "nsec": 0}  # unspecified
     (q,) = parse_qos(_qos_yaml([d]))
     assert (q.history, q.reliability, q.durability, q.liveliness) == (
-        QosHistory.KEEP_LAST, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL, QosLiveliness.MANUAL_BY_TOPIC)
-    be = offered_qos_dict(QoSProfile(depth=3, history=HistoryPolicy.KEEP_ALL,
-                                     reliability=ReliabilityPolicy.BEST_EFFORT))
+        QosHistory.KEEP_LAST,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL,
+        QosLiveliness.MANUAL_BY_TOPIC,
+    )
+    be = offered_qos_dict(
+        QoSProfile(depth=3, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.BEST_EFFORT)
+    )
     assert (be["history"], be["reliability"], be["durability"]) == ("keep_all", "best_effort", "volatile")

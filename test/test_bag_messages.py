@@ -14,8 +14,13 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.io.recordings import RecordingError, read_recording
-from bearing_sim_ros.io.rosbag import (BagReadError, BagWriter, _cdr_pointcloud2, read_acceleration_mcap,
-                                       read_acceleration_segments)
+from bearing_sim_ros.io.rosbag import (
+    BagReadError,
+    BagWriter,
+    _cdr_pointcloud2,
+    read_acceleration_mcap,
+    read_acceleration_segments,
+)
 from bearing_sim_ros.nodes import messages as M
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,16 +49,22 @@ def _write_runs(path: Path, runs: list[tuple[int, np.ndarray, float | None]], ch
         for t0, x, hz in runs:
             for a in range(0, x.size, N):
                 stamp = M.sample_time_ns(t0, a, FS)
-                data = _cdr_pointcloud2(stamp, "bearing_accel", M.BATCH_FIELDS, N,
-                                        M.encode_batch_payload(x[a:a + N], a, FS))
+                data = _cdr_pointcloud2(
+                    stamp, "bearing_accel", M.BATCH_FIELDS, N, M.encode_batch_payload(x[a : a + N], a, FS)
+                )
                 bag.write("/accel/batch", data, M.sample_time_ns(t0, a + N - 1, FS), stamp)
                 if hz is not None:
                     bag.write("/speed", _speed_cdr(hz, stamp), M.sample_time_ns(t0, a + N - 1, FS), stamp)
 
 
 def _analyze(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", *args], cwd=REPO,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_truncated_mcap_says_truncated_not_record_length(tmp_path):
@@ -66,7 +77,7 @@ def test_truncated_mcap_says_truncated_not_record_length(tmp_path):
     warnings: list[str] = []
     accel, fs, meta = read_acceleration_mcap(cut, warn=warnings.append)
     assert fs == FS and meta["first_index"] == 0 and meta["missing_samples"] == 0
-    assert 0 < accel.size < x.size and np.array_equal(accel, x[:accel.size])
+    assert 0 < accel.size < x.size and np.array_equal(accel, x[: accel.size])
     (w,) = warnings
     assert "truncated bag: no footer; recovered" in w and "bearing-sim bag reindex" in w
     res = _analyze(str(cut), "--rpm", "1800", "--bearing", "6204")
@@ -114,8 +125,11 @@ def test_gap_inside_a_segment_is_still_reported(tmp_path):
         for k in (0, 1, 2, 4, 5):  # batch 3 lost, same time base: a gap, not a restart
             a = k * N
             stamp = M.sample_time_ns(T0, a, FS)
-            bag.write("/accel/batch", _cdr_pointcloud2(stamp, "f", M.BATCH_FIELDS, N,
-                                                       M.encode_batch_payload(x[a:a + N], a, FS)), stamp)
+            bag.write(
+                "/accel/batch",
+                _cdr_pointcloud2(stamp, "f", M.BATCH_FIELDS, N, M.encode_batch_payload(x[a : a + N], a, FS)),
+                stamp,
+            )
     with pytest.raises(BagReadError, match=r"1000 samples missing from the stream \(gaps"):
         read_acceleration_mcap(path, warn=lambda m: None)
 
@@ -143,8 +157,13 @@ def test_bag_info_says_complete_or_truncated(tmp_path):
     _write_runs(bag, [(T0, _signal(20 * N), 25.0)], chunk_size=64 * 1024)
 
     def info() -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "bag", "info", str(bag)], cwd=REPO,
-                              capture_output=True, text=True, timeout=120)
+        return subprocess.run(
+            [sys.executable, "-m", "bearing_sim_ros.cli.main", "bag", "info", str(bag)],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
 
     res = info()
     assert res.returncode == 0, res.stderr

@@ -2,9 +2,9 @@
 
 import pytest
 
-from bearing_sim_ros.workflows.calibration import calibrate_damping, figure9_table, model_damping
 from bearing_sim_ros.cli.main import main
 from bearing_sim_ros.model.config import SimConfig
+from bearing_sim_ros.workflows.calibration import calibrate_damping, figure9_table, model_damping
 
 
 @pytest.mark.parametrize("target", [0.03, 0.07])

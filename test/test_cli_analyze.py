@@ -16,8 +16,13 @@ REC_130 = Path("cwru") / "12k_Drive_End_OR007@6_0_130.mat"
 
 
 def analyze(*args, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", *map(str, args)],
-                          cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", *map(str, args)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) -> str:
@@ -92,13 +97,17 @@ def test_unknown_channel_lists_available(shared_data):
 
 
 def test_band_above_nyquist(shared_data):
-    assert_one_line_error(analyze(shared_data / REC_130, "--band", "4000", "7000"),
-                          "7000 Hz", "12000 Hz")
+    assert_one_line_error(analyze(shared_data / REC_130, "--band", "4000", "7000"), "7000 Hz", "12000 Hz")
 
 
 def _npz(path: Path, x: np.ndarray, fs: float = 20000.0) -> Path:
-    np.savez(path, t=np.arange(x.size) / fs, accel=x, sample_rate_hz=fs,
-             metadata=json.dumps({"speed_rpm": 1800.0, "bearing": "6204"}))
+    np.savez(
+        path,
+        t=np.arange(x.size) / fs,
+        accel=x,
+        sample_rate_hz=fs,
+        metadata=json.dumps({"speed_rpm": 1800.0, "bearing": "6204"}),
+    )
     return path
 
 

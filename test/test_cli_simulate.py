@@ -15,8 +15,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def cli(*args, check=True):
-    result = subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli.main", *args], capture_output=True,
-                            text=True, cwd=REPO, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "bearing_sim_ros.cli.main", *args], capture_output=True, text=True, cwd=REPO, timeout=300
+    )
     if check and result.returncode != 0:
         raise AssertionError(f"bearing-sim {' '.join(args)} failed:\n{result.stderr}")
     return result
@@ -37,8 +38,7 @@ def test_frequencies_json_matches_the_papers_line():
 def test_simulate_writes_npz_csv_and_mcap_that_read_back(tmp_path):
     npz, csv, mcap = tmp_path / "a.npz", tmp_path / "a.csv", tmp_path / "a.mcap"
     for path in (npz, csv, mcap):
-        cli("simulate", "--duration", "0.2", "--out", str(path), "--set", "load_n=23", "--set", "seed=4",
-            "--quiet")
+        cli("simulate", "--duration", "0.2", "--out", str(path), "--set", "load_n=23", "--set", "seed=4", "--quiet")
     data = np.load(npz)
     meta = json.loads(str(data["metadata"]))
     assert float(data["sample_rate_hz"]) == 20000.0
@@ -71,12 +71,15 @@ def test_simulate_plot(tmp_path):
     assert png.stat().st_size > 10000
 
 
-@pytest.mark.parametrize("args, text", [
-    (("--set", "load_n=-1"), "load_n"),
-    (("--set", "grease=castor"), "grease"),
-    (("--set", "nonsense=1"), "nonsense"),
-    (("--config", "/no/such.yaml"), "no such file"),
-])
+@pytest.mark.parametrize(
+    "args, text",
+    [
+        (("--set", "load_n=-1"), "load_n"),
+        (("--set", "grease=castor"), "grease"),
+        (("--set", "nonsense=1"), "nonsense"),
+        (("--config", "/no/such.yaml"), "no such file"),
+    ],
+)
 def test_simulate_bad_input_is_one_clear_line(tmp_path, args, text):
     result = cli("simulate", "--duration", "0.1", "--out", str(tmp_path / "x.npz"), *args, check=False)
     assert result.returncode == 2

@@ -14,7 +14,8 @@ def test_ros_parameter_files_match_the_schema(tmp_path):
     write_config_files(str(tmp_path))
     for name in ("sensor.yaml", "monitor.yaml"):
         assert (tmp_path / name).read_text() == (REPO / "config" / name).read_text(), (
-            f"config/{name} is stale: regenerate with python -m bearing_sim_ros.nodes.config_files")
+            f"config/{name} is stale: regenerate with python -m bearing_sim_ros.nodes.config_files"
+        )
 
 
 def test_sensor_defaults_are_the_model_defaults():
@@ -27,6 +28,9 @@ def test_sensor_defaults_are_the_model_defaults():
 def test_reference_tables_match_the_code():
     from bearing_sim_ros.cli.params import bearings_yaml, defaults_yaml, greases_yaml
 
-    for name, text in (("model.yaml", defaults_yaml()), ("bearings.yaml", bearings_yaml()),
-                       ("greases.yaml", greases_yaml())):
+    for name, text in (
+        ("model.yaml", defaults_yaml()),
+        ("bearings.yaml", bearings_yaml()),
+        ("greases.yaml", greases_yaml()),
+    ):
         assert (REPO / "config" / name).read_text() == text, f"config/{name} is stale: bearing-sim params"

@@ -31,9 +31,9 @@ def ringdown_train(zeta, fn, fs, period, duration, snr_db, rng):
 
 CASES = [  # zeta, ringing Hz, fs
     (0.005, 3000.0, 20000.0),
-    (0.02, 3530.0, 12000.0),   # 3.4 samples per cycle, as CWRU
+    (0.02, 3530.0, 12000.0),  # 3.4 samples per cycle, as CWRU
     (0.05, 3000.0, 20000.0),
-    (0.1, 3530.0, 12000.0),    # 3.4 samples per cycle, heavy damping
+    (0.1, 3530.0, 12000.0),  # 3.4 samples per cycle, heavy damping
 ]
 
 

@@ -32,8 +32,15 @@ def _ok(truth_params, fit):
 def test_effects_cli_json(capsys):
     assert cli(["effects", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert {e["name"] for e in data} >= {"housing_resonance", "slip", "unbalance", "clearance", "damping",
-                                         "waviness", "transmission"}
+    assert {e["name"] for e in data} >= {
+        "housing_resonance",
+        "slip",
+        "unbalance",
+        "clearance",
+        "damping",
+        "waviness",
+        "transmission",
+    }
 
 
 def test_hidden_resonance_via_cli(tmp_path, capsys):
@@ -43,13 +50,31 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     path = tmp_path / "meas.csv"
     np.savetxt(path, np.column_stack([np.arange(x.size) / fs, x]), delimiter=",", header="t,accel", comments="")
     cond = tmp_path / "cond.yaml"
-    cond.write_text("\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}"
-                              for k, v in truth["base"].items()) + "\n")
+    cond.write_text(
+        "\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}" for k, v in truth["base"].items()) + "\n"
+    )
     out = tmp_path / "out"
     # one selection round: this test is about the CLI and its outputs; whether a second effect is (wrongly)
     # added after a single hidden one is tested on the full two-round search below (unbalance, damping, none)
-    assert cli(["discrepancy", "--measured", str(path), "--conditions", str(cond), "--duration", "1",
-                "--max-effects", "1", "--out", str(out), "--quiet"]) == 0
+    assert (
+        cli(
+            [
+                "discrepancy",
+                "--measured",
+                str(path),
+                "--conditions",
+                str(cond),
+                "--duration",
+                "1",
+                "--max-effects",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rep = json.loads((out / "report.json").read_text())
     assert rep["conclusion"] == ["housing_resonance"]
     assert rep["gap_after"] <= 0.5 * rep["gap_before"]

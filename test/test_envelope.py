@@ -41,7 +41,9 @@ def test_kurtogram_band_contains_carrier():
 def test_kurtogram_noise_is_flat():
     x = np.random.default_rng(1).normal(size=2**15)
     kg = fast_kurtogram(x, 1.0)  # default depth keeps >= 512 samples per node
-    assert max(float(np.max(np.abs(k))) for k in kg.kurtosis) < 0.6  # sd of a 512-sample node's kurtosis ~ 0.1; max over ~400 cells
+    assert (
+        max(float(np.max(np.abs(k))) for k in kg.kurtosis) < 0.6
+    )  # sd of a 512-sample node's kurtosis ~ 0.1; max over ~400 cells
 
 
 def test_prewhitening_removes_discrete_line():

@@ -19,8 +19,9 @@ from bearing_sim_ros.analysis.health import (
     stream_health,
 )
 
-T = HealthThresholds(warn_snr_db=6.0, error_snr_db=12.0, max_data_age_s=5.0, stale_timeout_s=2.0,
-                     bad_message_hold_s=10.0)
+T = HealthThresholds(
+    warn_snr_db=6.0, error_snr_db=12.0, max_data_age_s=5.0, stale_timeout_s=2.0, bad_message_hold_s=10.0
+)
 
 
 def line(snr: float, amp: float = 0.01, key: str = "bpfo", freq: float = 92.19) -> FaultLine:
@@ -29,8 +30,12 @@ def line(snr: float, amp: float = 0.01, key: str = "bpfo", freq: float = 92.19) 
 
 def test_fault_kind_table_is_the_one_mapping():
     assert [k.decision for k in FAULT_KINDS] == ["outer_race", "inner_race", "ball", "cage"]
-    assert {k.decision: k.key for k in FAULT_KINDS} == {"outer_race": "bpfo", "inner_race": "bpfi",
-                                                        "ball": "2bsf", "cage": "ftf"}
+    assert {k.decision: k.key for k in FAULT_KINDS} == {
+        "outer_race": "bpfo",
+        "inner_race": "bpfi",
+        "ball": "2bsf",
+        "cage": "ftf",
+    }
     assert fault_kind("none") is None
     assert fault_kind("inner_race").line_name == "BPFI"
     assert FAULT_KINDS is faults.FAULT_KINDS and fault_kind is faults.fault_kind  # one table, kept in faults
@@ -60,10 +65,17 @@ def test_no_fault_is_ok():
     assert a.message == "no fault detected"
 
 
-@pytest.mark.parametrize("snr, level", [
-    (5.99, HealthLevel.OK), (6.0, HealthLevel.WARN), (11.99, HealthLevel.WARN), (12.0, HealthLevel.ERROR),
-    (40.0, HealthLevel.ERROR), (-math.inf, HealthLevel.OK),
-])
+@pytest.mark.parametrize(
+    "snr, level",
+    [
+        (5.99, HealthLevel.OK),
+        (6.0, HealthLevel.WARN),
+        (11.99, HealthLevel.WARN),
+        (12.0, HealthLevel.ERROR),
+        (40.0, HealthLevel.ERROR),
+        (-math.inf, HealthLevel.OK),
+    ],
+)
 def test_snr_boundaries(snr, level):
     a = assess("outer_race", line(snr), T, data_age_s=0.2)
     assert a.level == level
@@ -100,9 +112,17 @@ def test_stale_data_is_stale_not_ok_or_error():
 
 def test_decided_line_reads_the_right_metrics():
     def fm(freq: float, amp: float, snr: float) -> FaultMetrics:
-        h = Harmonic(order=1, expected_hz=freq, frequency_hz=freq, amplitude=amp, floor=amp / 10, snr_db=snr,
-                     evidence=5.0, n_bins=9)
-        return FaultMetrics(fundamental_hz=freq, harmonics=(h,), band_power=amp ** 2, snr_db=snr)
+        h = Harmonic(
+            order=1,
+            expected_hz=freq,
+            frequency_hz=freq,
+            amplitude=amp,
+            floor=amp / 10,
+            snr_db=snr,
+            evidence=5.0,
+            n_bins=9,
+        )
+        return FaultMetrics(fundamental_hz=freq, harmonics=(h,), band_power=amp**2, snr_db=snr)
 
     metrics = {"bpfo": fm(92.0, 0.3, 20.0), "bsf": fm(40.0, 0.1, 7.0)}
     assert decided_line("outer_race", metrics) == FaultLine("bpfo", 92.0, 0.3, 20.0)

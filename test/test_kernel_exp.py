@@ -53,8 +53,11 @@ def test_coefficients_match_matrix_exponential(scheme: str, c_b: float) -> None:
             np.testing.assert_allclose(w_sum, full, rtol=1e-12, atol=1e-12 * np.abs(full).max())
             np.testing.assert_allclose(cf[K.C_A], half, rtol=1e-12, atol=1e-12 * np.abs(half).max())
     rk4_like = K.exp_coefficients(1e-9, M_B, h, scheme)[2].reshape(K.N_COEF, 2, 2)[:, 1, 1] / h
-    np.testing.assert_allclose(rk4_like[[K.C_A, K.C_B, K.C_C3, K.C_W1, K.C_W2, K.C_W3, K.C_W4]],
-                               [0.5, 0.5, 1.0, 1 / 6, 1 / 3, 1 / 3, 1 / 6], atol=1e-9)
+    np.testing.assert_allclose(
+        rk4_like[[K.C_A, K.C_B, K.C_C3, K.C_W1, K.C_W2, K.C_W3, K.C_W4]],
+        [0.5, 0.5, 1.0, 1 / 6, 1 / 3, 1 / 3, 1 / 6],
+        atol=1e-9,
+    )
 
 
 def _model_step(y: np.ndarray, t: float, h: float, coef: np.ndarray, decay: float) -> np.ndarray:
@@ -158,8 +161,9 @@ def test_exponential_scheme_lifts_the_rk4_damping_bound() -> None:
     assert np.all(np.isfinite(sim.advance(200)))
     before = sim._coef.copy()
     sim.update({"damping_ns_per_m": 900.0})
-    np.testing.assert_array_equal(sim._coef, K.exp_coefficients(900.0, sim.derived.ball_mass, sim.step_s,
-                                                                 "krogstad_rk4"))
+    np.testing.assert_array_equal(
+        sim._coef, K.exp_coefficients(900.0, sim.derived.ball_mass, sim.step_s, "krogstad_rk4")
+    )
     assert not np.array_equal(before, sim._coef)
     assert np.all(np.isfinite(sim.advance(200)))
 
@@ -216,14 +220,25 @@ def test_cli_scheme_errors_are_one_line(tmp_path) -> None:
     import sys
 
     def run(*sets: str) -> subprocess.CompletedProcess:
-        args = [sys.executable, "-m", "bearing_sim_ros.cli.main", "simulate", "--duration", "0.05",
-                "--out", str(tmp_path / "x.npz"), "--quiet"]
+        args = [
+            sys.executable,
+            "-m",
+            "bearing_sim_ros.cli.main",
+            "simulate",
+            "--duration",
+            "0.05",
+            "--out",
+            str(tmp_path / "x.npz"),
+            "--quiet",
+        ]
         for s in sets:
             args += ["--set", s]
         return subprocess.run(args, capture_output=True, text=True, timeout=120)
 
-    for sets, field in ((("solver.scheme=euler",), "solver.scheme"),
-                        (("solver.scheme=krogstad_rk4", "solver.exp_step_s=5e-5"), "solver.exp_step_s")):
+    for sets, field in (
+        (("solver.scheme=euler",), "solver.scheme"),
+        (("solver.scheme=krogstad_rk4", "solver.exp_step_s=5e-5"), "solver.exp_step_s"),
+    ):
         res = run(*sets)
         assert res.returncode != 0
         lines = res.stderr.strip().splitlines()

@@ -18,8 +18,12 @@ LAUNCH_TEST = Path(__file__).parent / "launch" / "pipeline.launch_test.py"
 
 def test_launch_file_passes_its_launch_tests(ros2_ws, tmp_path):
     bag = tmp_path / "bag"
-    r = ros2_ws.run(["env", f"BEARING_LAUNCH_TEST_BAG={bag}", "launch_test", str(LAUNCH_TEST)],
-                    (pick_domain_id() + 23) % 100 + 1, timeout=400, cwd=tmp_path)
+    r = ros2_ws.run(
+        ["env", f"BEARING_LAUNCH_TEST_BAG={bag}", "launch_test", str(LAUNCH_TEST)],
+        (pick_domain_id() + 23) % 100 + 1,
+        timeout=400,
+        cwd=tmp_path,
+    )
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-6000:]
     # launch_test prints unittest's summary for the active and the post-shutdown tests

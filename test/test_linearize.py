@@ -25,9 +25,11 @@ def test_housing_mode_identified_by_eigenvector():
     # the mode that dominates the housing acceleration after a strike: vertical ring motion, ~1.8 kHz
     assert 1600.0 < m.damped_hz < 2100.0
     assert m.energy_share["inner_y"] + m.energy_share["outer_y"] > 0.9
-    assert m.strike_response == max(md.strike_response for md in lin.modes
-                                     if sum(md.energy_share[k] for k in ("inner_x", "inner_y", "outer_x",
-                                                                         "outer_y")) > 0.5)
+    assert m.strike_response == max(
+        md.strike_response
+        for md in lin.modes
+        if sum(md.energy_share[k] for k in ("inner_x", "inner_y", "outer_x", "outer_y")) > 0.5
+    )
     # the equilibrium is a real one: unloaded balls held on the outer raceway by centrifugal force
     assert np.all(lin.outer_forces_n > 0.05)
     assert abs(lin.outer_forces_n.max() - 46.7) < 3.0

@@ -14,9 +14,17 @@ from bearing_sim_ros.discrepancy import generator, search
 from bearing_sim_ros.model import kernel as K
 from bearing_sim_ros.model.config import ConfigError, SimConfig
 from bearing_sim_ros.model.effects import EFFECTS
-from bearing_sim_ros.model.simulator import (SLOT_VALUES, BearingSimulator, StepTooLarge, check_step_stability,
-                                             max_stable_step_s, parameter_vector, stable_step_config,
-                                             step_in_use, step_parameter)
+from bearing_sim_ros.model.simulator import (
+    SLOT_VALUES,
+    BearingSimulator,
+    StepTooLarge,
+    check_step_stability,
+    max_stable_step_s,
+    parameter_vector,
+    stable_step_config,
+    step_in_use,
+    step_parameter,
+)
 from bearing_sim_ros.workflows.calibration import stable_config
 
 MODEL = Path(__file__).resolve().parents[1] / "bearing_sim_ros" / "model"
@@ -62,10 +70,13 @@ def test_state_layout_helpers() -> None:
     np.testing.assert_allclose(sim.ball_angles(0.1) - sim.ball_angles(0.0), 0.1)
 
 
-@pytest.mark.parametrize("values, parameter", [
-    ({"damping_ns_per_m": 4000.0}, "solver.step_s"),
-    ({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 5.0e-5}, "solver.exp_step_s"),
-])
+@pytest.mark.parametrize(
+    "values, parameter",
+    [
+        ({"damping_ns_per_m": 4000.0}, "solver.step_s"),
+        ({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 5.0e-5}, "solver.exp_step_s"),
+    ],
+)
 def test_step_too_large_carries_the_limit_and_the_parameter(values: dict, parameter: str) -> None:
     cfg = SimConfig(values)
     with pytest.raises(StepTooLarge) as info:
@@ -113,14 +124,31 @@ def test_effects_and_config_do_not_import_each_other() -> None:
 def test_no_private_reach_ins_outside_the_simulator() -> None:
     """linearize, calibration, the discrepancy search and generator and the benchmark use the public API."""
     root = MODEL.parent.parent
-    files = [MODEL / "linearize.py", root / "bearing_sim_ros" / "workflows" / "calibration.py",
-             root / "bearing_sim_ros" / "discrepancy" / "search.py",
-             root / "bearing_sim_ros" / "discrepancy" / "generator.py", root / "bench" / "bench_simulator.py"]
+    files = [
+        MODEL / "linearize.py",
+        root / "bearing_sim_ros" / "workflows" / "calibration.py",
+        root / "bearing_sim_ros" / "discrepancy" / "search.py",
+        root / "bearing_sim_ros" / "discrepancy" / "generator.py",
+        root / "bench" / "bench_simulator.py",
+    ]
     for path in files:
         tree = ast.parse(path.read_text())
-        private = {node.attr for node in ast.walk(tree) if isinstance(node, ast.Attribute)
-                   and node.attr in ("_p", "_y", "_th_base", "_phase", "_coef", "_fill_params",
-                                     "_static_equilibrium", "_check_step_stability")}
+        private = {
+            node.attr
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Attribute)
+            and node.attr
+            in (
+                "_p",
+                "_y",
+                "_th_base",
+                "_phase",
+                "_coef",
+                "_fill_params",
+                "_static_equilibrium",
+                "_check_step_stability",
+            )
+        }
         assert not private, f"{path.name} reaches into {sorted(private)}"
 
 
@@ -163,7 +191,7 @@ def test_one_static_equilibrium_solver() -> None:
     sim = BearingSimulator(cfg)
     y, residual = static_equilibrium(sim.derived, sim.parameter_vector(), sim.ball_angles(0.0))
     assert residual == sim.static_residual_n < 1e-6
-    assert np.all(y[K.n_positions(sim.n_balls):] == 0.0)  # at rest
+    assert np.all(y[K.n_positions(sim.n_balls) :] == 0.0)  # at rest
     lin = L.linearize(SimConfig({"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0}))
     assert 0.0 < lin.housing_mode.zeta < 1.0
     s2 = L._simulator(SimConfig({"grease": "LGEV2", "load_n": 23.0, "speed_rpm": 1200.0}))

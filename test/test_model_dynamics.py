@@ -74,7 +74,7 @@ def test_speed_change_moves_fault_line_without_jump():
     after = sim.advance(int(fs))
     ff = sim.fault_frequencies()
     assert ff.bpfo == pytest.approx(92.188 * 1200 / 1800, rel=1e-4)
-    peak, _, df = envelope_peak(after[int(0.2 * fs):], fs, 40, 80)
+    peak, _, df = envelope_peak(after[int(0.2 * fs) :], fs, 40, 80)
     assert abs(peak - ff.bpfo) <= 1.5 * df
     # No jump at the seam: the step across it is no larger than the largest step inside either half.
     seam = abs(after[0] - before[-1])
@@ -113,16 +113,19 @@ def test_runtime_update_rejects_bad_values_and_changes_nothing():
     assert sim.ball_raceway_damping > p[10]
 
 
-@pytest.mark.parametrize("values, field", [
-    ({"load_n": -5}, "load_n"),
-    ({"speed_rpm": 0}, "speed_rpm"),
-    ({"grease": "WD40"}, "grease"),
-    ({"load_n": float("nan")}, "load_n"),
-    ({"defect.width_mm": 8.5}, "defect.width_mm"),
-    ({"defect.length_mm": 30}, "defect.length_mm"),
-    ({"bearing": "6310"}, "bearing"),
-    ({"lode_n": 3}, "lode_n"),
-])
+@pytest.mark.parametrize(
+    "values, field",
+    [
+        ({"load_n": -5}, "load_n"),
+        ({"speed_rpm": 0}, "speed_rpm"),
+        ({"grease": "WD40"}, "grease"),
+        ({"load_n": float("nan")}, "load_n"),
+        ({"defect.width_mm": 8.5}, "defect.width_mm"),
+        ({"defect.length_mm": 30}, "defect.length_mm"),
+        ({"bearing": "6310"}, "bearing"),
+        ({"lode_n": 3}, "lode_n"),
+    ],
+)
 def test_invalid_configuration_names_the_field(values, field):
     with pytest.raises(ConfigError) as info:
         SimConfig(values)

@@ -12,10 +12,12 @@ from bearing_sim_ros.model.hertz import edge_load_fraction, raceway_contacts, se
 # Worked by hand: r = 3.969 mm, inner race 13.156 mm, outer race 21.094 mm, groove 4.12776 mm.
 # R_x = 1/(1/r +- 1/R_race), R_y = 1/(1/r - 1/r_groove); k, E, F by the Hamrock-Brewe fits.
 HAND = {
-    "inner": dict(rx=3.04912e-3, ry=103.194e-3, k=9.7102, E=1.01793, F=3.64885, K=2.5893e10,
-                  a20=0.362163e-3, b20=37.2972e-6),
-    "outer": dict(rx=4.88888e-3, ry=103.194e-3, k=7.1916, E=1.02857, F=3.36450, K=2.73326e10,
-                  a20=0.346206e-3, b20=48.1403e-6),
+    "inner": dict(
+        rx=3.04912e-3, ry=103.194e-3, k=9.7102, E=1.01793, F=3.64885, K=2.5893e10, a20=0.362163e-3, b20=37.2972e-6
+    ),
+    "outer": dict(
+        rx=4.88888e-3, ry=103.194e-3, k=7.1916, E=1.02857, F=3.36450, K=2.73326e10, a20=0.346206e-3, b20=48.1403e-6
+    ),
 }
 
 

@@ -19,7 +19,10 @@ def stribeck_max_ball_load(radial_load, n_balls, stiffness, clearance):
 
     def j_r(eps):
         psi_l = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * eps)))
-        f = lambda psi: (1 - (1 - math.cos(psi)) / (2 * eps)) ** 1.5 * math.cos(psi)
+
+        def f(psi):
+            return (1 - (1 - math.cos(psi)) / (2 * eps)) ** 1.5 * math.cos(psi)
+
         return quad(f, -psi_l, psi_l)[0] / (2 * math.pi)
 
     def residual(delta_r):

@@ -19,16 +19,29 @@ from bearing_sim_ros.cli.main import main
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.workflows.paper_study import paper_trends
 
-DISAGREES = pytest.mark.xfail(strict=True, reason="a known disagreement of our model with the paper "
-                                                    "(module docstring; README 'Known disagreements')")
+DISAGREES = pytest.mark.xfail(
+    strict=True,
+    reason="a known disagreement of our model with the paper (module docstring; README 'Known disagreements')",
+)
 
-PASSING = ("viscosity -> smaller inner orbit", "viscosity -> smaller outer orbit",
-           "viscosity -> less load-zone force fluctuation", "speed -> larger BPFO amplitude",
-           "speed -> larger x range of inner orbit", "speed -> larger x range of outer orbit",
-           "load -> larger BPFO amplitude", "viscosity -> smaller envelope fault line",
-           "load -> larger envelope fault line", "speed -> larger envelope fault line")
-FAILING = ("viscosity -> smaller BPFO amplitude", "viscosity -> smaller harmonics", "load -> smaller inner orbit",
-           "load -> smaller outer orbit")
+PASSING = (
+    "viscosity -> smaller inner orbit",
+    "viscosity -> smaller outer orbit",
+    "viscosity -> less load-zone force fluctuation",
+    "speed -> larger BPFO amplitude",
+    "speed -> larger x range of inner orbit",
+    "speed -> larger x range of outer orbit",
+    "load -> larger BPFO amplitude",
+    "viscosity -> smaller envelope fault line",
+    "load -> larger envelope fault line",
+    "speed -> larger envelope fault line",
+)
+FAILING = (
+    "viscosity -> smaller BPFO amplitude",
+    "viscosity -> smaller harmonics",
+    "load -> smaller inner orbit",
+    "load -> smaller outer orbit",
+)
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +84,13 @@ def test_report_is_honest(report):
 def test_cli_writes_figures(tmp_path):
     out = tmp_path / "figs"
     assert main(["paper-figures", "--out", str(out), "--duration", "0.3"]) == 0
-    for name in ("fig10_contact_forces.png", "fig11_contact_force_greases.png", "fig12_spectra.png",
-                 "fig13_orbits.png", "trends.json"):
+    for name in (
+        "fig10_contact_forces.png",
+        "fig11_contact_force_greases.png",
+        "fig12_spectra.png",
+        "fig13_orbits.png",
+        "trends.json",
+    ):
         assert (out / name).stat().st_size > 1000
     data = json.loads((out / "trends.json").read_text())
     assert data["checks"]

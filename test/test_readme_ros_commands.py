@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import re
 import signal
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -106,7 +105,7 @@ def _split_comment(text: str) -> tuple[str, str, str]:
         elif ch == '"' and not in_single:
             in_double = not in_double
         elif ch == "#" and not in_single and not in_double and (pos == 0 or text[pos - 1].isspace()):
-            return text[:pos], "#", text[pos + 1:]
+            return text[:pos], "#", text[pos + 1 :]
     return text, "", ""
 
 
@@ -158,20 +157,20 @@ def run_block(ws, domain: int, block: list[Line], home: Path, report: list[str])
             else:
                 r = ws.run(["bash", "-c", cmd], domain, timeout=180, cwd=cwd)
                 out, code = r.stdout + r.stderr, r.returncode
-                assert code == line.exit_code, (
-                    f"{line.command}: exit {code}, expected {line.exit_code}:\n{out[-3000:]}")
+                assert code == line.exit_code, f"{line.command}: exit {code}, expected {line.exit_code}:\n{out[-3000:]}"
             for text in line.expect:
                 assert text in out, f"{line.command}: {text!r} not in its output:\n{out[-3000:]}"
             report.append(f"$ {line.command}: exit {code}" + (f", shows {line.expect}" if line.expect else ""))
             cwd = next_cwd
     finally:
-        for line, proc in background:
+        for _line, proc in background:
             proc.signal(signal.SIGINT)  # Ctrl-C in that terminal
         for line, proc in background:
             code = proc.stop(timeout=20.0)
             report.append(f"Ctrl-C {line.command}: exit {code}")
             assert code is not None and code != -signal.SIGKILL, (
-                f"{line.command} did not end on Ctrl-C:\n{proc.log()[-3000:]}")
+                f"{line.command} did not end on Ctrl-C:\n{proc.log()[-3000:]}"
+            )
 
 
 def test_readme_has_marked_ros_blocks():
@@ -182,11 +181,22 @@ def test_readme_has_marked_ros_blocks():
 
 
 def test_parse_lines_reads_the_conventions():
-    lines = parse_lines(["ros2 run a b --ros-args \\", "  -p x:=1 &",
-                         "ros2 param get /n x   # -> Integer value is: 1", "ros2 param set /n y -4  # exit 1",
-                         "# a comment", "echo 'a # b'"])
-    assert [ln.command for ln in lines] == ["ros2 run a b --ros-args    -p x:=1", "ros2 param get /n x",
-                                            "ros2 param set /n y -4", "echo 'a # b'"]
+    lines = parse_lines(
+        [
+            "ros2 run a b --ros-args \\",
+            "  -p x:=1 &",
+            "ros2 param get /n x   # -> Integer value is: 1",
+            "ros2 param set /n y -4  # exit 1",
+            "# a comment",
+            "echo 'a # b'",
+        ]
+    )
+    assert [ln.command for ln in lines] == [
+        "ros2 run a b --ros-args    -p x:=1",
+        "ros2 param get /n x",
+        "ros2 param set /n y -4",
+        "echo 'a # b'",
+    ]
     assert lines[0].background and lines[1].expect == ["Integer value is: 1"] and lines[2].exit_code == 1
 
 

@@ -22,9 +22,21 @@ DURATION = 0.5
 
 def _simulate(out) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "bearing_sim_ros.cli.main", "simulate", "--duration", str(DURATION),
-         "--out", str(out), "--quiet"],
-        cwd=REPO, capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "bearing_sim_ros.cli.main",
+            "simulate",
+            "--duration",
+            str(DURATION),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
 
@@ -127,10 +139,16 @@ def test_cwru_layout_and_g_to_si(tmp_path):
         read_recording(p, channel="BA")
 
 
-@pytest.mark.parametrize("name,fs", [("normal_0_97.mat", 48000.0), ("Normal_3_100.mat", 48000.0),
-                                     ("48k_Drive_End_B007_0_122.mat", 48000.0),
-                                     ("12k_Drive_End_OR007@6_0_130.mat", 12000.0),
-                                     ("12k_Fan_End_B007_0_282.mat", 12000.0)])
+@pytest.mark.parametrize(
+    "name,fs",
+    [
+        ("normal_0_97.mat", 48000.0),
+        ("Normal_3_100.mat", 48000.0),
+        ("48k_Drive_End_B007_0_122.mat", 48000.0),
+        ("12k_Drive_End_OR007@6_0_130.mat", 12000.0),
+        ("12k_Fan_End_B007_0_282.mat", 12000.0),
+    ],
+)
 def test_cwru_sample_rate_rule(tmp_path, name, fs):
     p = tmp_path / name
     _cwru_file(p, 97, fe=False)
@@ -141,8 +159,16 @@ def test_mfpt_struct_layout(tmp_path):
     rng = np.random.default_rng(1)
     gs = rng.normal(size=5000)
     p = tmp_path / "OuterRaceFault_test.mat"
-    savemat(p, {"bearing": {"gs": gs[:, None], "sr": 48828.0, "rate": 25.0, "load": 270.0},
-                "BPFO": 81.125, "BPFI": 118.875, "BSF": 63.91, "FTF": 14.8375})
+    savemat(
+        p,
+        {
+            "bearing": {"gs": gs[:, None], "sr": 48828.0, "rate": 25.0, "load": 270.0},
+            "BPFO": 81.125,
+            "BPFI": 118.875,
+            "BSF": 63.91,
+            "FTF": 14.8375,
+        },
+    )
     rec = read_recording(p)
     assert rec.channel == "gs" and rec.bearing_hint == "mfpt" and rec.channels == ["gs"]
     np.testing.assert_allclose(rec.signal, gs * G0, rtol=1e-15)  # g -> m/s^2
@@ -161,8 +187,12 @@ def test_real_mat_files(shared_data):
     # the file's 'gs' (g) times 9.80665
     from scipy.io import loadmat
 
-    gs = np.asarray(loadmat(shared_data / "mfpt" / "OuterRaceFault_vload_1.mat", squeeze_me=True,
-                            struct_as_record=False)["bearing"].gs, dtype=float)
+    gs = np.asarray(
+        loadmat(shared_data / "mfpt" / "OuterRaceFault_vload_1.mat", squeeze_me=True, struct_as_record=False)[
+            "bearing"
+        ].gs,
+        dtype=float,
+    )
     np.testing.assert_array_equal(mfpt.signal, gs * G0)
 
 

@@ -64,12 +64,25 @@ def _param(ws, dom: int, node: str, name: str, tries: int = 30) -> str:
 
 def test_launch_namespace_parameter_files_and_imu_only_when_enabled(ros2_ws, tmp_path):
     share = ros2_ws.share_dir() / "config"
-    sensor_yaml = _edited(share / "sensor.yaml", tmp_path / "sensor.yaml",
-                          {"load_n": "27.5", "speed_rpm": "1500", "samples_per_message": "500"})
+    sensor_yaml = _edited(
+        share / "sensor.yaml",
+        tmp_path / "sensor.yaml",
+        {"load_n": "27.5", "speed_rpm": "1500", "samples_per_message": "500"},
+    )
     monitor_yaml = _edited(share / "monitor.yaml", tmp_path / "monitor.yaml", {"window_s": "2.0"})
-    launch = ros2_ws.start(["ros2", "launch", "bearing_sim_ros", "bearing_sim.launch.py", "namespace:=line1/b3",
-                            f"sensor_params:={sensor_yaml}", f"monitor_params:={monitor_yaml}"], DOM,
-                           name="launch_ns")
+    launch = ros2_ws.start(
+        [
+            "ros2",
+            "launch",
+            "bearing_sim_ros",
+            "bearing_sim.launch.py",
+            "namespace:=line1/b3",
+            f"sensor_params:={sensor_yaml}",
+            f"monitor_params:={monitor_yaml}",
+        ],
+        DOM,
+        name="launch_ns",
+    )
     try:
         assert launch.wait_for(r"simulator ready", timeout=120), launch.log()[-3000:]
         ns = "/line1/b3"
@@ -102,8 +115,11 @@ def test_launch_record_bag_starts_at_sample_zero(ros2_ws, tmp_path):
     from bearing_sim_ros.nodes import messages as M
 
     bag = tmp_path / "bag"
-    launch = ros2_ws.start(["ros2", "launch", "bearing_sim_ros", "bearing_sim.launch.py", "namespace:=rec",
-                            "record:=true", f"bag:={bag}"], DOM + 1, name="launch_record")
+    launch = ros2_ws.start(
+        ["ros2", "launch", "bearing_sim_ros", "bearing_sim.launch.py", "namespace:=rec", "record:=true", f"bag:={bag}"],
+        DOM + 1,
+        name="launch_record",
+    )
     try:
         assert launch.wait_for(r"subscribers; streaming", timeout=120), launch.log()[-3000:]
         assert re.search(r"\b2 subscribers; streaming", launch.log()), launch.log()[-3000:]
@@ -115,14 +131,17 @@ def test_launch_record_bag_starts_at_sample_zero(ros2_ws, tmp_path):
     assert code == 0, log[-3000:]
     # allow_gaps: a skip ahead on a starved machine (max_lag_s) would be a marked gap; the start is the point
     accel, fs, meta = read_acceleration_mcap(bag, allow_gaps=True)
-    print(f"bag: {accel.size} samples at {fs:g} Hz, first index {meta['first_index']}, "
-          f"missing {meta['missing_samples']}")
+    print(
+        f"bag: {accel.size} samples at {fs:g} Hz, first index {meta['first_index']}, missing {meta['missing_samples']}"
+    )
     assert meta["first_index"] == 0
     assert accel.size >= 10 * 1000  # at least ten batches
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == "/rec/accel/batch"]
-        first = [M.batch_from_msg(reader.deserialize(raw, c.msgtype)).first_index
-                 for c, _t, raw in reader.messages(connections=conns)]
+        first = [
+            M.batch_from_msg(reader.deserialize(raw, c.msgtype)).first_index
+            for c, _t, raw in reader.messages(connections=conns)
+        ]
     assert first[0] == 0 and first == sorted(first)
 
 
@@ -142,18 +161,26 @@ print("loaded", len(mod.generate_launch_description().entities))
 """
 
 
-@pytest.mark.parametrize("missing, says", [
-    ("launch_ros", "needs ROS 2 'launch' and 'launch_ros'"),
-    ("launch", "needs ROS 2 'launch' and 'launch_ros'"),
-    ("lark", "No module named 'lark'"),  # a dependency of launch: its own name, not "launch is missing"
-    ("ament_index_python", "No module named 'ament_index_python'"),
-])
+@pytest.mark.parametrize(
+    "missing, says",
+    [
+        ("launch_ros", "needs ROS 2 'launch' and 'launch_ros'"),
+        ("launch", "needs ROS 2 'launch' and 'launch_ros'"),
+        ("lark", "No module named 'lark'"),  # a dependency of launch: its own name, not "launch is missing"
+        ("ament_index_python", "No module named 'ament_index_python'"),
+    ],
+)
 def test_launch_file_import_error_names_what_is_missing(ros2_ws, missing, says):
     """The ImportError path cannot run under ``ros2 launch`` (that needs launch itself); it is what a user
     importing the file elsewhere sees. The installed file is loaded with one module hidden."""
     path = ros2_ws.share_dir() / "launch" / "bearing_sim.launch.py"
-    got = subprocess.run([sys.executable, "-c", _BLOCKER, missing, str(path)], env=ros2_ws.env(DOM),
-                         capture_output=True, text=True, timeout=60)
+    got = subprocess.run(
+        [sys.executable, "-c", _BLOCKER, missing, str(path)],
+        env=ros2_ws.env(DOM),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert got.returncode != 0
     last = got.stderr.strip().splitlines()[-1]
     assert says in last, got.stderr[-2000:]

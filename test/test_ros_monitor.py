@@ -107,13 +107,12 @@ def _echo_indicators(ws, ns: str) -> tuple[dict, dict]:
     out = ws.run(["ros2", "topic", "echo", "--once", f"{ns}/{M.TOPIC_INDICATORS}"], DOMAIN, timeout=60)
     assert out.returncode == 0, out.stderr
     doc = yaml.safe_load(out.stdout.split("\n---")[0])
-    return doc, dict(zip(doc["name"], doc["position"]))
+    return doc, dict(zip(doc["name"], doc["position"], strict=False))
 
 
 def test_indicators_echo_as_named_numbers(bearings, ros2_ws):
     doc, ind = _echo_indicators(ros2_ws, NS1)
-    print("ros2 topic echo --once", f"{NS1}/{M.TOPIC_INDICATORS}:",
-          ", ".join(f"{k}={v:.4g}" for k, v in ind.items()))
+    print("ros2 topic echo --once", f"{NS1}/{M.TOPIC_INDICATORS}:", ", ".join(f"{k}={v:.4g}" for k, v in ind.items()))
     assert doc["header"]["frame_id"] == "bearing_accel"
     assert doc["header"]["stamp"]["sec"] > 0
     assert len(doc["name"]) == len(doc["position"]) == len(M.indicator_names(3))
@@ -149,15 +148,18 @@ def _bad_batches(sample_rate_hz: float = 20000.0, n: int = 1000):
     short = M.batch_msg(np.zeros(n), 10_000_000, sample_rate_hz, time.time_ns(), "bearing_accel")
     short.data = bytes(good.data)[: len(good.data) // 2]  # width still says n
     unknown = M.batch_msg(np.zeros(n), 10_000_000, sample_rate_hz, time.time_ns(), "bearing_accel")
-    unknown.fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=f.count)
-                      for f in good.fields]
+    unknown.fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=f.count) for f in good.fields]
     unknown.fields[0].datatype = 42
     rows = np.frombuffer(bytes(good.data), dtype=M.BATCH_DTYPE).copy()
     rows["t"] = 0.0
     equal_t = M.batch_msg(np.zeros(n), 10_000_000, sample_rate_hz, time.time_ns(), "bearing_accel")
     equal_t.data = rows.tobytes()
-    return [("no t field", no_t), ("data shorter than width", short), ("unknown datatype", unknown),
-            ("all t equal", equal_t)]
+    return [
+        ("no t field", no_t),
+        ("data shorter than width", short),
+        ("unknown datatype", unknown),
+        ("all t equal", equal_t),
+    ]
 
 
 def _bad_speeds():
@@ -182,20 +184,23 @@ def test_malformed_messages_counted_reported_and_survived(bearings):
     _wait_subscribed(bearings.probe, pub_batch)
     _wait_subscribed(bearings.probe, pub_speed)
     # thresholds above the line's SNR: the fault signature is OK, so the malformed messages alone give WARN
-    (r,) = bearings.probe.set_parameters(f"{NS1.lstrip('/')}/bearing_monitor",
-                                         {"warn_snr_db": 150.0, "error_snr_db": 150.0})
+    (r,) = bearings.probe.set_parameters(
+        f"{NS1.lstrip('/')}/bearing_monitor", {"warn_snr_db": 150.0, "error_snr_db": 150.0}
+    )
     assert r.successful, r.reason
     level, message, _, before = bearings.wait_status(NS1, lambda lv, m, v: lv == 0, timeout=30)
     assert "below thresholds" in message
     assert int(before["bad_messages"]) == 0
     analyses0 = int(before["analyses"])
     sent = 0
-    for (what, msg), (pub, kind) in [(v, (pub_batch, "accel/batch")) for v in _bad_batches()] + \
-                                    [(v, (pub_speed, "speed")) for v in _bad_speeds()]:
+    for (what, msg), (pub, kind) in [(v, (pub_batch, "accel/batch")) for v in _bad_batches()] + [
+        (v, (pub_speed, "speed")) for v in _bad_speeds()
+    ]:
         pub.publish(msg)
         sent += 1
         level, message, _, values = bearings.wait_status(
-            NS1, lambda lv, m, v, k=sent: int(v.get("bad_messages", 0)) >= k, timeout=20)
+            NS1, lambda lv, m, v, k=sent: int(v.get("bad_messages", 0)) >= k, timeout=20
+        )
         print(f"{what}: {values['last_bad_message']}")
         assert int(values["bad_messages"]) == sent, what
         assert values["last_bad_message"].startswith(kind), (what, values["last_bad_message"])
@@ -204,12 +209,14 @@ def test_malformed_messages_counted_reported_and_survived(bearings):
     assert "no field 't'" in bearings.monitor1.log()  # logged (throttled)
     level, message, _, values = bearings.status(NS1)
     assert (int(values["bad_batch_messages"]), int(values["bad_speed_messages"])) == (4, 2)
-    (r,) = bearings.probe.set_parameters(f"{NS1.lstrip('/')}/bearing_monitor",
-                                         {"warn_snr_db": 6.0, "error_snr_db": 12.0})
+    (r,) = bearings.probe.set_parameters(
+        f"{NS1.lstrip('/')}/bearing_monitor", {"warn_snr_db": 6.0, "error_snr_db": 12.0}
+    )
     assert r.successful, r.reason
     # still analysing the good stream, still seeing the outer-race fault, nothing lost from the real sensor
     level, message, _, values = bearings.wait_status(
-        NS1, lambda lv, m, v: int(v.get("analyses", 0)) >= analyses0 + 4, timeout=60)
+        NS1, lambda lv, m, v: int(v.get("analyses", 0)) >= analyses0 + 4, timeout=60
+    )
     assert values["decision"] == "outer_race", message
     assert int(values["lost_samples"]) == 0 and int(values["restarts"]) == 0
     assert int(values["bad_messages"]) == sent
@@ -237,8 +244,7 @@ def test_two_bearings_distinct_diagnostics(bearings):
     names = (f"{NS1}/bearing_sensor: accelerometer stream", f"{NS2}/bearing_sensor: accelerometer stream")
 
     def sensor_statuses() -> dict:
-        return {st.name: st.hardware_id for _, arr in bearings.diag for st in arr.status
-                if "bearing_sensor" in st.name}
+        return {st.name: st.hardware_id for _, arr in bearings.diag for st in arr.status if "bearing_sensor" in st.name}
 
     bearings.probe.wait_for(lambda: all(n in sensor_statuses() for n in names), timeout=60)
     with bearings.probe.lock:
@@ -268,7 +274,7 @@ def test_stale_data_is_reported_stale_not_error(bearings):
         while not state["stop"]:
             i = (k * n) % samples.size
             stamp = time.time_ns() + state["offset_ns"]
-            pub.publish(M.batch_msg(samples[i:i + n], k * n, fs, stamp, "bearing_accel"))
+            pub.publish(M.batch_msg(samples[i : i + n], k * n, fs, stamp, "bearing_accel"))
             k += 1
             time.sleep(max(0.0, t0 + k * n / fs - time.monotonic()))
 
@@ -276,7 +282,8 @@ def test_stale_data_is_reported_stale_not_error(bearings):
     th.start()
     try:
         level, message, _, values = bearings.wait_status(
-            NS_STALE, lambda lv, m, v: int(v.get("analyses", 0)) >= 2, timeout=60)
+            NS_STALE, lambda lv, m, v: int(v.get("analyses", 0)) >= 2, timeout=60
+        )
         print("old stamps:", level, message)
         assert level == 3 and "stale data" in message, message
         assert float(values["data_age_s"]) > 50.0
@@ -285,7 +292,8 @@ def test_stale_data_is_reported_stale_not_error(bearings):
         state["offset_ns"] = 0
         analyses = int(values["analyses"])
         level, message, _, values = bearings.wait_status(
-            NS_STALE, lambda lv, m, v: int(v.get("analyses", 0)) >= analyses + 3, timeout=60)
+            NS_STALE, lambda lv, m, v: int(v.get("analyses", 0)) >= analyses + 3, timeout=60
+        )
         print("fresh stamps:", level, message)
         assert level == 2 and values["decision"] == "outer_race", message
         assert float(values["data_age_s"]) < 5.0
@@ -295,19 +303,23 @@ def test_stale_data_is_reported_stale_not_error(bearings):
         bearings.probe.node.destroy_publisher(pub)
 
 
-@pytest.mark.parametrize("param, names", [
-    ("window_s:=0.0", ("window_s", "[0.05, 60]")),
-    ("publish_rate_hz:=0.01", ("publish_rate_hz", "[0.05, 50]")),
-    ("max_data_age_s:=-1.0", ("max_data_age_s", "[0, 86400]")),
-    ("stale_timeout_s:=0.0", ("stale_timeout_s", "[0.1, 3600]")),
-    ("n_harmonics:=0", ("n_harmonics", "[1, 20]")),
-    ("bearing:=6999", ("bearing", "6204")),
-    ("band_mode:=fixed", ("band_high_hz", "band_low_hz")),
-    ("warn_snr_db:=30.0", ("error_snr_db", "warn_snr_db")),
-])
+@pytest.mark.parametrize(
+    "param, names",
+    [
+        ("window_s:=0.0", ("window_s", "[0.05, 60]")),
+        ("publish_rate_hz:=0.01", ("publish_rate_hz", "[0.05, 50]")),
+        ("max_data_age_s:=-1.0", ("max_data_age_s", "[0, 86400]")),
+        ("stale_timeout_s:=0.0", ("stale_timeout_s", "[0.1, 3600]")),
+        ("n_harmonics:=0", ("n_harmonics", "[1, 20]")),
+        ("bearing:=6999", ("bearing", "6204")),
+        ("band_mode:=fixed", ("band_high_hz", "band_low_hz")),
+        ("warn_snr_db:=30.0", ("error_snr_db", "warn_snr_db")),
+    ],
+)
 def test_bad_start_parameter_one_line_and_exit_code(ros2_ws, param, names):
-    out = ros2_ws.run(["ros2", "run", "bearing_sim_ros", "bearing_monitor", "--ros-args", "-p", param], DOMAIN,
-                      timeout=60)
+    out = ros2_ws.run(
+        ["ros2", "run", "bearing_sim_ros", "bearing_monitor", "--ros-args", "-p", param], DOMAIN, timeout=60
+    )
     text = out.stdout + out.stderr
     ours = [line for line in text.splitlines() if line.startswith("bearing_monitor:")]
     print(param, "->", ours)

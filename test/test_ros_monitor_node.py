@@ -99,6 +99,7 @@ def test_batch_validation_names_what_is_wrong():
             rows = np.frombuffer(bytes(msg.data), dtype=M.BATCH_DTYPE).copy()
             rows[field] = value(rows[field])
             msg.data = rows.tobytes()
+
         return change
 
     def field_replaced(k, **kw):
@@ -107,6 +108,7 @@ def test_batch_validation_names_what_is_wrong():
             args = {"name": f.name, "offset": f.offset, "datatype": f.datatype, "count": f.count}
             args.update(kw)
             msg.fields = [PointField(**args) if i == k else g for i, g in enumerate(msg.fields)]
+
         return change
 
     def nan_at_3(a):
@@ -141,9 +143,11 @@ def test_speed_validation():
 
     assert M.shaft_hz_from_msg(M.speed_msg(25.0, 0)) == pytest.approx(25.0)
     assert M.shaft_hz_from_msg(M.speed_msg(-25.0, 0)) == pytest.approx(25.0)  # direction dropped
-    for msg, text in ((JointState(name=["motor"], velocity=[1.0]), "'shaft'"),
-                      (JointState(name=["shaft"], velocity=[]), "velocity has 0"),
-                      (JointState(name=["shaft"], velocity=[math.nan]), "nan")):
+    for msg, text in (
+        (JointState(name=["motor"], velocity=[1.0]), "'shaft'"),
+        (JointState(name=["shaft"], velocity=[]), "velocity has 0"),
+        (JointState(name=["shaft"], velocity=[math.nan]), "nan"),
+    ):
         with pytest.raises(M.MessageError, match=text):
             M.shaft_hz_from_msg(msg)
 

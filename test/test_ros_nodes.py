@@ -32,7 +32,9 @@ STREAM_S = 10.5
 BPFO_1800 = fault_frequencies(get_bearing("6204"), 30.0).bpfo
 BPFO_1200 = fault_frequencies(get_bearing("6204"), 20.0).bpfo
 SENSOR_PARAMS = {
-    "sample_rate_hz": FS, "samples_per_message": N_PER, "wait_for_subscribers": 3,
+    "sample_rate_hz": FS,
+    "samples_per_message": N_PER,
+    "wait_for_subscribers": 3,
 }
 
 
@@ -53,13 +55,15 @@ class Pipeline:
         self.spectra = self.probe.subscribe(PointCloud2, M.TOPIC_SPECTRUM)
         self.indicators = self.probe.subscribe(JointState, M.TOPIC_INDICATORS)
         self.diag = self.probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
-        self.recorder = self._start("bearing_sim_ros.nodes.recorder",
-                                    {"output": str(self.bag), "discovery_period_s": 0.05})
+        self.recorder = self._start(
+            "bearing_sim_ros.nodes.recorder", {"output": str(self.bag), "discovery_period_s": 0.05}
+        )
         # demodulation band around the housing resonance (~1.8 kHz), chosen by the monitor: there the
         # lubricant's damping shapes the envelope (the kurtogram's 5-10 kHz band sees the impacts' forcing,
         # which the grease hardly changes)
-        self.monitor = self._start("bearing_sim_ros.nodes.monitor", {
-            "window_s": 1.0, "publish_rate_hz": 4.0, "band_mode": "resonance"})
+        self.monitor = self._start(
+            "bearing_sim_ros.nodes.monitor", {"window_s": 1.0, "publish_rate_hz": 4.0, "band_mode": "resonance"}
+        )
         self.sensor = self._start("bearing_sim_ros.nodes.sensor", SENSOR_PARAMS)
 
     def _start(self, module, params):
@@ -92,8 +96,15 @@ class Pipeline:
             stamp, v = M.stamp_ns(msg.header.stamp), M.indicators_from_msg(msg)
             if stamp <= stamp_ns:
                 continue
-            out.append({"stamp": stamp, "bpfo_hz": v["bpfo_line_hz"], "amplitude": v["bpfo_1x_amplitude"],
-                        "zeta": v["damping_ratio"], "zeta_std": v["damping_ratio_std"]})
+            out.append(
+                {
+                    "stamp": stamp,
+                    "bpfo_hz": v["bpfo_line_hz"],
+                    "amplitude": v["bpfo_1x_amplitude"],
+                    "zeta": v["damping_ratio"],
+                    "zeta_std": v["damping_ratio_std"],
+                }
+            )
         return out
 
     def monitor_status(self):
@@ -143,8 +154,7 @@ def step_bpfo(pipe) -> dict:
     assert pipe.probe.wait_for(lambda: len(pipe.results_after(0)) >= 2, timeout=30), pipe.logs()
     with pipe.probe.lock:
         _, msg = pipe.spectra[-1]
-    return {"spectrum": M.table_from_msg(msg), "result": pipe.results_after(0)[-1],
-            "status": pipe.monitor_status()}
+    return {"spectrum": M.table_from_msg(msg), "result": pipe.results_after(0)[-1], "status": pipe.monitor_status()}
 
 
 def _settled_results(pipe, after_ns: int, n: int = 3, timeout: float = 30.0) -> list[dict]:
@@ -175,11 +185,11 @@ def step_bad_values(pipe) -> dict:
     sp = pipe.probe.set_parameters
     out = {}
     for key, node, values in (
-            ("load", "bearing_sensor", {"load_n": -5.0}),
-            ("speed0", "bearing_sensor", {"speed_rpm": 0.0}),  # the range of the schema is (0, 20000]
-            ("grease", "bearing_sensor", {"grease": "WD40"}),
-            ("seed", "bearing_sensor", {"seed": 7}),
-            ("atomic", "bearing_sensor", {"load_n": 100.0, "temperature_c": 500.0}),  # all or nothing
+        ("load", "bearing_sensor", {"load_n": -5.0}),
+        ("speed0", "bearing_sensor", {"speed_rpm": 0.0}),  # the range of the schema is (0, 20000]
+        ("grease", "bearing_sensor", {"grease": "WD40"}),
+        ("seed", "bearing_sensor", {"seed": 7}),
+        ("atomic", "bearing_sensor", {"load_n": 100.0, "temperature_c": 500.0}),  # all or nothing
     ):
         (out[key],) = sp(node, values)
     out["load_after"] = pipe.probe.get_parameters("bearing_sensor", ["load_n"])
@@ -197,12 +207,24 @@ def step_stop(pipe) -> dict:
     stale = pipe.probe.wait_for(lambda: (pipe.monitor_status() or (0,))[0] == 3, timeout=10)
     pipe.recorder.signal(signal.SIGINT)
     code = pipe.recorder.proc.wait(20)
-    return {"sensor_log": log, "items": items, "stale": stale, "recorder_code": code,
-            "recorder_log": pipe.recorder.log(), "bag": pipe.bag}
+    return {
+        "sensor_log": log,
+        "items": items,
+        "stale": stale,
+        "recorder_code": code,
+        "recorder_log": pipe.recorder.log(),
+        "bag": pipe.bag,
+    }
 
 
-STEPS = [("stream", step_stream), ("bpfo", step_bpfo), ("grease", step_grease), ("speed", step_speed),
-         ("bad_values", step_bad_values), ("stop", step_stop)]
+STEPS = [
+    ("stream", step_stream),
+    ("bpfo", step_bpfo),
+    ("grease", step_grease),
+    ("speed", step_speed),
+    ("bad_values", step_bad_values),
+    ("stop", step_stop),
+]
 
 
 # ------------------------------------------------------------------------------------------------ the tests
@@ -219,8 +241,7 @@ def test_stream_complete_exact_stamps_and_rate(run):
     np.testing.assert_array_equal(stamps, expected)  # exact start + n / fs
     recv = np.array([t for t, _ in items], dtype=np.float64)
     rate = (idx[-1] - idx[0]) / ((recv[-1] - recv[0]) * 1e-9)
-    print(f"received {need * N_PER} samples in {need} messages; rate {rate:.1f} Hz "
-          f"({(rate / FS - 1) * 100:+.3f} %)")
+    print(f"received {need * N_PER} samples in {need} messages; rate {rate:.1f} Hz ({(rate / FS - 1) * 100:+.3f} %)")
     assert abs(rate / FS - 1) < 0.005
     # each batch is published once its last sample's time has passed, and soon after
     lag = (recv - np.array([b.last_stamp_ns for _, b in items])) * 1e-9
@@ -235,8 +256,10 @@ def test_monitor_sees_bpfo_line(run):
     sel = (f > 20) & (f < 1.5 * BPFO_1800)
     peak = f[sel][np.argmax(s[sel])]
     k = int(round(BPFO_1800 / df))
-    print(f"envelope spectrum: {len(f)} bins, df {df:.3f} Hz, peak {peak:.2f} Hz (BPFO {BPFO_1800:.2f} Hz), "
-          f"line/median {s[k - 1:k + 2].max() / np.median(s[sel]):.0f}")
+    print(
+        f"envelope spectrum: {len(f)} bins, df {df:.3f} Hz, peak {peak:.2f} Hz (BPFO {BPFO_1800:.2f} Hz), "
+        f"line/median {s[k - 1 : k + 2].max() / np.median(s[sel]):.0f}"
+    )
     assert abs(peak - BPFO_1800) <= max(2 * df, 0.01 * BPFO_1800)
     assert abs(r["result"]["bpfo_hz"] - BPFO_1800) < 0.01 * BPFO_1800
     level, message, values = r["status"]
@@ -287,8 +310,10 @@ def test_sigint_stops_cleanly_monitor_stale_bag_complete(run):
     assert m, r["sensor_log"]
     published_samples, published_msgs = int(m.group(1)), int(m.group(2))
     items = r["items"]
-    print(f"sensor published {published_samples} samples / {published_msgs} messages; "
-          f"probe received {sum(b.n for _, b in items)} / {len(items)}")
+    print(
+        f"sensor published {published_samples} samples / {published_msgs} messages; "
+        f"probe received {sum(b.n for _, b in items)} / {len(items)}"
+    )
     assert sum(b.n for _, b in items) == published_samples
     assert r["stale"]  # STALE once the stream has stopped
     # SIGINT to the recorder: a complete, readable bag
@@ -300,8 +325,7 @@ def test_sigint_stops_cleanly_monitor_stale_bag_complete(run):
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         n_samples, first = 0, []
-        for c, _t, raw in reader.messages(connections=[c for c in reader.connections
-                                                       if c.topic == "/accel/batch"]):
+        for c, _t, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/accel/batch"]):
             b = M.batch_from_msg(reader.deserialize(raw, c.msgtype))
             n_samples += b.n
             first.append(b.first_index)

@@ -77,9 +77,25 @@ def sensor(ros2_ws):
     """One sensor started as the README shows, with whole numbers for double parameters and a number for a
     string one: ``-p speed_rpm:=1500`` (double), ``-p bearing:=6205`` (string preset), ``-p
     sample_rate_hz:=10000`` (double)."""
-    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args",
-                          "-p", "speed_rpm:=1500", "-p", "bearing:=6205", "-p", "sample_rate_hz:=10000",
-                          "-p", "samples_per_message:=500"], DOM, name="params_sensor")
+    proc = ros2_ws.start(
+        [
+            "ros2",
+            "run",
+            "bearing_sim_ros",
+            "bearing_sensor",
+            "--ros-args",
+            "-p",
+            "speed_rpm:=1500",
+            "-p",
+            "bearing:=6205",
+            "-p",
+            "sample_rate_hz:=10000",
+            "-p",
+            "samples_per_message:=500",
+        ],
+        DOM,
+        name="params_sensor",
+    )
     try:
         if not proc.wait_for(r"simulator ready", timeout=120):
             pytest.fail("the sensor did not start:\n" + proc.log()[-3000:])
@@ -94,9 +110,12 @@ def sensor(ros2_ws):
 def test_whole_numbers_and_numeric_strings_at_startup(ros2_ws, sensor):
     assert sensor.alive(), sensor.log()[-3000:]
     assert "Traceback" not in sensor.log() and "InvalidParameterTypeException" not in sensor.log()
-    for name, shown in (("speed_rpm", "Double value is: 1500.0"), ("bearing", "String value is: 6205"),
-                        ("sample_rate_hz", "Double value is: 10000.0"),
-                        ("samples_per_message", "Integer value is: 500")):
+    for name, shown in (
+        ("speed_rpm", "Double value is: 1500.0"),
+        ("bearing", "String value is: 6205"),
+        ("sample_rate_hz", "Double value is: 10000.0"),
+        ("samples_per_message", "Integer value is: 500"),
+    ):
         got = param_get(ros2_ws, "/bearing_sensor", name)
         assert got.returncode == 0 and shown in got.stdout, (name, got.stdout, got.stderr)
     described = ros2(ros2_ws, "param", "describe", "/bearing_sensor", "speed_rpm")
@@ -156,16 +175,19 @@ def test_samples_per_message_bounded_at_run_time(ros2_ws, sensor):
     assert "Integer value is: 500" in ros2(ros2_ws, "param", "get", "/bearing_sensor", "samples_per_message").stdout
 
 
-@pytest.mark.parametrize("exe, args, names", [
-    ("bearing_sensor", ["-p", "load_n:=-4.0"], ["load_n", "[0, 5000]"]),
-    ("bearing_sensor", ["-p", "load_n:=-1.0"], ["load_n", "[0, 5000]"]),
-    ("bearing_sensor", ["-p", "speed_rpm:=fast"], ["speed_rpm", "(0, 20000]"]),
-    ("bearing_sensor", ["-p", "grease:=WD40"], ["grease", "LGEV2"]),
-    ("bearing_sensor", ["-p", "samples_per_message:=2"], ["samples_per_message", ">= 40"]),
-    ("bearing_sensor", ["-p", "damping_ns_per_m:=5000"], ["damping_ns_per_m", "solver.step_s"]),
-    ("bearing_monitor", ["-p", "window_s:=0.0"], ["window_s", "[0.05, 60]"]),
-    ("bearing_recorder", ["-p", "duration_s:=-1"], ["duration_s", "[0, 1e+07]"]),
-])
+@pytest.mark.parametrize(
+    "exe, args, names",
+    [
+        ("bearing_sensor", ["-p", "load_n:=-4.0"], ["load_n", "[0, 5000]"]),
+        ("bearing_sensor", ["-p", "load_n:=-1.0"], ["load_n", "[0, 5000]"]),
+        ("bearing_sensor", ["-p", "speed_rpm:=fast"], ["speed_rpm", "(0, 20000]"]),
+        ("bearing_sensor", ["-p", "grease:=WD40"], ["grease", "LGEV2"]),
+        ("bearing_sensor", ["-p", "samples_per_message:=2"], ["samples_per_message", ">= 40"]),
+        ("bearing_sensor", ["-p", "damping_ns_per_m:=5000"], ["damping_ns_per_m", "solver.step_s"]),
+        ("bearing_monitor", ["-p", "window_s:=0.0"], ["window_s", "[0.05, 60]"]),
+        ("bearing_recorder", ["-p", "duration_s:=-1"], ["duration_s", "[0, 1e+07]"]),
+    ],
+)
 def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
     code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, "--ros-args", *args], DOM + 1)
     lines = error_lines(out)
@@ -181,10 +203,12 @@ def test_bad_startup_value_is_one_line(ros2_ws, exe, args, names):
 def test_unparsable_ros_arguments_are_one_line(ros2_ws, tmp_path, case):
     broken = tmp_path / "broken.yaml"
     broken.write_text("/**:\n  ros__parameters:\n    load_n: [1, 2\n")
-    args = {"missing file": ["--params-file", str(tmp_path / "nowhere.yaml")],
-            "broken file": ["--params-file", str(broken)], "bad -p rule": ["-p", "load_n"]}[case]
-    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", *args],
-                           DOM + 1)
+    args = {
+        "missing file": ["--params-file", str(tmp_path / "nowhere.yaml")],
+        "broken file": ["--params-file", str(broken)],
+        "bad -p rule": ["-p", "load_n"],
+    }[case]
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", *args], DOM + 1)
     print(out)
     assert code is not None and code != 0 and "Traceback" not in out
     ours = [line for line in out.splitlines() if line.startswith("bearing_sensor: ")]
@@ -197,8 +221,11 @@ def test_unparsable_ros_arguments_are_one_line(ros2_ws, tmp_path, case):
 def test_recorder_existing_output_is_one_line(ros2_ws, tmp_path):
     existing = tmp_path / "bag"
     existing.mkdir()
-    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p",
-                                     f"output:={existing}"], DOM + 1)
+    code, out = run_to_end(
+        ros2_ws,
+        ["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p", f"output:={existing}"],
+        DOM + 1,
+    )
     lines = error_lines(out)
     print(out)
     assert code is not None and code != 0 and "Traceback" not in out
@@ -215,14 +242,33 @@ def _edited(src: Path, dst: Path, edits: dict[str, str]) -> Path:
 
 
 def test_shipped_parameter_file_applies_in_a_namespace(ros2_ws, tmp_path):
-    edited = _edited(ros2_ws.share_dir() / "config" / "sensor.yaml", tmp_path / "sensor.yaml",
-                     {"load_n": "31.5", "grease": '"LGEV2"', "samples_per_message": "400"})
-    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", "-r",
-                          "__ns:=/line1/b3", "--params-file", str(edited)], DOM + 2, name="ns_sensor")
+    edited = _edited(
+        ros2_ws.share_dir() / "config" / "sensor.yaml",
+        tmp_path / "sensor.yaml",
+        {"load_n": "31.5", "grease": '"LGEV2"', "samples_per_message": "400"},
+    )
+    proc = ros2_ws.start(
+        [
+            "ros2",
+            "run",
+            "bearing_sim_ros",
+            "bearing_sensor",
+            "--ros-args",
+            "-r",
+            "__ns:=/line1/b3",
+            "--params-file",
+            str(edited),
+        ],
+        DOM + 2,
+        name="ns_sensor",
+    )
     try:
         assert proc.wait_for(r"simulator ready", timeout=120), proc.log()[-3000:]
-        for name, shown in (("load_n", "Double value is: 31.5"), ("grease", "String value is: LGEV2"),
-                            ("samples_per_message", "Integer value is: 400")):
+        for name, shown in (
+            ("load_n", "Double value is: 31.5"),
+            ("grease", "String value is: LGEV2"),
+            ("samples_per_message", "Integer value is: 400"),
+        ):
             got = param_get(ros2_ws, "/line1/b3/bearing_sensor", name, DOM + 2)
             assert shown in got.stdout, (name, got.stdout, got.stderr)
     finally:
@@ -232,8 +278,20 @@ def test_shipped_parameter_file_applies_in_a_namespace(ros2_ws, tmp_path):
 EXECUTABLES = {
     # executable: words its usage must contain (what it does, a parameter with type/default/unit/range/when,
     # a topic)
-    "bearing_sensor": ["usage:", "virtual accelerometer", "load_n", "double", "42.6 N", "[0, 5000] N", "run time",
-                       "sample_rate_hz", "restart", "max_lag_s", "accel/batch", "/diagnostics"],
+    "bearing_sensor": [
+        "usage:",
+        "virtual accelerometer",
+        "load_n",
+        "double",
+        "42.6 N",
+        "[0, 5000] N",
+        "run time",
+        "sample_rate_hz",
+        "restart",
+        "max_lag_s",
+        "accel/batch",
+        "/diagnostics",
+    ],
     "bearing_monitor": ["usage:", "window_s", "double", "[0.05, 60] s", "accel/batch", "/diagnostics"],
     "bearing_recorder": ["usage:", "output", "string", "bag", "restart"],
     "bearing_param": ["usage:", "get", "set", "describe"],
@@ -243,8 +301,7 @@ EXECUTABLES = {
 @pytest.mark.parametrize("exe", sorted(EXECUTABLES))
 @pytest.mark.parametrize("flag", ["--help", "-h"])
 def test_help_prints_usage_without_a_node(ros2_ws, tmp_path, exe, flag):
-    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, flag], DOM + 1, timeout=60,
-                           cwd=tmp_path)
+    code, out = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", exe, flag], DOM + 1, timeout=60, cwd=tmp_path)
     assert code == 0, out[-3000:]
     for word in EXECUTABLES[exe]:
         assert word in out, (word, out[:3000])
@@ -260,17 +317,24 @@ def test_run_all_help(ros2_ws, tmp_path):
 def test_monitor_takes_whole_numbers_and_numeric_strings(ros2_ws):
     """The same semantics in the monitor (through params.declare): a whole number for a double, a number for
     the string preset, then shown in the declared type."""
-    proc = ros2_ws.start(["ros2", "run", "bearing_sim_ros", "bearing_monitor", "--ros-args", "-p", "window_s:=2",
-                          "-p", "bearing:=6205"], DOM + 2, name="params_monitor")
+    proc = ros2_ws.start(
+        ["ros2", "run", "bearing_sim_ros", "bearing_monitor", "--ros-args", "-p", "window_s:=2", "-p", "bearing:=6205"],
+        DOM + 2,
+        name="params_monitor",
+    )
     try:
         shown = {}
         for _ in range(30):
-            shown = {n: ros2_ws.run(["ros2", "param", "get", "/bearing_monitor", n], DOM + 2).stdout.strip()
-                     for n in ("window_s", "bearing")}
+            shown = {
+                n: ros2_ws.run(["ros2", "param", "get", "/bearing_monitor", n], DOM + 2).stdout.strip()
+                for n in ("window_s", "bearing")
+            }
             if all(shown.values()) or not proc.alive():
                 break
             time.sleep(1.0)
         assert shown == {"window_s": "Double value is: 2.0", "bearing": "String value is: 6205"}, (
-            shown, proc.log()[-3000:])
+            shown,
+            proc.log()[-3000:],
+        )
     finally:
         assert proc.stop() == 0, proc.log()[-3000:]

@@ -35,9 +35,24 @@ MAX_LAG_S = 1.0
 
 
 def _start_sensor(ws, name: str, *params: str):
-    proc = ws.start(["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", "-p",
-                     f"sample_rate_hz:={FS}", "-p", f"samples_per_message:={N_PER}", "-p",
-                     f"max_lag_s:={MAX_LAG_S}", *params], DOM, name=name)
+    proc = ws.start(
+        [
+            "ros2",
+            "run",
+            "bearing_sim_ros",
+            "bearing_sensor",
+            "--ros-args",
+            "-p",
+            f"sample_rate_hz:={FS}",
+            "-p",
+            f"samples_per_message:={N_PER}",
+            "-p",
+            f"max_lag_s:={MAX_LAG_S}",
+            *params,
+        ],
+        DOM,
+        name=name,
+    )
     if not proc.wait_for(r"simulator ready", timeout=120):
         proc.stop()
         pytest.fail("the sensor did not start:\n" + proc.log()[-3000:])
@@ -56,8 +71,9 @@ def test_parameter_burst_every_request_answered(ros2_ws):
     try:
         # the client's response queue as deep as the node's request queue (qos_profile_parameters, depth
         # 1000; the default client depth is 10): answers the probe is slow to take are not overwritten
-        client = probe.node.create_client(SetParameters, "/bearing_sensor/set_parameters",
-                                          qos_profile=qos_profile_parameters)
+        client = probe.node.create_client(
+            SetParameters, "/bearing_sensor/set_parameters", qos_profile=qos_profile_parameters
+        )
         assert client.wait_for_service(timeout_sec=60), sensor.log()[-3000:]
         # 10 s at 200/s, as in issue 11: a node that serves ~60/s overflows the service queue (depth 1000)
         rate, seconds = 200.0, 10.0
@@ -92,9 +108,6 @@ def test_parameter_burst_every_request_answered(ros2_ws):
 
 
 def test_stopped_for_3_s_skips_ahead_marked_counted_and_caught_up(ros2_ws):
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import PointCloud2
 
     probe = Probe(DOM, name="lag_probe")
     try:
@@ -140,8 +153,7 @@ def _skip_ahead(ros2_ws, probe) -> None:
         code = sensor.stop()
     log = sensor.log()
     assert code == 0, log[-3000:]
-    m = re.search(r"published (\d+) samples in (\d+) messages \((\d+) late, (\d+) skips, (\d+) samples skipped",
-                  log)
+    m = re.search(r"published (\d+) samples in (\d+) messages \((\d+) late, (\d+) skips, (\d+) samples skipped", log)
     assert m, log[-3000:]
     published, skips, skipped = int(m.group(1)), int(m.group(4)), int(m.group(5))
     assert probe.wait_for(lambda: sum(M.batch_from_msg(b).n for _, b in batches) >= published, timeout=30)
@@ -150,8 +162,9 @@ def _skip_ahead(ros2_ws, probe) -> None:
     steps = np.diff(idx)
     assert np.all(steps >= N_PER), "a duplicate or a step back in the sample index"
     gaps = steps - N_PER
-    print(f"published {published} samples, {skips} skips, {skipped} skipped; gaps in the index: "
-          f"{gaps[gaps > 0].tolist()}")
+    print(
+        f"published {published} samples, {skips} skips, {skipped} skipped; gaps in the index: {gaps[gaps > 0].tolist()}"
+    )
     # every skip is a marked gap in the index, and the gaps are exactly what the sensor counted
     assert int(np.count_nonzero(gaps)) == skips >= 1
     assert int(gaps.sum()) == skipped

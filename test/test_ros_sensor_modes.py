@@ -37,9 +37,21 @@ def run(tmp_path_factory):
         reliable = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         batches = probe.subscribe(PointCloud2, M.TOPIC_BATCH, qos=reliable)
         imus = probe.subscribe(Imu, M.TOPIC_IMU, qos=reliable)
-        procs.append(NodeProcess("bearing_sim_ros.nodes.sensor", {
-            "sample_rate_hz": FS, "samples_per_message": N_PER, "publish_imu": True, "realtime": False,
-            "noise_stddev": 0.5, "wait_for_subscribers": 1}, domain, tmp_path_factory.mktemp("modes")))
+        procs.append(
+            NodeProcess(
+                "bearing_sim_ros.nodes.sensor",
+                {
+                    "sample_rate_hz": FS,
+                    "samples_per_message": N_PER,
+                    "publish_imu": True,
+                    "realtime": False,
+                    "noise_stddev": 0.5,
+                    "wait_for_subscribers": 1,
+                },
+                domain,
+                tmp_path_factory.mktemp("modes"),
+            )
+        )
         if not probe.wait_for(lambda: len(batches) >= 60, timeout=120):
             pytest.fail("too few batches\n" + procs[0].log())
         time.sleep(1.0)
@@ -94,8 +106,14 @@ def test_param_tool_sets_gets_and_refuses(run, tmp_path):
     env = ros_env(run_domain())
 
     def tool(*args):
-        return subprocess.run([sys.executable, "-m", "bearing_sim_ros.nodes.param_tool", *args], env=env,
-                              cwd=REPO, capture_output=True, text=True, timeout=60)
+        return subprocess.run(
+            [sys.executable, "-m", "bearing_sim_ros.nodes.param_tool", *args],
+            env=env,
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
 
     ok = tool("set", "/bearing_sensor", "load_n", "23", "grease", "LGEV2")
     assert ok.returncode == 0, ok.stderr

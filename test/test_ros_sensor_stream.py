@@ -38,8 +38,17 @@ def test_stream_equals_offline_simulation(ros2_ws, slip):
     try:
         reliable = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         batches = probe.subscribe(PointCloud2, M.TOPIC_BATCH, qos=reliable)
-        args = ["ros2", "run", "bearing_sim_ros", "bearing_sensor", "--ros-args", "-p", "wait_for_subscribers:=1",
-                "-p", f"samples_per_message:={N_PER}"]
+        args = [
+            "ros2",
+            "run",
+            "bearing_sim_ros",
+            "bearing_sensor",
+            "--ros-args",
+            "-p",
+            "wait_for_subscribers:=1",
+            "-p",
+            f"samples_per_message:={N_PER}",
+        ]
         for k, v in overrides.items():
             args += ["-p", f"{k}:={str(v).lower()}"]
         sensor = ros2_ws.start(args, DOM, name=f"stream_sensor_{slip}")

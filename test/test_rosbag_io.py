@@ -60,9 +60,20 @@ def test_metadata_yaml_v9_complete(tmp_path: Path):
     path = tmp_path / "bag"
     write_acceleration_mcap(path, _signal(5000), FS, 1000, 10**18, "f", {"a": 1})
     info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    for key in ("version", "storage_identifier", "duration", "starting_time", "message_count",
-                "topics_with_message_count", "compression_format", "compression_mode", "relative_file_paths",
-                "files", "custom_data", "ros_distro"):
+    for key in (
+        "version",
+        "storage_identifier",
+        "duration",
+        "starting_time",
+        "message_count",
+        "topics_with_message_count",
+        "compression_format",
+        "compression_mode",
+        "relative_file_paths",
+        "files",
+        "custom_data",
+        "ros_distro",
+    ):
         assert key in info, key
     assert info["version"] == 9 and info["storage_identifier"] == "mcap" and info["message_count"] == 5
     topic = info["topics_with_message_count"][0]["topic_metadata"]
@@ -95,8 +106,9 @@ def test_cdr_matches_rclpy_serialisation():
     rclpy_ser = pytest.importorskip("rclpy.serialization")
     x = _signal(1000)
     msg = M.batch_msg(x, 4000, FS, 1_700_000_000_123_456_789, "bearing_accel")
-    ours = _cdr_pointcloud2(1_700_000_000_123_456_789, "bearing_accel", M.BATCH_FIELDS, 1000,
-                            M.encode_batch_payload(x, 4000, FS))
+    ours = _cdr_pointcloud2(
+        1_700_000_000_123_456_789, "bearing_accel", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x, 4000, FS)
+    )
     theirs = rclpy_ser.serialize_message(msg)
     assert len(theirs) == len(ours)  # same layout (padding bytes are not zeroed by Fast CDR)
     from sensor_msgs.msg import PointCloud2
@@ -114,7 +126,9 @@ def test_gap_detected_and_filled(tmp_path: Path):
         bag.add_topic("/accel/batch", "sensor_msgs/msg/PointCloud2")
         for k in (0, 1, 3):  # batch 2 lost
             a = k * 1000
-            data = _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x[a:a + 1000], a, FS))
+            data = _cdr_pointcloud2(
+                a * 50_000, "f", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x[a : a + 1000], a, FS)
+            )
             bag.write("/accel/batch", data, a * 50_000)
     with pytest.raises(ValueError, match="1000 samples missing"):
         read_acceleration_mcap(path)
@@ -140,8 +154,11 @@ def test_flushed_messages_survive_without_close(tmp_path: Path):
     w.add_topic("/accel/batch", "sensor_msgs/msg/PointCloud2")
     for k in range(6):
         a = k * 1000
-        w.write("/accel/batch", _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000,
-                                                 M.encode_batch_payload(x[a:a + 1000], a, FS)), a * 50_000)
+        w.write(
+            "/accel/batch",
+            _cdr_pointcloud2(a * 50_000, "f", M.BATCH_FIELDS, 1000, M.encode_batch_payload(x[a : a + 1000], a, FS)),
+            a * 50_000,
+        )
     copy = tmp_path / "copy"
     shutil.copytree(bag, copy)
     w.close()

@@ -64,8 +64,13 @@ class DampingEstimate:
 
     def to_dict(self) -> dict[str, float | int | str]:
         """The estimate without ``per_event`` as plain values (what ``bearing-sim analyze --json`` writes)."""
-        return {"zeta": float(self.zeta), "zeta_std": float(self.zeta_std), "ringing_hz": float(self.ringing_hz),
-                "n_events": int(self.n_events), "method": self.method}
+        return {
+            "zeta": float(self.zeta),
+            "zeta_std": float(self.zeta_std),
+            "ringing_hz": float(self.ringing_hz),
+            "n_events": int(self.n_events),
+            "method": self.method,
+        }
 
 
 def zeta_from_log_decrement(L: np.ndarray | float) -> np.ndarray | float:
@@ -171,12 +176,14 @@ def _fit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: fl
     lo = np.array([1e-9, 1e-3])
     hi = np.array([np.inf, np.pi * fs])
     th = np.clip(theta0, lo * 1.0001, hi * 0.9999)
-    return optimize.least_squares(_varpro_residual, th, args=(Y, M, t), x_scale=scale, bounds=(lo, hi),
-                                  method="trf", xtol=1e-10, ftol=1e-10)
+    return optimize.least_squares(
+        _varpro_residual, th, args=(Y, M, t), x_scale=scale, bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-10
+    )
 
 
-def _refit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float,
-           max_iter: int = 40, xtol: float = 1e-8) -> np.ndarray:
+def _refit(
+    theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float, max_iter: int = 40, xtol: float = 1e-8
+) -> np.ndarray:
     """Minimiser of the same variable-projection cost as :func:`_fit`, by a plain 2-parameter
     Levenberg-Marquardt (Marquardt-scaled, forward-difference Jacobian, same bounds) started at
     ``theta0``. Used for the jackknife refits, which start next to their optimum: it reaches the
@@ -225,8 +232,17 @@ def _zeta(sig: float, w: float) -> float:
     return float(sig / np.hypot(sig, w))
 
 
-def _windows(idx: np.ndarray, n: int, skip: int, guard: int, max_len: int, min_len: int,
-             env: np.ndarray | None = None, floor: float = 0.0, rel: float = 0.15):
+def _windows(
+    idx: np.ndarray,
+    n: int,
+    skip: int,
+    guard: int,
+    max_len: int,
+    min_len: int,
+    env: np.ndarray | None = None,
+    floor: float = 0.0,
+    rel: float = 0.15,
+):
     """Fit windows after each impact: from peak + skip to the first of next impact - guard,
     peak + skip + max_len, and (with ``env``) the envelope falling below max(floor, rel*peak)."""
     starts, ends = [], []
@@ -320,8 +336,9 @@ def fit_damped_sinusoid(
         groups = np.arange(n_ev) % G
         zs = np.array([_zeta(*_refit(res.x, Y[groups != gi], M[groups != gi], t, fs)) for gi in range(G)])
         zstd = float(np.sqrt((G - 1) / G * np.sum((zs - zs.mean()) ** 2)))
-    return DampingEstimate(zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev,
-                           method="damped_sinusoid_fit")
+    return DampingEstimate(
+        zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev, method="damped_sinusoid_fit"
+    )
 
 
 def log_decrement_damping(
@@ -388,8 +405,14 @@ def log_decrement_damping(
     med = float(np.median(per_event))
     mad = float(np.median(np.abs(per_event - med))) * 1.4826
     se = 1.2533 * mad / np.sqrt(per_event.size) if per_event.size > 1 else float("nan")
-    return DampingEstimate(zeta=med, zeta_std=float(se), ringing_hz=float(1.0 / np.median(periods)),
-                           n_events=int(per_event.size), method="log_decrement", per_event=per_event)
+    return DampingEstimate(
+        zeta=med,
+        zeta_std=float(se),
+        ringing_hz=float(1.0 / np.median(periods)),
+        n_events=int(per_event.size),
+        method="log_decrement",
+        per_event=per_event,
+    )
 
 
 def estimate_damping(

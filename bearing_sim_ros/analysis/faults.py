@@ -70,10 +70,10 @@ LN2 = math.log(2.0)
 class FaultKind:
     """One fault kind: the analysis' decision name, the fault-frequency key of its line, and display names."""
 
-    decision: str      # as :func:`diagnose` returns it, e.g. 'outer_race'
-    key: str           # fault-frequency / metrics key of its line, e.g. 'bpfo' ('2bsf': a ball strikes at 2 BSF)
-    line_name: str     # display name of the line, e.g. 'BPFO'
-    display: str       # display name of the fault, e.g. 'outer race'
+    decision: str  # as :func:`diagnose` returns it, e.g. 'outer_race'
+    key: str  # fault-frequency / metrics key of its line, e.g. 'bpfo' ('2bsf': a ball strikes at 2 BSF)
+    line_name: str  # display name of the line, e.g. 'BPFO'
+    display: str  # display name of the fault, e.g. 'outer race'
 
 
 #: The one table of fault kinds (decision name -> line key -> display names), in the order of the decisions.
@@ -292,8 +292,19 @@ def fault_band_metrics(
                 snr = 20.0 * math.log10(ratio)
             else:
                 snr = float("inf") if amp > 0 else -float("inf")
-            harmonics.append(Harmonic(order=k, expected_hz=c, frequency_hz=freq, amplitude=amp, floor=fl, snr_db=snr,
-                                      evidence=_evidence(ratio, nb), n_bins=nb, sidebands=tuple(sbs)))
+            harmonics.append(
+                Harmonic(
+                    order=k,
+                    expected_hz=c,
+                    frequency_hz=freq,
+                    amplitude=amp,
+                    floor=fl,
+                    snr_db=snr,
+                    evidence=_evidence(ratio, nb),
+                    n_bins=nb,
+                    sidebands=tuple(sbs),
+                )
+            )
             num += amp * amp
             den += fl * fl
         snr_total = 10.0 * math.log10(num / den) if den > 0 and num > 0 else -float("inf")
@@ -305,7 +316,7 @@ def detection_threshold_db(n_bins: int, min_evidence: float = 3.0) -> float:
     """SNR (dB, amplitude over local median) that the tallest of ``n_bins`` noise bins exceeds
     with probability ``10**-min_evidence`` (exponential model of squared SES amplitudes)."""
     n_bins = max(int(n_bins), 1)
-    p1 = -math.expm1(math.log1p(-(10.0 ** -min_evidence)) / n_bins)  # single-bin exceedance
+    p1 = -math.expm1(math.log1p(-(10.0**-min_evidence)) / n_bins)  # single-bin exceedance
     r2 = -math.log(p1) / LN2
     return 10.0 * math.log10(r2)
 
@@ -355,8 +366,12 @@ def diagnose(
         _, a, _ = _peak(np.asarray(f), np.asarray(ses), c * 0.997 - df, c * 1.003 + df)
         return a >= amp * (1 - 1e-9)
 
-    spacing = {"bpfo": ff.shaft_hz if ff else 0.0, "bpfi": ff.shaft_hz if ff else 0.0,
-               "2bsf": ff.ftf if ff else 0.0, "ftf": 0.0}
+    spacing = {
+        "bpfo": ff.shaft_hz if ff else 0.0,
+        "bpfi": ff.shaft_hz if ff else 0.0,
+        "2bsf": ff.ftf if ff else 0.0,
+        "ftf": 0.0,
+    }
     explained: list[tuple[float, float]] = []
 
     def is_explained(freq: float) -> bool:

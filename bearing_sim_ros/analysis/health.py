@@ -30,8 +30,19 @@ from typing import Any
 
 from bearing_sim_ros.analysis.faults import FAULT_KINDS, FaultKind, FaultMetrics, fault_kind
 
-__all__ = ["FAULT_KINDS", "FaultKind", "FaultLine", "HealthLevel", "HealthThresholds", "Assessment",
-           "fault_kind", "decided_line", "assess", "assess_result", "stream_health"]
+__all__ = [
+    "FAULT_KINDS",
+    "FaultKind",
+    "FaultLine",
+    "HealthLevel",
+    "HealthThresholds",
+    "Assessment",
+    "fault_kind",
+    "decided_line",
+    "assess",
+    "assess_result",
+    "stream_health",
+]
 
 
 class HealthLevel(IntEnum):
@@ -65,10 +76,10 @@ class HealthThresholds:
 
     def __post_init__(self) -> None:
         if self.error_snr_db < self.warn_snr_db:
-            raise ValueError(f"error_snr_db ({self.error_snr_db:g}) must not be below warn_snr_db "
-                             f"({self.warn_snr_db:g})")
-        for name in ("warn_amplitude", "error_amplitude", "max_data_age_s", "stale_timeout_s",
-                     "bad_message_hold_s"):
+            raise ValueError(
+                f"error_snr_db ({self.error_snr_db:g}) must not be below warn_snr_db ({self.warn_snr_db:g})"
+            )
+        for name in ("warn_amplitude", "error_amplitude", "max_data_age_s", "stale_timeout_s", "bad_message_hold_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
@@ -142,8 +153,9 @@ def decided_line(decision: str, metrics: Mapping[str, FaultMetrics]) -> FaultLin
     return FaultLine(key, freq, amp, float(m.snr_db))
 
 
-def assess(decision: str, line: FaultLine | None, thresholds: HealthThresholds,
-           data_age_s: float | None = None) -> Assessment:
+def assess(
+    decision: str, line: FaultLine | None, thresholds: HealthThresholds, data_age_s: float | None = None
+) -> Assessment:
     """The health of one analysed window (see the module docstring for the rule).
 
     decision : the analysis' decision ('none', 'outer_race', 'inner_race', 'ball', 'cage').
@@ -170,8 +182,10 @@ def assess(decision: str, line: FaultLine | None, thresholds: HealthThresholds,
         if level == HealthLevel.OK:
             text = f"{kind.display} signature below thresholds"
         else:
-            text = (f"{kind.display} fault indicated: {kind.line_name} {freq:.2f} Hz, SNR {snr:.1f} dB, "
-                    f"line {amp:.3g} (m/s^2)^2")
+            text = (
+                f"{kind.display} fault indicated: {kind.line_name} {freq:.2f} Hz, SNR {snr:.1f} dB, "
+                f"line {amp:.3g} (m/s^2)^2"
+            )
     limit = thresholds.max_data_age_s
     if limit > 0 and math.isfinite(age) and age > limit:
         text = f"stale data: analysed window ended {age:.1f} s ago (max_data_age_s {limit:g} s); was: {text}"
@@ -184,8 +198,13 @@ def assess_result(result: Any, thresholds: HealthThresholds, data_age_s: float |
     return assess(result.decision, decided_line(result.decision, result.metrics), thresholds, data_age_s)
 
 
-def stream_health(assessment: Assessment | None, thresholds: HealthThresholds, idle_s: float | None,
-                  bad_age_s: float | None = None, bad_reason: str = "") -> tuple[HealthLevel, str]:
+def stream_health(
+    assessment: Assessment | None,
+    thresholds: HealthThresholds,
+    idle_s: float | None,
+    bad_age_s: float | None = None,
+    bad_reason: str = "",
+) -> tuple[HealthLevel, str]:
     """Level and message of the live stream: the last ``assessment`` overruled by the stream's state.
 
     idle_s : seconds since the last accelerometer message, None if none ever arrived -> STALE when None or

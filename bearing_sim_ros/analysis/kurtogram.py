@@ -123,7 +123,7 @@ class Kurtogram:
         widest row if nothing qualifies."""
         fmax_hz = 0.5 * self.fs if fmax_hz is None else fmax_hz
         best = (-np.inf, 0.0, (0.0, 0.5 * self.fs))
-        for row, (lev, kr) in enumerate(zip(self.levels, self.kurtosis)):
+        for row, (lev, kr) in enumerate(zip(self.levels, self.kurtosis, strict=False)):
             bw = self.bandwidth_of(row)
             if bw < min_bandwidth_hz * (1 - 1e-9):
                 continue
@@ -201,8 +201,16 @@ def fast_kurtogram(
             rows[k + np.log2(3.0)] = _split3_kurtosis(nodes)
     levels = np.array(sorted(rows))
     kurt = [np.asarray(rows[lv], dtype=float) for lv in levels]
-    kg = Kurtogram(fs=float(fs), levels=levels, kurtosis=kurt, level=0.0, band_hz=(0.0, 0.5 * fs),
-                   center_hz=0.25 * fs, bandwidth_hz=0.5 * fs, kurtosis_max=float(kurt[0][0]))
+    kg = Kurtogram(
+        fs=float(fs),
+        levels=levels,
+        kurtosis=kurt,
+        level=0.0,
+        band_hz=(0.0, 0.5 * fs),
+        center_hz=0.25 * fs,
+        bandwidth_hz=0.5 * fs,
+        kurtosis_max=float(kurt[0][0]),
+    )
     lev, band, kmax = kg.best(min_bandwidth_hz, fmin_hz, fmax_hz)
     kg.level, kg.band_hz, kg.kurtosis_max = lev, band, kmax
     kg.center_hz = 0.5 * (band[0] + band[1])

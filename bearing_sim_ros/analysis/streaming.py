@@ -18,27 +18,33 @@ from bearing_sim_ros.analysis.faults import FaultMetrics, diagnose, fault_band_m
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
 from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
 
-__all__ = ["MonitorResult", "StreamingMonitor", "analyze_window", "auto_band_limits", "select_band",
-           "window_statistics"]
+__all__ = [
+    "MonitorResult",
+    "StreamingMonitor",
+    "analyze_window",
+    "auto_band_limits",
+    "select_band",
+    "window_statistics",
+]
 
 
 @dataclass
 class MonitorResult:
     """Result of one analysed window (see :class:`StreamingMonitor`)."""
 
-    window_end_index: int            # absolute index of the last sample in the window
-    frequencies_hz: np.ndarray       # envelope-spectrum frequency axis (uniform, starting at 0)
-    envelope_spectrum: np.ndarray    # squared-envelope spectrum amplitude, same length
+    window_end_index: int  # absolute index of the last sample in the window
+    frequencies_hz: np.ndarray  # envelope-spectrum frequency axis (uniform, starting at 0)
+    envelope_spectrum: np.ndarray  # squared-envelope spectrum amplitude, same length
     band_hz: tuple[float, float]
     fault_frequencies: FaultFrequencies
     metrics: dict[str, FaultMetrics]  # per fault line key ('bpfo', 'bpfi', 'bsf', '2bsf', 'ftf')
-    decision: str                    # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage') or 'none'
-    confidence: float                # 0..1
+    decision: str  # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage') or 'none'
+    confidence: float  # 0..1
     damping: DampingEstimate | None
     scores: dict[str, float] | None = None  # per-fault decision scores (dB above detection threshold)
     kurtogram: Kurtogram | None = None
-    rms: float = float("nan")        # of the window, mean removed (m/s^2)
-    kurtosis: float = float("nan")   # 4th standardised moment of the window (3 for Gaussian noise)
+    rms: float = float("nan")  # of the window, mean removed (m/s^2)
+    kurtosis: float = float("nan")  # 4th standardised moment of the window (3 for Gaussian noise)
     crest_factor: float = float("nan")  # max |x - mean| / rms
 
 
@@ -54,11 +60,12 @@ def window_statistics(x: np.ndarray) -> tuple[float, float, float]:
     if not m2 > 0:
         return 0.0, float("nan"), float("nan")
     rms = float(np.sqrt(m2))
-    return rms, float(np.mean(d ** 4) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
+    return rms, float(np.mean(d**4) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
 
 
-def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3,
-                     n_sidebands: int = 2) -> tuple[float, float]:
+def auto_band_limits(
+    ff: FaultFrequencies, fs: float, n_harmonics: int = 3, n_sidebands: int = 2
+) -> tuple[float, float]:
     """``(min_bandwidth_hz, fmin_hz)`` for the kurtogram band choice.
 
     The highest envelope frequency analysed is ``f_env = N * max(BPFO, BPFI, 2 BSF) +
@@ -71,8 +78,9 @@ def auto_band_limits(ff: FaultFrequencies, fs: float, n_harmonics: int = 3,
     return min(2.0 * f_env, fs / 8.0), min(f_env, fs / 8.0)
 
 
-def select_band(x: np.ndarray, fs: float, ff: FaultFrequencies, n_harmonics: int = 3,
-                nlevel: int | None = None) -> Kurtogram:
+def select_band(
+    x: np.ndarray, fs: float, ff: FaultFrequencies, n_harmonics: int = 3, nlevel: int | None = None
+) -> Kurtogram:
     """Fast kurtogram of ``x`` with the band restricted by :func:`auto_band_limits`."""
     bw, fmin = auto_band_limits(ff, fs, n_harmonics)
     if nlevel is None:
@@ -136,9 +144,19 @@ def analyze_window(
     rms, kurt, crest = window_statistics(x)
     return MonitorResult(
         window_end_index=int(x.size - 1 if window_end_index is None else window_end_index),
-        frequencies_hz=f, envelope_spectrum=ses, band_hz=(float(band[0]), float(band[1])),
-        fault_frequencies=ff, metrics=metrics, decision=decision, confidence=conf, damping=damp,
-        scores=scores, kurtogram=kurtogram, rms=rms, kurtosis=kurt, crest_factor=crest,
+        frequencies_hz=f,
+        envelope_spectrum=ses,
+        band_hz=(float(band[0]), float(band[1])),
+        fault_frequencies=ff,
+        metrics=metrics,
+        decision=decision,
+        confidence=conf,
+        damping=damp,
+        scores=scores,
+        kurtogram=kurtogram,
+        rms=rms,
+        kurtosis=kurt,
+        crest_factor=crest,
     )
 
 
@@ -157,8 +175,14 @@ class StreamingMonitor:
 
     kurtogram_every = 5
 
-    def __init__(self, sample_rate_hz: float, geometry: BearingGeometry, window_s: float = 1.0,
-                 band_hz: tuple[float, float] | None = None, n_harmonics: int = 3):
+    def __init__(
+        self,
+        sample_rate_hz: float,
+        geometry: BearingGeometry,
+        window_s: float = 1.0,
+        band_hz: tuple[float, float] | None = None,
+        n_harmonics: int = 3,
+    ):
         if not sample_rate_hz > 0:
             raise ValueError("StreamingMonitor: sample_rate_hz must be > 0")
         self.sample_rate_hz = float(sample_rate_hz)
@@ -191,7 +215,7 @@ class StreamingMonitor:
         keep = min(self._count, n)
         new = np.zeros(n)
         if keep:
-            new[n - keep:] = self._buf[self._buf.size - keep:]
+            new[n - keep :] = self._buf[self._buf.size - keep :]
         self._buf, self._count = new, keep
         self._kg = None
 
@@ -237,7 +261,7 @@ class StreamingMonitor:
             self._count = n
         else:
             self._buf = np.roll(self._buf, -s.size)
-            self._buf[n - s.size:] = s
+            self._buf[n - s.size :] = s
             self._count = min(n, self._count + s.size)
         self._next_index = first_index + s.size
         return missing
@@ -273,7 +297,14 @@ class StreamingMonitor:
             self._kg_age += 1
             kg = self._kg
         return analyze_window(
-            x, self.sample_rate_hz, self.geometry, self._shaft_hz, self._band, self.n_harmonics,
-            damping=True, damping_max_events=25, kurtogram=kg,
+            x,
+            self.sample_rate_hz,
+            self.geometry,
+            self._shaft_hz,
+            self._band,
+            self.n_harmonics,
+            damping=True,
+            damping_max_events=25,
+            kurtogram=kg,
             window_end_index=(self._next_index - 1) if self._next_index is not None else x.size - 1,
         )

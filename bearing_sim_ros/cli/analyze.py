@@ -38,8 +38,14 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bearing", default=None, help="geometry preset (6204, 6205, 6203, mfpt)")
     g.add_argument("--geometry", default=None, help="YAML file with a custom geometry")
-    p.add_argument("--band", type=float_range(0.0, 1e7, "Hz"), nargs=2, metavar=("LOW", "HIGH"), default=None,
-                   help="demodulation band in Hz (default: fast kurtogram)")
+    p.add_argument(
+        "--band",
+        type=float_range(0.0, 1e7, "Hz"),
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        default=None,
+        help="demodulation band in Hz (default: fast kurtogram)",
+    )
     p.add_argument("--harmonics", type=int_range(1, 20), default=3, help="harmonics per fault (default 3; 1 to 20)")
     p.add_argument("--prewhiten", action="store_true", help="cepstrum pre-whitening first")
     p.add_argument("--json", dest="json_out", default=None, help="write the full result as JSON")
@@ -50,16 +56,28 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``analyze`` subcommand on an ``argparse`` subparsers object."""
-    p = subparsers.add_parser("analyze", help="envelope analysis and fault decision of a recording",
-                              description=__doc__.splitlines()[0])
+    p = subparsers.add_parser(
+        "analyze", help="envelope analysis and fault decision of a recording", description=__doc__.splitlines()[0]
+    )
     _configure(p)
     p.set_defaults(func=run)
     return p
 
 
-_GEOMETRY_KEYS = ("name", "n_balls", "ball_diameter_m", "ball_diameter_mm", "pitch_diameter_m", "pitch_diameter_mm",
-                  "contact_angle_rad", "contact_angle_deg", "groove_ratio_inner", "groove_ratio_outer", "width_m",
-                  "width_mm")
+_GEOMETRY_KEYS = (
+    "name",
+    "n_balls",
+    "ball_diameter_m",
+    "ball_diameter_mm",
+    "pitch_diameter_m",
+    "pitch_diameter_mm",
+    "contact_angle_rad",
+    "contact_angle_deg",
+    "groove_ratio_inner",
+    "groove_ratio_outer",
+    "width_m",
+    "width_mm",
+)
 
 
 def _read_geometry_file(path: str):
@@ -74,8 +92,10 @@ def _read_geometry_file(path: str):
     except ConfigError as exc:
         raise ValueError(str(exc)) from None
     if not isinstance(data, dict):
-        raise ValueError(f"{name}: expected a mapping (n_balls, ball_diameter_mm, pitch_diameter_mm, ...), "
-                         f"found {type(data).__name__}")
+        raise ValueError(
+            f"{name}: expected a mapping (n_balls, ball_diameter_mm, pitch_diameter_mm, ...), "
+            f"found {type(data).__name__}"
+        )
     data = data["bearing"] if isinstance(data.get("bearing"), dict) else data
     unknown = [str(k) for k in data if k not in _GEOMETRY_KEYS]
     if unknown:
@@ -118,8 +138,10 @@ def check_fault_frequencies(ff, fs: float, rpm: float) -> None:
     nyquist = 0.5 * fs
     for label, f in (("BPFO", ff.bpfo), ("BPFI", ff.bpfi), ("2xBSF", 2.0 * ff.bsf), ("FTF", ff.ftf)):
         if not f < nyquist:
-            raise ValueError(f"{label} {f:.6g} Hz at {rpm:g} r/min is above the Nyquist frequency {nyquist:g} Hz "
-                             f"(fs {fs:g} Hz): this recording cannot show it; check --rpm and --fs")
+            raise ValueError(
+                f"{label} {f:.6g} Hz at {rpm:g} r/min is above the Nyquist frequency {nyquist:g} Hz "
+                f"(fs {fs:g} Hz): this recording cannot show it; check --rpm and --fs"
+            )
 
 
 def _plot(path, rec, res, kg):
@@ -134,11 +156,19 @@ def _plot(path, rec, res, kg):
     ax[0].set(xlabel="time (s)", ylabel="acceleration (m/s$^2$)", title=f"{rec.source} [{rec.channel}]")
     if kg is not None:
         kmap, edges = kg.image()
-        ax[1].imshow(kmap, aspect="auto", origin="upper", interpolation="nearest",
-                     extent=[edges[0], edges[-1], len(kg.levels) - 0.5, -0.5])
+        ax[1].imshow(
+            kmap,
+            aspect="auto",
+            origin="upper",
+            interpolation="nearest",
+            extent=[edges[0], edges[-1], len(kg.levels) - 0.5, -0.5],
+        )
         ax[1].set_yticks(range(len(kg.levels)), [f"{lv:.1f}" for lv in kg.levels])
-        ax[1].set(xlabel="frequency (Hz)", ylabel="level",
-                  title=f"fast kurtogram, band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz")
+        ax[1].set(
+            xlabel="frequency (Hz)",
+            ylabel="level",
+            title=f"fast kurtogram, band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz",
+        )
     else:
         ax[1].text(0.5, 0.5, f"band given: {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz", ha="center")
     ax[2].plot(res.frequencies_hz, res.envelope_spectrum, lw=0.7, color="k")
@@ -147,8 +177,11 @@ def _plot(path, rec, res, kg):
         for h in res.metrics[kind.key].harmonics:
             ax[2].axvline(h.expected_hz, color=col, ls="--", lw=0.8, label=kind.key if h.order == 1 else None)
     ax[2].legend()
-    ax[2].set(xlabel="frequency (Hz)", ylabel="SES ((m/s$^2$)$^2$)",
-              title=f"squared envelope spectrum: {res.decision} (confidence {res.confidence:.2f})")
+    ax[2].set(
+        xlabel="frequency (Hz)",
+        ylabel="SES ((m/s$^2$)$^2$)",
+        title=f"squared envelope spectrum: {res.decision} (confidence {res.confidence:.2f})",
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -189,8 +222,9 @@ def run(args) -> int:
         from bearing_sim_ros.model.geometry import fault_frequencies
 
         check_fault_frequencies(fault_frequencies(geom, rec.shaft_hz), rec.sample_rate_hz, rec.rpm)
-        res = analyze_window(rec.signal, rec.sample_rate_hz, geom, rec.shaft_hz, band, args.harmonics,
-                             prewhiten=args.prewhiten)
+        res = analyze_window(
+            rec.signal, rec.sample_rate_hz, geom, rec.shaft_hz, band, args.harmonics, prewhiten=args.prewhiten
+        )
     except (ValueError, OSError, UserError) as exc:
         print(f"bearing-sim analyze: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -200,8 +234,7 @@ def run(args) -> int:
         f1 = res.metrics[kind.key].harmonics[0].frequency_hz
         for method in ("fit", "log_decrement"):
             try:
-                damping[method] = estimate_damping(rec.signal, rec.sample_rate_hz, res.band_hz, 1.0 / f1,
-                                                   method=method)
+                damping[method] = estimate_damping(rec.signal, rec.sample_rate_hz, res.band_hz, 1.0 / f1, method=method)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 damping[method] = str(exc)
     ff = res.fault_frequencies
@@ -212,23 +245,35 @@ def run(args) -> int:
     for k in FAULT_KINDS:
         h1 = res.metrics[k.key].first
         if h1 is not None:
-            print(f"  {k.key:5s} line {h1.frequency_hz:8.2f} Hz  SNR {h1.snr_db:5.1f} dB  "
-                  f"score {scores.get(k.key, 0):6.1f}")
+            print(
+                f"  {k.key:5s} line {h1.frequency_hz:8.2f} Hz  SNR {h1.snr_db:5.1f} dB  "
+                f"score {scores.get(k.key, 0):6.1f}"
+            )
     print(f"  decision: {res.decision}  (confidence {res.confidence:.2f})")
     for m, d in damping.items():
         if isinstance(d, DampingEstimate):
-            print(f"  damping ({m}): zeta {d.zeta:.4f} +- {d.zeta_std:.4f} at {d.ringing_hz:.0f} Hz, "
-                  f"{d.n_events} events")
+            print(
+                f"  damping ({m}): zeta {d.zeta:.4f} +- {d.zeta_std:.4f} at {d.ringing_hz:.0f} Hz, {d.n_events} events"
+            )
     try:
         if args.json_out:
             out = {
-                "file": rec.source, "channel": rec.channel, "sample_rate_hz": rec.sample_rate_hz, "rpm": rec.rpm,
-                "bearing": geom.to_dict(), "fault_frequencies": ff.to_dict(), "band_hz": list(res.band_hz),
+                "file": rec.source,
+                "channel": rec.channel,
+                "sample_rate_hz": rec.sample_rate_hz,
+                "rpm": rec.rpm,
+                "bearing": geom.to_dict(),
+                "fault_frequencies": ff.to_dict(),
+                "band_hz": list(res.band_hz),
                 "band_from_kurtogram": band is None,
-                "metrics": {key: m.to_jsonable() for key, m in res.metrics.items()}, "scores": res.scores,
-                "decision": res.decision, "confidence": res.confidence,
-                "damping": {method: d.to_dict() if isinstance(d, DampingEstimate) else {"error": d}
-                            for method, d in damping.items()},
+                "metrics": {key: m.to_jsonable() for key, m in res.metrics.items()},
+                "scores": res.scores,
+                "decision": res.decision,
+                "confidence": res.confidence,
+                "damping": {
+                    method: d.to_dict() if isinstance(d, DampingEstimate) else {"error": d}
+                    for method, d in damping.items()
+                },
             }
             os.makedirs(os.path.dirname(os.path.abspath(args.json_out)), exist_ok=True)
             with open(args.json_out, "w", encoding="utf-8") as fh:

@@ -16,13 +16,18 @@ from pathlib import Path
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "bag", help="inspect or repair (reindex) a recorded MCAP bag",
-        description="Inspect or repair an MCAP bag written by bearing_recorder / bearing-sim simulate.")
+        "bag",
+        help="inspect or repair (reindex) a recorded MCAP bag",
+        description="Inspect or repair an MCAP bag written by bearing_recorder / bearing-sim simulate.",
+    )
     sub = parser.add_subparsers(dest="bag_command", metavar="ACTION")
     sub.required = True
-    p = sub.add_parser("reindex", help="complete a bag cut off by a crash (summary, footer, metadata.yaml)",
-                       description="Rewrite a bag without footer/summary into a complete MCAP (atomically) "
-                                   "and rebuild metadata.yaml, like `ros2 bag reindex`.")
+    p = sub.add_parser(
+        "reindex",
+        help="complete a bag cut off by a crash (summary, footer, metadata.yaml)",
+        description="Rewrite a bag without footer/summary into a complete MCAP (atomically) "
+        "and rebuild metadata.yaml, like `ros2 bag reindex`.",
+    )
     p.add_argument("bag", help="bag directory or .mcap file")
     p.set_defaults(func=run_reindex)
     p = sub.add_parser("info", help="state, message counts and QoS of a bag")
@@ -31,8 +36,10 @@ def add_parser(subparsers) -> None:
 
 
 def _fail(action: str, exc: BaseException) -> int:
-    print(f"bearing-sim bag {action}: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-          file=sys.stderr)
+    print(
+        f"bearing-sim bag {action}: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+        file=sys.stderr,
+    )
     return 2
 
 
@@ -72,6 +79,8 @@ def run_info(args: argparse.Namespace) -> int:
     for topic, n in counts.items():
         profiles = yaml.safe_load(qos[topic]) or [{}]
         p = profiles[0]
-        print(f"  {topic} [{types[topic]}] {n} messages; offered QoS: {p.get('reliability')}, "
-              f"{p.get('durability')}, history {p.get('history')} depth {p.get('depth')}")
+        print(
+            f"  {topic} [{types[topic]}] {n} messages; offered QoS: {p.get('reliability')}, "
+            f"{p.get('durability')}, history {p.get('history')} depth {p.get('depth')}"
+        )
     return 0

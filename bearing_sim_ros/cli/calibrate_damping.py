@@ -16,33 +16,67 @@ import json
 import math
 import os
 
-from .common import (add_config_args, add_force_arg, check_output_file, config_from_args, float_range,
-                     positive_float, read_input_recording)
+from .common import (
+    add_config_args,
+    add_force_arg,
+    check_output_file,
+    config_from_args,
+    float_range,
+    positive_float,
+    read_input_recording,
+)
 from .errors import UserError
 
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "calibrate-damping", help="find the ball-raceway damping c_b that reproduces a damping ratio",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "calibrate-damping",
+        help="find the ball-raceway damping c_b that reproduces a damping ratio",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--target-zeta", type=positive_float(1.0), metavar="Z", help="target damping ratio, e.g. 0.03")
     src.add_argument("--measured", metavar="FILE", help="recording (.mat/.npz/.csv/.mcap) to take zeta from")
-    src.add_argument("--table", action="store_true", help="print the figure-9 table (c_b per grease and "
-                     "working point, from the grease model, each entry verified by simulation)")
+    src.add_argument(
+        "--table",
+        action="store_true",
+        help="print the figure-9 table (c_b per grease and "
+        "working point, from the grease model, each entry verified by simulation)",
+    )
     parser.add_argument("--channel", help="channel of the recording")
-    parser.add_argument("--fs", type=positive_float(None, "Hz"), metavar="HZ", help="sampling rate of the recording (override)")
+    parser.add_argument(
+        "--fs", type=positive_float(None, "Hz"), metavar="HZ", help="sampling rate of the recording (override)"
+    )
     parser.add_argument("--rpm", type=positive_float(None, "r/min"), help="shaft speed of the recording (override)")
-    parser.add_argument("--bearing-of-recording", metavar="PRESET",
-                        help="bearing of the recording (for its BPFO impact spacing); default: file hint")
-    parser.add_argument("--band", type=float_range(0.0, 1e7, "Hz"), nargs=2, metavar=("LO", "HI"),
-                        help="estimation band for the recording (Hz); default: around its spectral peak")
-    parser.add_argument("--method", choices=("fit", "log_decrement"), default="fit",
-                        help="damping estimator (default: the robust damped-sinusoid fit)")
-    parser.add_argument("--duration", type=positive_float(60.0, "s"), default=0.5, metavar="S",
-                        help="simulated seconds per evaluation (default 0.5; (0, 60])")
-    parser.add_argument("--rtol", type=positive_float(0.5), default=0.01,
-                        help="relative tolerance on zeta (default 0.01; (0, 0.5])")
+    parser.add_argument(
+        "--bearing-of-recording",
+        metavar="PRESET",
+        help="bearing of the recording (for its BPFO impact spacing); default: file hint",
+    )
+    parser.add_argument(
+        "--band",
+        type=float_range(0.0, 1e7, "Hz"),
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="estimation band for the recording (Hz); default: around its spectral peak",
+    )
+    parser.add_argument(
+        "--method",
+        choices=("fit", "log_decrement"),
+        default="fit",
+        help="damping estimator (default: the robust damped-sinusoid fit)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=positive_float(60.0, "s"),
+        default=0.5,
+        metavar="S",
+        help="simulated seconds per evaluation (default 0.5; (0, 60])",
+    )
+    parser.add_argument(
+        "--rtol", type=positive_float(0.5), default=0.01, help="relative tolerance on zeta (default 0.01; (0, 0.5])"
+    )
     parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
     add_config_args(parser)
     add_force_arg(parser)
@@ -50,9 +84,9 @@ def add_parser(subparsers) -> None:
 
 
 def _measured_target(args) -> tuple[float, dict]:
-    from ..workflows.calibration import measured_damping
     from ..io.recordings import RecordingError, check_recording
     from ..model.geometry import fault_frequencies, get_bearing
+    from ..workflows.calibration import measured_damping
 
     rec = read_input_recording(args.measured, channel=args.channel, fs=args.fs, rpm=args.rpm)
     try:
@@ -77,8 +111,14 @@ def _measured_target(args) -> tuple[float, dict]:
         raise UserError(f"{args.measured}: cannot estimate the damping ratio: {exc}") from None
     if not (math.isfinite(est.zeta) and 0 < est.zeta < 1):
         raise UserError(f"{args.measured}: no usable ring-down found (zeta = {est.zeta})")
-    info = {"file": args.measured, "channel": rec.channel, "sample_rate_hz": rec.sample_rate_hz, "rpm": rec.rpm,
-            "band_hz": list(used_band), "estimate": est.to_dict()}
+    info = {
+        "file": args.measured,
+        "channel": rec.channel,
+        "sample_rate_hz": rec.sample_rate_hz,
+        "rpm": rec.rpm,
+        "band_hz": list(used_band),
+        "estimate": est.to_dict(),
+    }
     return float(est.zeta), info
 
 
@@ -96,19 +136,25 @@ def run(args) -> int:
         table = figure9_table(config, method=args.method)
         print(f"{'grease':7s} {'load N':>7s} {'r/min':>6s} {'c_b N s/m':>10s} {'zeta':>7s}  estimator")
         for r in table["rows"]:
-            print(f"{r['grease']:7s} {r['load_n']:7.1f} {r['speed_rpm']:6.0f} {r['damping_ns_per_m']:10.1f} "
-                  f"{r['zeta']:7.4f}  {r['estimator']}")
+            print(
+                f"{r['grease']:7s} {r['load_n']:7.1f} {r['speed_rpm']:6.0f} {r['damping_ns_per_m']:10.1f} "
+                f"{r['zeta']:7.4f}  {r['estimator']}"
+            )
         t = table["trends"]["damping_ns_per_m"]
-        print(f"trends of c_b: rises with viscosity {t['rises_with_viscosity']}, falls with speed "
-              f"{t['falls_with_speed']}, falls with load {t['falls_with_load']}")
+        print(
+            f"trends of c_b: rises with viscosity {t['rises_with_viscosity']}, falls with speed "
+            f"{t['falls_with_speed']}, falls with load {t['falls_with_load']}"
+        )
         print("source: " + table["source"])
         out = table
     else:
         measured = None
         if args.measured:
             target, measured = _measured_target(args)
-            print(f"measured zeta = {target:.4f} (+- {measured['estimate']['zeta_std']:.2g}) at "
-                  f"{measured['estimate']['ringing_hz']:.0f} Hz in {args.measured}")
+            print(
+                f"measured zeta = {target:.4f} (+- {measured['estimate']['zeta_std']:.2g}) at "
+                f"{measured['estimate']['ringing_hz']:.0f} Hz in {args.measured}"
+            )
         else:
             target = args.target_zeta
             if not (math.isfinite(target) and 0 < target < 1):
@@ -117,9 +163,11 @@ def run(args) -> int:
             res = calibrate_damping(target, config, method=args.method, duration_s=args.duration, rtol=args.rtol)
         except ValueError as exc:
             raise UserError(str(exc)) from None
-        print(f"c_b = {res.damping_ns_per_m:.2f} N s/m gives zeta = {res.zeta_reached:.4f} "
-              f"(target {res.target_zeta:.4f}, {100 * res.relative_error:+.2f} %) after {res.iterations} "
-              f"simulations; ringing at {res.ringing_hz:.0f} Hz; {'converged' if res.converged else res.message}")
+        print(
+            f"c_b = {res.damping_ns_per_m:.2f} N s/m gives zeta = {res.zeta_reached:.4f} "
+            f"(target {res.target_zeta:.4f}, {100 * res.relative_error:+.2f} %) after {res.iterations} "
+            f"simulations; ringing at {res.ringing_hz:.0f} Hz; {'converged' if res.converged else res.message}"
+        )
         print(f"use it with: --set damping_ns_per_m={res.damping_ns_per_m:.2f}")
         out = res.to_dict()
         if measured:

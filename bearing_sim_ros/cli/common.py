@@ -27,8 +27,9 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 # ------------------------------------------------------------------------------------------ numbers
-def _number_type(kind: type, low: float | None, high: float | None, low_open: bool, unit: str
-                 ) -> Callable[[str], float]:
+def _number_type(
+    kind: type, low: float | None, high: float | None, low_open: bool, unit: str
+) -> Callable[[str], float]:
     fmt = (lambda v: str(int(v))) if kind is int else (lambda v: f"{v:g}")
     lo_txt = "-inf" if low is None else fmt(low)
     hi_txt = "inf" if high is None else fmt(high)
@@ -69,10 +70,17 @@ def int_range(low: int, high: int | None = None) -> Callable[[str], int]:
 
 # ------------------------------------------------------------------------------------------ config
 def add_config_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="YAML", help="model parameters (flat or nested names, or a ROS "
-                        "parameter file)")
-    parser.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
-                        help="override one parameter, e.g. --set load_n=23 --set effects.slip.enabled=true")
+    parser.add_argument(
+        "--config", metavar="YAML", help="model parameters (flat or nested names, or a ROS parameter file)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override one parameter, e.g. --set load_n=23 --set effects.slip.enabled=true",
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> SimConfig:
@@ -83,8 +91,9 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
 
 
 # ------------------------------------------------------------------------------------------ recordings
-def read_input_recording(path: str | os.PathLike, channel: str | None = None, fs: float | None = None,
-                         rpm: float | None = None):
+def read_input_recording(
+    path: str | os.PathLike, channel: str | None = None, fs: float | None = None, rpm: float | None = None
+):
     """:func:`~bearing_sim_ros.io.recordings.read_recording` for a file named by the user: any problem is
     one :class:`UserError` naming the file; a shaft speed from the file that is not positive is refused;
     the reader's warnings are printed as one line each if the file is usable (dropped if it is not)."""
@@ -102,8 +111,7 @@ def read_input_recording(path: str | os.PathLike, channel: str | None = None, fs
     for w in caught:
         print(f"bearing-sim: warning: {name}: {clip(str(w.message), 200)}", file=sys.stderr)
     if rec.rpm is not None and not (math.isfinite(rec.rpm) and rec.rpm > 0):
-        raise UserError(f"{name}: the shaft speed in the file, {rec.rpm:g} r/min, is not a positive number; "
-                        "give --rpm")
+        raise UserError(f"{name}: the shaft speed in the file, {rec.rpm:g} r/min, is not a positive number; give --rpm")
     return rec
 
 
@@ -134,8 +142,9 @@ def _check_can_write_in(directory: Path, option: str, target: str | os.PathLike)
             os.rmdir(tempfile.mkdtemp(dir=probe_dir, prefix=".bearing-sim-probe-"))
     except OSError as exc:
         action = "write in" if probe_dir == directory else "create directories in"
-        raise UserError(f"{option} {_show_path(target)}: cannot {action} {_show_path(probe_dir)} "
-                        f"({exc.strerror})") from None
+        raise UserError(
+            f"{option} {_show_path(target)}: cannot {action} {_show_path(probe_dir)} ({exc.strerror})"
+        ) from None
 
 
 def _guard_path(check: Callable) -> Callable:
@@ -151,23 +160,25 @@ def _guard_path(check: Callable) -> Callable:
         try:
             return check(path, option, *args, **kwargs)
         except (OSError, ValueError) as exc:
-            raise UserError(f"{option} {_show_path(path)}: invalid path "
-                            f"({getattr(exc, 'strerror', None) or exc})") from None
+            raise UserError(
+                f"{option} {_show_path(path)}: invalid path ({getattr(exc, 'strerror', None) or exc})"
+            ) from None
 
     return wrapper
 
 
 @_guard_path
-def check_output_file(path: str | os.PathLike, option: str, force: bool,
-                      suffixes: Iterable[str] | None = None) -> Path:
+def check_output_file(path: str | os.PathLike, option: str, force: bool, suffixes: Iterable[str] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written: a known suffix (if ``suffixes``), not a
     directory, its directory existing or creatable and writable, and no existing file unless ``force``."""
     p = Path(path)
     if suffixes is not None:
         allowed = tuple(suffixes)
         if p.suffix.lower() not in allowed:
-            raise UserError(f"{option} {_show_path(path)}: unknown output format {p.suffix or '(no suffix)'!r}; "
-                            f"allowed: {', '.join(allowed)}")
+            raise UserError(
+                f"{option} {_show_path(path)}: unknown output format {p.suffix or '(no suffix)'!r}; "
+                f"allowed: {', '.join(allowed)}"
+            )
     if p.is_dir():
         raise UserError(f"{option} {_show_path(path)}: is a directory, expected a file name")
     if p.exists() or p.is_symlink():
@@ -193,8 +204,7 @@ def check_output_dir(path: str | os.PathLike, option: str, force: bool, names: I
         existing = [n for n in names if (p / n).exists() or (p / n).is_symlink()]
         if existing and not force:
             more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
-            raise UserError(f"{option} {_show_path(path)}: {existing[0]}{more} exists; give --force to "
-                            "overwrite")
+            raise UserError(f"{option} {_show_path(path)}: {existing[0]}{more} exists; give --force to overwrite")
         for n in existing:
             if (p / n).is_dir():
                 raise UserError(f"{option} {_show_path(path)}: {n} is a directory; will not overwrite it")
@@ -215,10 +225,13 @@ def check_output_bag_dir(path: str | os.PathLike, option: str, force: bool) -> P
         if not p.is_dir() or p.is_symlink():
             raise UserError(f"{option} {_show_path(path)}: exists and is not a bag directory; will not replace it")
         entries = list(p.iterdir())
-        if entries and not (all(e.is_file() and e.suffix in BAG_FILE_SUFFIXES for e in entries)
-                            and (p / "metadata.yaml").is_file()):
-            raise UserError(f"{option} {_show_path(path)}: exists and holds files other than a bag's "
-                            "(metadata.yaml, *.mcap); will not replace it even with --force")
+        if entries and not (
+            all(e.is_file() and e.suffix in BAG_FILE_SUFFIXES for e in entries) and (p / "metadata.yaml").is_file()
+        ):
+            raise UserError(
+                f"{option} {_show_path(path)}: exists and holds files other than a bag's "
+                "(metadata.yaml, *.mcap); will not replace it even with --force"
+            )
     _check_can_write_in(p.parent if str(p.parent) else Path("."), option, path)
     return p
 

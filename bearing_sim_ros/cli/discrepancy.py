@@ -20,30 +20,61 @@ OUTPUT_FILES = ("report.json", "report.md", "model.yaml") + FIGURES
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "discrepancy", help="compare a measured recording with the model, name and fit the missing effect",
+        "discrepancy",
+        help="compare a measured recording with the model, name and fit the missing effect",
         description="Simulate the baseline model at the measured record's conditions, compare features with "
-        "uncertainties, fit candidate effects (simulation in the loop) and keep those with strong evidence.")
+        "uncertainties, fit candidate effects (simulation in the loop) and keep those with strong evidence.",
+    )
     p.add_argument("--measured", required=True, metavar="FILE", help=".mat, .npz, .csv (t,accel) or .mcap")
     p.add_argument("--channel", help="channel in the file (CWRU: DE, FE, BA)")
-    p.add_argument("--conditions", metavar="YAML", help="operating conditions with the model's parameter names "
-                   "(speed_rpm, load_n, sample_rate_hz, bearing, defect.*, ...)")
+    p.add_argument(
+        "--conditions",
+        metavar="YAML",
+        help="operating conditions with the model's parameter names "
+        "(speed_rpm, load_n, sample_rate_hz, bearing, defect.*, ...)",
+    )
     p.add_argument("--rpm", type=positive_float(None, "r/min"), help="shaft speed (r/min); default: from the file")
-    p.add_argument("--load", type=float_range(0.0, 5000.0, "N"),
-                   help="radial load (N); unknown -> fitted as a nuisance")
+    p.add_argument(
+        "--load", type=float_range(0.0, 5000.0, "N"), help="radial load (N); unknown -> fitted as a nuisance"
+    )
     p.add_argument("--fs", type=positive_float(None, "Hz"), help="sampling rate (Hz); default: from the file")
     p.add_argument("--bearing", help="bearing preset (6204, 6205, 6203, mfpt)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="extra condition, e.g. --set defect.angle_deg=90")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra condition, e.g. --set defect.angle_deg=90",
+    )
     p.add_argument("--baseline-config", metavar="YAML", help="baseline model (default: the schema defaults)")
-    p.add_argument("--holdout", action="append", default=[], metavar="FILE",
-                   help="held-out record: effect parameters kept, conditions from the file (rpm) and nuisances refitted")
-    p.add_argument("--duration", type=positive_float(3600.0, "s"), default=2.0, metavar="S",
-                   help="use the first S seconds of each record (default 2; (0, 3600])")
-    p.add_argument("--max-effects", type=int_range(1, len(EFFECTS)), default=2,
-                   help=f"most effects added to the model (default 2; 1 to {len(EFFECTS)})")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="output directory: report.json, report.md, model.yaml, spectra.png, feature_gap.png; "
-                   "existing ones are kept unless --force")
+    p.add_argument(
+        "--holdout",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="held-out record: effect parameters kept, conditions from the file (rpm) and nuisances refitted",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive_float(3600.0, "s"),
+        default=2.0,
+        metavar="S",
+        help="use the first S seconds of each record (default 2; (0, 3600])",
+    )
+    p.add_argument(
+        "--max-effects",
+        type=int_range(1, len(EFFECTS)),
+        default=2,
+        help=f"most effects added to the model (default 2; 1 to {len(EFFECTS)})",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="output directory: report.json, report.md, model.yaml, spectra.png, feature_gap.png; "
+        "existing ones are kept unless --force",
+    )
     add_force_arg(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
@@ -54,8 +85,12 @@ def _conditions(args) -> dict:
     from ..model.config import parse_assignment
 
     cond = read_conditions(args.conditions)
-    for key, val in (("speed_rpm", args.rpm), ("load_n", args.load), ("sample_rate_hz", args.fs),
-                     ("bearing", args.bearing)):
+    for key, val in (
+        ("speed_rpm", args.rpm),
+        ("load_n", args.load),
+        ("sample_rate_hz", args.fs),
+        ("bearing", args.bearing),
+    ):
         if val is not None:
             cond[key] = val
     for text in args.overrides:
@@ -96,16 +131,20 @@ def run(args: argparse.Namespace) -> int:
         # every held-out record is read and checked before the fit, not after it
         holdouts = []
         for path in args.holdout:
-            hrec, hx = _read(path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"},
-                             args.duration, holdout=True)
+            hrec, hx = _read(
+                path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"}, args.duration, holdout=True
+            )
             hcond = dict(cond)
             if hrec.rpm is not None:
                 hcond["speed_rpm"] = hrec.rpm
             holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
-        log(f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
-            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N"))
-        result = run_discrepancy(x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects,
-                                 progress=not args.quiet, log=log)
+        log(
+            f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
+            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N")
+        )
+        result = run_discrepancy(
+            x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects, progress=not args.quiet, log=log
+        )
         for path, hx, hbase in holdouts:
             h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load)
             log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
@@ -113,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
         rep = write_outputs(result, args.out, source=str(args.measured))
     except (InputError, RecordingError, ConfigError) as exc:
         raise UserError(str(exc)) from None
-    print(f"conclusion: {rep['conclusion'] if rep['conclusion'] == 'none' else ', '.join(rep['conclusion'])}; "
-          f"gap {rep['gap_before']:.2f} -> {rep['gap_after']:.2f}; report in {args.out}/report.md")
+    print(
+        f"conclusion: {rep['conclusion'] if rep['conclusion'] == 'none' else ', '.join(rep['conclusion'])}; "
+        f"gap {rep['gap_before']:.2f} -> {rep['gap_after']:.2f}; report in {args.out}/report.md"
+    )
     return 0

@@ -12,7 +12,7 @@ from .common import OneLineParser
 from .errors import UserError
 
 SUBCOMMANDS = (
-    "simulate",        # bearing_sim_ros.cli.simulate
+    "simulate",  # bearing_sim_ros.cli.simulate
     "params",
     "frequencies",
     "analyze",
@@ -20,7 +20,7 @@ SUBCOMMANDS = (
     "paper_figures",
     "effects",
     "discrepancy",
-    "bag",             # bearing_sim_ros.cli.bag (inspect / reindex bags)
+    "bag",  # bearing_sim_ros.cli.bag (inspect / reindex bags)
 )
 
 
@@ -43,8 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as exc:
             if exc.name != f"bearing_sim_ros.cli.{name}":
                 raise
-            raise MissingSubcommand(f"subcommand {name!r} is listed but its module bearing_sim_ros.cli.{name} "
-                                    "is missing (broken installation?)") from None
+            raise MissingSubcommand(
+                f"subcommand {name!r} is listed but its module bearing_sim_ros.cli.{name} "
+                "is missing (broken installation?)"
+            ) from None
         module.add_parser(sub)
     return parser
 
@@ -64,8 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (UserError, ConfigError) as exc:
-        print(f"bearing-sim {args.command}: error: {' '.join(str(exc).split()) or type(exc).__name__}",
-              file=sys.stderr)
+        print(f"bearing-sim {args.command}: error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -24,16 +24,30 @@ from .common import add_config_args, add_force_arg, check_output_dir, config_fro
 from .errors import UserError
 
 #: The files ``paper-figures`` writes into ``--out``.
-OUTPUT_FILES = ("fig10_contact_forces.png", "fig11_contact_force_greases.png", "fig12_spectra.png",
-                "fig13_orbits.png", "trends.json")
+OUTPUT_FILES = (
+    "fig10_contact_forces.png",
+    "fig11_contact_force_greases.png",
+    "fig12_spectra.png",
+    "fig13_orbits.png",
+    "trends.json",
+)
 
 
 def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser("paper-figures", help="the paper's figures 10-13 from the model, with trends",
-                                   description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = subparsers.add_parser(
+        "paper-figures",
+        help="the paper's figures 10-13 from the model, with trends",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
-    parser.add_argument("--duration", type=float_range(0.2, 20.0, "s"), default=1.0, metavar="S",
-                        help="simulated seconds per working point (default 1.0, 0.2 to 20; spectra resolution 1/S)")
+    parser.add_argument(
+        "--duration",
+        type=float_range(0.2, 20.0, "s"),
+        default=1.0,
+        metavar="S",
+        help="simulated seconds per working point (default 1.0, 0.2 to 20; spectra resolution 1/S)",
+    )
     add_config_args(parser)
     add_force_arg(parser)
     parser.set_defaults(func=run)
@@ -85,8 +99,9 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
             a = max(0, k - int(0.5 * cage_T / dt))
             b = min(c.t.size, a + int(cage_T / dt))
             ang = (c.t[a:b] - c.t[k]) / cage_T * 360.0
-            ax.plot(ang, c.outer_force[a:b, 2], color=colors[g], lw=1.0,
-                    label=f"{g} (c_b = {c.damping_ns_per_m:.0f} N s/m)")
+            ax.plot(
+                ang, c.outer_force[a:b, 2], color=colors[g], lw=1.0, label=f"{g} (c_b = {c.damping_ns_per_m:.0f} N s/m)"
+            )
         ax.set_xlabel("cage angle from the defect (deg)")
         ax.set_ylabel("ball 3 outer contact force (N)")
         ax.set_title(f"({'a' if load > 30 else 'b'}) {load:g} N, 1800 r/min")
@@ -106,8 +121,10 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
         for k in range(1, 7):
             ax.axvline(k * c.bpfo, color="0.6", ls=":", lw=0.8)
         ax.set_ylabel("amplitude (m/s^2)")
-        ax.set_title(f"({'a' if load > 30 else 'b'}) {load:g} N, 1800 r/min; dotted: BPFO = {c.bpfo:.2f} Hz "
-                     "and harmonics", fontsize=10)
+        ax.set_title(
+            f"({'a' if load > 30 else 'b'}) {load:g} N, 1800 r/min; dotted: BPFO = {c.bpfo:.2f} Hz and harmonics",
+            fontsize=10,
+        )
         ax.legend()
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("frequency (Hz)")
@@ -122,8 +139,9 @@ def plot_all(cases: dict, report: dict, out: str) -> list[str]:
             for g in GREASE_PAIR:
                 c = cases[(g, load, speed)]
                 xy = getattr(c, attr) * 1e6
-                ax.plot(xy[:, 0] - xy[:, 0].mean(), xy[:, 1] - xy[:, 1].mean(), color=colors[g], lw=0.5,
-                        label=g, alpha=0.8)
+                ax.plot(
+                    xy[:, 0] - xy[:, 0].mean(), xy[:, 1] - xy[:, 1].mean(), color=colors[g], lw=0.5, label=g, alpha=0.8
+                )
             ax.set_title(f"({'abcdef'[2 * col + row]}) {name}, {load:g} N, {speed:g} r/min", fontsize=10)
             ax.set_xlabel("x - mean (um)")
             ax.set_ylabel("y - mean (um)")
@@ -162,7 +180,10 @@ def run(args) -> int:
     files.append(path)
     for chk in report["checks"]:
         print(f"{'PASS' if chk['pass'] else 'FAIL'}  {chk['check']}")
-    print(f"{report['summary']['passed']} passed, {report['summary']['failed']} failed; wrote "
-          + ", ".join(os.path.basename(f) for f in files) + f" to {args.out}")
+    print(
+        f"{report['summary']['passed']} passed, {report['summary']['failed']} failed; wrote "
+        + ", ".join(os.path.basename(f) for f in files)
+        + f" to {args.out}"
+    )
     print("fig 14 (measured spectra): " + report["fig14"])
     return 0

@@ -9,8 +9,17 @@ import numpy as np
 from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
 from bearing_sim_ros.analysis.faults import fault_band_metrics
 from bearing_sim_ros.analysis.kurtogram import fast_kurtogram
-from bearing_sim_ros.model.config import (ConfigError, SimConfig, check_values, clip, describe_yaml, flatten,
-                                         load_config, param_specs, read_yaml_file)
+from bearing_sim_ros.model.config import (
+    ConfigError,
+    SimConfig,
+    check_values,
+    clip,
+    describe_yaml,
+    flatten,
+    load_config,
+    param_specs,
+    read_yaml_file,
+)
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 
 __all__ = ["InputError", "read_conditions", "baseline_config", "check_signal", "check_fault_line"]
@@ -34,13 +43,17 @@ def read_conditions(path: str | None) -> dict:
         if data is None:
             return {}
         if not isinstance(data, dict):
-            raise InputError(f"{clip(path, 120)}: expected a mapping of parameter names at the top level "
-                             f"(speed_rpm, load_n, sample_rate_hz, bearing, ...), found {describe_yaml(data)}")
+            raise InputError(
+                f"{clip(path, 120)}: expected a mapping of parameter names at the top level "
+                f"(speed_rpm, load_n, sample_rate_hz, bearing, ...), found {describe_yaml(data)}"
+            )
         flat = flatten(data)
         unknown = [k for k in flat if k not in param_specs()]
         if unknown:
-            raise InputError(f"{clip(path, 120)}: unknown parameter {clip(repr(unknown[0]), 80)} (use the "
-                             "model's names: speed_rpm, load_n, sample_rate_hz, bearing, ...)")
+            raise InputError(
+                f"{clip(path, 120)}: unknown parameter {clip(repr(unknown[0]), 80)} (use the "
+                "model's names: speed_rpm, load_n, sample_rate_hz, bearing, ...)"
+            )
         checked = check_values({k: v for k, v in flat.items() if v is not None}, clip(path, 120))
         return {k: checked.get(k) for k in flat}
     except ConfigError as exc:
@@ -64,8 +77,10 @@ def check_signal(x: np.ndarray, fs: float, n_segments: int = 8) -> list:
         bad = np.flatnonzero(~np.isfinite(x))
         raise InputError(f"the measured signal has {bad.size} NaN/inf samples (first at index {bad[0]})")
     if x.size < max(MIN_SECONDS * fs, n_segments * MIN_SEGMENT):
-        raise InputError(f"the measured signal is too short: {x.size} samples ({x.size / fs:.3g} s at {fs:g} Hz); "
-                         f"need at least {max(MIN_SECONDS, n_segments * MIN_SEGMENT / fs):.3g} s")
+        raise InputError(
+            f"the measured signal is too short: {x.size} samples ({x.size / fs:.3g} s at {fs:g} Hz); "
+            f"need at least {max(MIN_SECONDS, n_segments * MIN_SEGMENT / fs):.3g} s"
+        )
     if float(np.std(x)) == 0.0:
         raise InputError("the measured signal is constant")
     peak = float(np.max(np.abs(x - np.median(x))))
@@ -73,8 +88,9 @@ def check_signal(x: np.ndarray, fs: float, n_segments: int = 8) -> list:
     # clipping: many samples sitting at the extreme value (a saturated acquisition)
     frac = float(np.mean(at_peak))
     if frac > 0.01:
-        raise InputError(f"the measured signal looks clipped: {100 * frac:.2f} % of the samples sit at the "
-                         f"extreme value {peak:.4g}")
+        raise InputError(
+            f"the measured signal looks clipped: {100 * frac:.2f} % of the samples sit at the extreme value {peak:.4g}"
+        )
     if int(at_peak.sum()) >= 5 and frac > 2e-4:
         warnings.append(f"possible clipping: {int(at_peak.sum())} samples at the extreme value {peak:.4g}")
     return warnings
@@ -90,15 +106,20 @@ def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
     if ff.bpfo * 6 > 0.5 * fs:
         raise InputError(f"sampling rate {fs:g} Hz is too low for the fault line ({ff.bpfo:.1f} Hz)")
     try:
-        kg = fast_kurtogram(x, fs, nlevel=min(6, max(1, int(math.log2(x.size / 49)) - 2)),
-                            min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs), fmin_hz=300.0, fmax_hz=0.45 * fs)
+        kg = fast_kurtogram(
+            x,
+            fs,
+            nlevel=min(6, max(1, int(math.log2(x.size / 49)) - 2)),
+            min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs),
+            fmin_hz=300.0,
+            fmax_hz=0.45 * fs,
+        )
         band = kg.band_hz
     except ValueError:
         band = (0.1 * fs, 0.4 * fs)
     f, s = squared_envelope_spectrum(x, fs, band, fmax=3.0 * ff.bpfo)
     m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)["bpfo"].harmonics[0]
-    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m.frequency_hz, "evidence": m.evidence,
-            "ses_band_hz": list(band)}
+    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m.frequency_hz, "evidence": m.evidence, "ses_band_hz": list(band)}
     warnings: list = []
     if m.evidence >= 3.0:
         return warnings, info
@@ -113,7 +134,10 @@ def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
             f"the conditions contradict the data: speed {config['speed_rpm']:g} r/min and bearing "
             f"{config['bearing']} at fs {fs:g} Hz predict the outer-race line at {ff.bpfo:.1f} Hz, but the "
             f"data's envelope spectrum shows its line at {f[j]:.1f} Hz (that would be {implied:.0f} r/min, "
-            f"or a sampling rate of {fs * ff.bpfo / f[j]:.0f} Hz)")
-    warnings.append(f"no clear outer-race line at the predicted {ff.bpfo:.1f} Hz (evidence {m['evidence']:.1f}); "
-                    "the fault features carry little information")
+            f"or a sampling rate of {fs * ff.bpfo / f[j]:.0f} Hz)"
+        )
+    warnings.append(
+        f"no clear outer-race line at the predicted {ff.bpfo:.1f} Hz (evidence {m['evidence']:.1f}); "
+        "the fault features carry little information"
+    )
     return warnings, info

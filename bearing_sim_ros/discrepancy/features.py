@@ -35,8 +35,16 @@ from bearing_sim_ros.analysis.faults import fault_band_metrics
 from bearing_sim_ros.analysis.kurtogram import fast_kurtogram
 from bearing_sim_ros.model.geometry import FaultFrequencies
 
-__all__ = ["FeatureSet", "FeatureSpec", "compute_features", "estimate_noise_fraction", "line_frequencies", "default_band_edges", "floor_of",
-           "FLOORS"]
+__all__ = [
+    "FeatureSet",
+    "FeatureSpec",
+    "compute_features",
+    "estimate_noise_fraction",
+    "line_frequencies",
+    "default_band_edges",
+    "floor_of",
+    "FLOORS",
+]
 
 EPS = 1e-30
 
@@ -58,8 +66,7 @@ class FeatureSpec:
     @property
     def line_freqs(self) -> list:
         ff = self.ff
-        out = [("line_1x", ff.shaft_hz), ("line_2x", 2 * ff.shaft_hz), ("line_bpfo", ff.bpfo),
-               ("line_bpfi", ff.bpfi)]
+        out = [("line_1x", ff.shaft_hz), ("line_2x", 2 * ff.shaft_hz), ("line_bpfo", ff.bpfo), ("line_bpfi", ff.bpfi)]
         return out + [(f"line@{f0:.0f}", f0) for f0 in self.extra_lines_hz]
 
 
@@ -72,7 +79,9 @@ class FeatureSet:
     extras: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return {n: {"value": float(v), "std": float(s)} for n, v, s in zip(self.names, self.values, self.std)}
+        return {
+            n: {"value": float(v), "std": float(s)} for n, v, s in zip(self.names, self.values, self.std, strict=False)
+        }
 
 
 def default_band_edges(fs: float, cutoff: float = 0.4) -> tuple:
@@ -90,13 +99,20 @@ def _line_db(f: np.ndarray, amp: np.ndarray, f0: float, rms: float, half_bins: i
     if not (0 < f0 < f[-1]):
         return float("nan")
     j = int(round(f0 / (f[1] - f[0])))
-    a = float(np.max(amp[max(j - half_bins, 1): j + half_bins + 1]))
+    a = float(np.max(amp[max(j - half_bins, 1) : j + half_bins + 1]))
     return 20.0 * math.log10(max(a, EPS) / max(rms, EPS))
 
 
-def line_frequencies(x: np.ndarray, fs: float, ff: FaultFrequencies, n_lines: int = 3,
-                     fmin: float = 15.0, fmax: float = 1000.0, min_prominence_db: float = 10.0,
-                     exclude_harmonics: bool = True) -> tuple:
+def line_frequencies(
+    x: np.ndarray,
+    fs: float,
+    ff: FaultFrequencies,
+    n_lines: int = 3,
+    fmin: float = 15.0,
+    fmax: float = 1000.0,
+    min_prominence_db: float = 10.0,
+    exclude_harmonics: bool = True,
+) -> tuple:
     """The most prominent tonal lines of ``x`` in ``[fmin, fmax]`` Hz (prominence: line over the local median,
     dB), excluding what the feature set measures anyway or what the defect makes in any model (1x, 2x,
     BPFO, BPFI; with ``exclude_harmonics`` also shaft harmonics and BPFO harmonics with their shaft-rate
@@ -154,7 +170,7 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     edges = spec.band_edges_hz
     top = edges[-1]
     total = float(power[(f >= edges[0]) & (f < top)].sum()) + EPS
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    for lo, hi in zip(edges[:-1], edges[1:], strict=False):
         pb = float(power[(f >= lo) & (f < hi)].sum())
         names.append(f"band[{lo:.0f}-{hi:.0f}]")
         vals.append(10 * math.log10(pb / total + 1e-12))
@@ -181,8 +197,9 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     vals.append(20 * math.log10(float(np.max(np.abs(x))) / max(rms, EPS)))
     # impulse location
     try:
-        kg = fast_kurtogram(x, fs, nlevel=4, min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs), fmin_hz=300.0,
-                            fmax_hz=spec.cutoff * fs)
+        kg = fast_kurtogram(
+            x, fs, nlevel=4, min_bandwidth_hz=min(4.0 * ff.bpfi, 0.1 * fs), fmin_hz=300.0, fmax_hz=spec.cutoff * fs
+        )
         band = kg.band_hz
     except ValueError:
         band = (max(fp * 0.7, 300.0), min(fp * 1.3, (spec.cutoff + 0.05) * fs, 0.49 * fs))
@@ -210,7 +227,7 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     sel = (fe >= c - tol) & (fe <= c + tol)
     js = np.flatnonzero(sel)
     jpk = js[int(np.argmax(ses[js]))]
-    pk_pow = float(np.sum(ses[max(jpk - 1, 0): jpk + 2] ** 2))
+    pk_pow = float(np.sum(ses[max(jpk - 1, 0) : jpk + 2] ** 2))
     names.append("ses_width")
     vals.append(1.0 - pk_pow / (float(np.sum(ses[sel] ** 2)) + EPS))
     info["peak_hz"] = float(fp)
@@ -218,9 +235,19 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
 
 
 #: Model-error floor added (in quadrature) to each feature's uncertainty, by name prefix.
-FLOORS = {"band": 0.3, "centroid_khz": 0.01, "peak_khz": 0.01, "line": 0.5, "log_kurtosis": 0.005,
-          "crest_db": 0.2, "kurtogram_khz": 0.05, "ses_": 0.5, "ses_width": 0.01, "ring_khz": 0.01,
-          "log_zeta": 0.01}
+FLOORS = {
+    "band": 0.3,
+    "centroid_khz": 0.01,
+    "peak_khz": 0.01,
+    "line": 0.5,
+    "log_kurtosis": 0.005,
+    "crest_db": 0.2,
+    "kurtogram_khz": 0.05,
+    "ses_": 0.5,
+    "ses_width": 0.01,
+    "ring_khz": 0.01,
+    "log_zeta": 0.01,
+}
 
 
 def floor_of(name: str) -> float:
@@ -232,8 +259,9 @@ def floor_of(name: str) -> float:
     return best
 
 
-def line_phasors(x: np.ndarray, fs: float, freqs, nseg: int, rel_search: float = 0.003,
-                 n_search: int = 13) -> tuple[np.ndarray, np.ndarray]:
+def line_phasors(
+    x: np.ndarray, fs: float, freqs, nseg: int, rel_search: float = 0.003, n_search: int = 13
+) -> tuple[np.ndarray, np.ndarray]:
     """Coherent line amplitudes: for each nominal frequency ``f0`` the frequency within ``+-rel_search f0``
     that maximises the whole-record least-squares sinusoid amplitude (a zoomed periodogram: absorbs a small
     error in the nominal speed; at most a fraction of the whole-record bin), then, at that frequency and with
@@ -299,7 +327,7 @@ def compute_features(x: np.ndarray, spec: FeatureSpec, n_boot: int = 200, seed: 
     rms = []
     names = None
     for i in range(nseg):
-        seg = x[i * L:(i + 1) * L]
+        seg = x[i * L : (i + 1) * L]
         nm, v, info = _segment_features(seg, spec)
         names = nm
         rows.append(v)
@@ -319,8 +347,12 @@ def compute_features(x: np.ndarray, spec: FeatureSpec, n_boot: int = 200, seed: 
         if lf:
             C, _fu = line_phasors(x, spec.fs, [f0 for _, f0 in lf], nseg)
             cols = [names.index(nm) for nm, _ in lf]
-            a0 = np.asarray(spec.line_floors if spec.line_floors is not None
-                            else line_floors(x, spec.fs, [f0 for _, f0 in lf], nseg), float)
+            a0 = np.asarray(
+                spec.line_floors
+                if spec.line_floors is not None
+                else line_floors(x, spec.fs, [f0 for _, f0 in lf], nseg),
+                float,
+            )
 
             def ldb(cm, rm):
                 return 20 * np.log10(np.abs(cm) / np.maximum(rm, EPS) + a0 + EPS)

@@ -30,8 +30,15 @@ HIDDEN_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "dam
 
 def cwru_like_base(duration_fs: float = 12000.0, speed_rpm: float = 1796.0, load_n: float = 200.0) -> dict:
     """The 6205 with a 0.178 mm (0.007 in) outer-race defect in the load zone (our load zone is at the top)."""
-    return {"bearing": "6205", "speed_rpm": speed_rpm, "load_n": load_n, "sample_rate_hz": duration_fs,
-            "defect.width_mm": 0.178, "defect.depth_mm": 0.279, "defect.angle_deg": 90.0}
+    return {
+        "bearing": "6205",
+        "speed_rpm": speed_rpm,
+        "load_n": load_n,
+        "sample_rate_hz": duration_fs,
+        "defect.width_mm": 0.178,
+        "defect.depth_mm": 0.279,
+        "defect.angle_deg": 90.0,
+    }
 
 
 def draw_parameters(effect: str, rng: np.random.Generator, fs: float) -> dict:
@@ -65,8 +72,14 @@ def _simulate(config: SimConfig, n: int) -> np.ndarray:
     raise RuntimeError("no stable step found")
 
 
-def generate(effects, rng: np.random.Generator, base: dict | None = None, duration_s: float = 2.0,
-             noise_range=(0.01, 0.05), gain_range=(0.2, 5.0)) -> tuple[np.ndarray, dict]:
+def generate(
+    effects,
+    rng: np.random.Generator,
+    base: dict | None = None,
+    duration_s: float = 2.0,
+    noise_range=(0.01, 0.05),
+    gain_range=(0.2, 5.0),
+) -> tuple[np.ndarray, dict]:
     """Simulate a "measured" record with the hidden ``effects`` (names; empty for none).
 
     Returns ``(signal, truth)``; ``truth`` has the effect parameters, the gain, the noise and the seed.
@@ -83,6 +96,12 @@ def generate(effects, rng: np.random.Generator, base: dict | None = None, durati
     noise_frac = float(rng.uniform(*noise_range))
     sigma = noise_frac * float(np.std(x))
     y = gain * (x + rng.normal(0.0, sigma, x.size))
-    truth = {"effects": list(effects), "parameters": params, "gain": gain, "noise_fraction": noise_frac,
-             "seed": seed, "base": base}
+    truth = {
+        "effects": list(effects),
+        "parameters": params,
+        "gain": gain,
+        "noise_fraction": noise_frac,
+        "seed": seed,
+        "base": base,
+    }
     return y, truth

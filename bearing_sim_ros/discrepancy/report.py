@@ -60,15 +60,26 @@ class DiscrepancyResult:
         ev = self.final
         gain = float(np.clip(ev.gain, 0.1, 10.0)) if np.isfinite(ev.gain) else 1.0
         noise = self.problem.noise_fraction * float(np.std(self.problem.x))
-        changes = {**self.fixed, **self.effect_params, "effects.transmission.enabled": True,
-                   "effects.transmission.gain": gain,
-                   "effects.transmission.noise_stddev": float(min(noise, 100.0))}
+        changes = {
+            **self.fixed,
+            **self.effect_params,
+            "effects.transmission.enabled": True,
+            "effects.transmission.gain": gain,
+            "effects.transmission.noise_stddev": float(min(noise, 100.0)),
+        }
         return self.base.replace(changes)
 
 
-def run_discrepancy(x: np.ndarray, base: SimConfig, fit_load_nuisance: bool = False, n_segments: int = 8,
-                    max_effects: int = 2, min_delta_bic: float = 10.0, progress: bool = True,
-                    log=None) -> DiscrepancyResult:
+def run_discrepancy(
+    x: np.ndarray,
+    base: SimConfig,
+    fit_load_nuisance: bool = False,
+    n_segments: int = 8,
+    max_effects: int = 2,
+    min_delta_bic: float = 10.0,
+    progress: bool = True,
+    log=None,
+) -> DiscrepancyResult:
     """Steps 1-5 on one measured record ``x`` (m/s^2) at the conditions in ``base``."""
     from tqdm import tqdm
 
@@ -85,22 +96,37 @@ def run_discrepancy(x: np.ndarray, base: SimConfig, fit_load_nuisance: bool = Fa
         load, ev = fit_load(problem)
         fixed["load_n"] = load
         log(f"load (nuisance) fitted: {load:.0f} N (gap {ev.gap:.2f})")
-    baseline, steps, table, branches = select_effects(problem, fixed, max_effects=max_effects,
-                                            min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance)
+    baseline, steps, table, branches = select_effects(
+        problem, fixed, max_effects=max_effects, min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance
+    )
     bar.close()
     load_baseline = fixed.get("load_n")
     if fit_load_nuisance and steps and "load_n" in steps[-1].fit.evaluation.params:
         fixed["load_n"] = float(steps[-1].fit.evaluation.params["load_n"])
         log(f"load refitted jointly with the effects: {fixed['load_n']:.0f} N")
     if baseline.gap > 3 and not steps:
-        warnings.append(f"the baseline disagrees (gap {baseline.gap:.1f}) but no candidate effect explains it "
-                        "with strong evidence; the largest disagreements are listed in the table")
-    return DiscrepancyResult(base, problem, fixed, baseline, steps, table, warnings, line,
-                             time.perf_counter() - t0, load_baseline_n=load_baseline, branches=branches)
+        warnings.append(
+            f"the baseline disagrees (gap {baseline.gap:.1f}) but no candidate effect explains it "
+            "with strong evidence; the largest disagreements are listed in the table"
+        )
+    return DiscrepancyResult(
+        base,
+        problem,
+        fixed,
+        baseline,
+        steps,
+        table,
+        warnings,
+        line,
+        time.perf_counter() - t0,
+        load_baseline_n=load_baseline,
+        branches=branches,
+    )
 
 
-def evaluate_holdout(result: DiscrepancyResult, x: np.ndarray, base: SimConfig, name: str,
-                     fit_load_nuisance: bool = False) -> dict:
+def evaluate_holdout(
+    result: DiscrepancyResult, x: np.ndarray, base: SimConfig, name: str, fit_load_nuisance: bool = False
+) -> dict:
     """Gap of the baseline and of the extended model on a held-out record at its own conditions: the effect
     parameters are kept, only the operating conditions (and the nuisances) change."""
     warnings = check_signal(x, float(base["sample_rate_hz"]), result.problem.spec.n_segments)
@@ -117,10 +143,18 @@ def evaluate_holdout(result: DiscrepancyResult, x: np.ndarray, base: SimConfig, 
         fixed_a["_noise_fraction"] = p_load.noise_fraction
     before = p.evaluate(fixed_b, keep_signal=True)
     after = p.evaluate(fixed_a, keep_signal=True)
-    return {"name": name, "problem": p, "before": before, "after": after, "warnings": warnings + w2,
-            "load_n": {"baseline": fixed_b.get("load_n"), "extended": fixed_a.get("load_n")},
-            "noise_fraction": {"baseline": fixed_b.get("_noise_fraction", p.noise_fraction),
-                               "extended": fixed_a.get("_noise_fraction", p.noise_fraction)}}
+    return {
+        "name": name,
+        "problem": p,
+        "before": before,
+        "after": after,
+        "warnings": warnings + w2,
+        "load_n": {"baseline": fixed_b.get("load_n"), "extended": fixed_a.get("load_n")},
+        "noise_fraction": {
+            "baseline": fixed_b.get("_noise_fraction", p.noise_fraction),
+            "extended": fixed_a.get("_noise_fraction", p.noise_fraction),
+        },
+    }
 
 
 # ------------------------------------------------------------------------------------------ outputs
@@ -129,10 +163,17 @@ def _table(problem: Problem, before: Evaluation, after: Evaluation, n: int = 12)
     for i, name in enumerate(problem.meas.names):
         if not np.isfinite(problem.meas.values[i]):
             continue
-        rows.append({"feature": name, "measured": float(problem.meas.values[i]),
-                     "measured_std": float(problem.meas.std[i]),
-                     "baseline": float(before.features.values[i]), "extended": float(after.features.values[i]),
-                     "residual_before": float(before.residuals[i]), "residual_after": float(after.residuals[i])})
+        rows.append(
+            {
+                "feature": name,
+                "measured": float(problem.meas.values[i]),
+                "measured_std": float(problem.meas.std[i]),
+                "baseline": float(before.features.values[i]),
+                "extended": float(after.features.values[i]),
+                "residual_before": float(before.residuals[i]),
+                "residual_after": float(after.residuals[i]),
+            }
+        )
     rows.sort(key=lambda r: -abs(r["residual_before"]))
     return rows[:n]
 
@@ -140,34 +181,53 @@ def _table(problem: Problem, before: Evaluation, after: Evaluation, n: int = 12)
 def _moved(problem: Problem, before: Evaluation, after: Evaluation, n: int = 6) -> list:
     d = np.abs(before.residuals) - np.abs(after.residuals)
     idx = np.argsort(-d)[:n]
-    return [{"feature": problem.meas.names[i], "residual_before": float(before.residuals[i]),
-             "residual_after": float(after.residuals[i])} for i in idx if d[i] > 0]
+    return [
+        {
+            "feature": problem.meas.names[i],
+            "residual_before": float(before.residuals[i]),
+            "residual_after": float(after.residuals[i]),
+        }
+        for i in idx
+        if d[i] > 0
+    ]
 
 
 def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
     p = result.problem
     steps = []
     for s in result.steps:
-        steps.append({
-            "effect": s.fit.effect, "title": EFFECTS_BY_NAME[s.fit.effect].title,
-            "parameters": s.fit.params, "parameter_uncertainty": s.fit.uncertainty,
-            "gap_before": s.before.gap, "gap_after": s.fit.evaluation.gap,
-            "jointly_refitted": s.jointly_refitted,
-            "evidence": {"criterion": "quasi-likelihood BIC (chi2 / dispersion + k ln n)",
-                         "delta_bic": s.delta_bic, "runner_up": s.runner_up,
-                         "runner_up_delta_bic": s.runner_up_delta_bic},
-            "candidates": s.candidates,
-            "features_moved": _moved(p, s.before, s.fit.evaluation),
-        })
+        steps.append(
+            {
+                "effect": s.fit.effect,
+                "title": EFFECTS_BY_NAME[s.fit.effect].title,
+                "parameters": s.fit.params,
+                "parameter_uncertainty": s.fit.uncertainty,
+                "gap_before": s.before.gap,
+                "gap_after": s.fit.evaluation.gap,
+                "jointly_refitted": s.jointly_refitted,
+                "evidence": {
+                    "criterion": "quasi-likelihood BIC (chi2 / dispersion + k ln n)",
+                    "delta_bic": s.delta_bic,
+                    "runner_up": s.runner_up,
+                    "runner_up_delta_bic": s.runner_up_delta_bic,
+                },
+                "candidates": s.candidates,
+                "features_moved": _moved(p, s.before, s.fit.evaluation),
+            }
+        )
     final = result.final
     out = {
         "source": source,
         "conditions": {k: result.base[k] for k in ("bearing", "speed_rpm", "load_n", "sample_rate_hz")},
-        "nuisances": {"load_n_fitted": result.fixed.get("load_n"), "load_n_fitted_baseline": result.load_baseline_n,
-                      "noise_fitted": not p.noise_observable,
-                      "gain": final.gain,
-                      "noise_fraction_of_rms": p.noise_fraction},
-        "gap_before": result.baseline.gap, "gap_after": final.gap,
+        "nuisances": {
+            "load_n_fitted": result.fixed.get("load_n"),
+            "load_n_fitted_baseline": result.load_baseline_n,
+            "noise_fitted": not p.noise_observable,
+            "gain": final.gain,
+            "noise_fraction_of_rms": p.noise_fraction,
+        },
+        "gap_before": result.baseline.gap,
+        "gap_after": final.gap,
         "conclusion": result.conclusion,
         "steps": steps,
         "branches_compared": result.branches,
@@ -176,17 +236,34 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
         "features": p.meas.as_dict(),
         "fault_line": result.fault_line,
         "warnings": result.warnings,
-        "n_features": p.n_features, "n_simulations": p.n_evals, "elapsed_s": result.elapsed_s,
-        "holdouts": [{"name": h["name"], "gap_before": h["before"].gap, "gap_after": h["after"].gap,
-                      "load_n": h["load_n"], "noise_fraction": h.get("noise_fraction"), "warnings": h["warnings"],
-                      "largest_disagreements": _table(h["problem"], h["before"], h["after"], 8)}
-                     for h in result.holdouts],
+        "n_features": p.n_features,
+        "n_simulations": p.n_evals,
+        "elapsed_s": result.elapsed_s,
+        "holdouts": [
+            {
+                "name": h["name"],
+                "gap_before": h["before"].gap,
+                "gap_after": h["after"].gap,
+                "load_n": h["load_n"],
+                "noise_fraction": h.get("noise_fraction"),
+                "warnings": h["warnings"],
+                "largest_disagreements": _table(h["problem"], h["before"], h["after"], 8),
+            }
+            for h in result.holdouts
+        ],
     }
     return to_jsonable(out)
 
 
-def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, before: Evaluation,
-           after: Evaluation, title: str) -> list:
+def _plots(
+    result: DiscrepancyResult,
+    out: Path,
+    prefix: str,
+    problem: Problem,
+    before: Evaluation,
+    after: Evaluation,
+    title: str,
+) -> list:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,8 +275,11 @@ def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, 
     files = []
     fs = problem.spec.fs
     x = problem.x
-    sigs = [("measured", x, 1.0, "k"), ("baseline", before.signal, before.gain, "tab:red"),
-            ("extended", after.signal, after.gain, "tab:blue")]
+    sigs = [
+        ("measured", x, 1.0, "k"),
+        ("baseline", before.signal, before.gain, "tab:red"),
+        ("extended", after.signal, after.gain, "tab:blue"),
+    ]
     fig, axes = plt.subplots(2, 1, figsize=(9, 7))
     for lab, s, g, c in sigs:
         if s is None:
@@ -210,10 +290,13 @@ def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, 
     axes[0].set_ylabel("PSD ((m/s$^2$)$^2$/Hz)")
     axes[0].legend()
     axes[0].set_title(f"{title}: spectra (simulations scaled by the fitted gain)")
-    band = tuple(result.fault_line.get("ses_band_hz") or (0.1 * fs, 0.4 * fs)) if problem is result.problem \
+    band = (
+        tuple(result.fault_line.get("ses_band_hz") or (0.1 * fs, 0.4 * fs))
+        if problem is result.problem
         else (0.1 * fs, 0.4 * fs)
+    )
     bpfo = problem.spec.ff.bpfo
-    for lab, s, g, c in sigs:
+    for lab, s, _gain, c in sigs:
         if s is None:
             continue
         f, ses = squared_envelope_spectrum(s, fs, band, fmax=6 * bpfo)
@@ -232,8 +315,12 @@ def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, 
     rows = _table(problem, before, after, 16)
     fig, ax = plt.subplots(figsize=(8, 0.32 * len(rows) + 1.2))
     yy = np.arange(len(rows))
-    ax.barh(yy - 0.2, [r["residual_before"] for r in rows], 0.4, color="tab:red", label=f"baseline (gap {before.gap:.2f})")
-    ax.barh(yy + 0.2, [r["residual_after"] for r in rows], 0.4, color="tab:blue", label=f"extended (gap {after.gap:.2f})")
+    ax.barh(
+        yy - 0.2, [r["residual_before"] for r in rows], 0.4, color="tab:red", label=f"baseline (gap {before.gap:.2f})"
+    )
+    ax.barh(
+        yy + 0.2, [r["residual_after"] for r in rows], 0.4, color="tab:blue", label=f"extended (gap {after.gap:.2f})"
+    )
     ax.set_yticks(yy)
     ax.set_yticklabels([r["feature"] for r in rows], fontsize=8)
     ax.invert_yaxis()
@@ -252,21 +339,39 @@ def _plots(result: DiscrepancyResult, out: Path, prefix: str, problem: Problem, 
 def _markdown(rep: dict, figures: list) -> str:
     L = [f"# Discrepancy report: {rep['source']}", ""]
     c = rep["conditions"]
-    L.append(f"Conditions: bearing {c['bearing']}, {c['speed_rpm']:g} r/min, fs {c['sample_rate_hz']:g} Hz, "
-             f"load {c['load_n']:g} N" + (f" (fitted nuisance: {rep['nuisances']['load_n_fitted']:.0f} N"
-                                          + (f"; {rep['nuisances']['load_n_fitted_baseline']:.0f} N on the baseline"
-                                             if rep["nuisances"].get("load_n_fitted_baseline") else "") + ")"
-                                          if rep["nuisances"].get("load_n_fitted") else ""))
+    L.append(
+        f"Conditions: bearing {c['bearing']}, {c['speed_rpm']:g} r/min, fs {c['sample_rate_hz']:g} Hz, "
+        f"load {c['load_n']:g} N"
+        + (
+            f" (fitted nuisance: {rep['nuisances']['load_n_fitted']:.0f} N"
+            + (
+                f"; {rep['nuisances']['load_n_fitted_baseline']:.0f} N on the baseline"
+                if rep["nuisances"].get("load_n_fitted_baseline")
+                else ""
+            )
+            + ")"
+            if rep["nuisances"].get("load_n_fitted")
+            else ""
+        )
+    )
     L.append("")
     concl = rep["conclusion"]
-    L.append(f"**Conclusion:** {'no effect explains the residual with strong evidence (none)' if concl == 'none' else ', '.join(concl)}")
-    L.append(f"**Gap** (RMS normalised residual over {rep['n_features']} features): "
-             f"{rep['gap_before']:.2f} -> {rep['gap_after']:.2f}")
+    named = "no effect explains the residual with strong evidence (none)" if concl == "none" else ", ".join(concl)
+    L.append(f"**Conclusion:** {named}")
+    L.append(
+        f"**Gap** (RMS normalised residual over {rep['n_features']} features): "
+        f"{rep['gap_before']:.2f} -> {rep['gap_after']:.2f}"
+    )
     L.append("")
     if len(rep.get("branches_compared", [])) > 1:
-        L.append("Sequences of effects compared (quasi-likelihood BIC, lowest wins): " + "; ".join(
-            f"{' + '.join(b['effects']) or 'none'}: {b['qbic']:.1f} (gap {b['gap']:.2f})"
-            + (" **chosen**" if b["chosen"] else "") for b in rep["branches_compared"]))
+        L.append(
+            "Sequences of effects compared (quasi-likelihood BIC, lowest wins): "
+            + "; ".join(
+                f"{' + '.join(b['effects']) or 'none'}: {b['qbic']:.1f} (gap {b['gap']:.2f})"
+                + (" **chosen**" if b["chosen"] else "")
+                for b in rep["branches_compared"]
+            )
+        )
         L.append("")
     for i, s in enumerate(rep["steps"], 1):
         L.append(f"## Step {i}: {s['title']} (`{s['effect']}`)")
@@ -279,21 +384,34 @@ def _markdown(rep: dict, figures: list) -> str:
         L.append("")
         ev = s["evidence"]
         if s.get("jointly_refitted"):
-            L.append("Parameters refitted together with the later effects (the table shows the refitted values; "
-                     "the final gap is that of the joint fit).")
+            L.append(
+                "Parameters refitted together with the later effects (the table shows the refitted values; "
+                "the final gap is that of the joint fit)."
+            )
             L.append("")
-        L.append(f"Gap {s['gap_before']:.2f} -> {s['gap_after']:.2f}; evidence: delta QBIC {ev['delta_bic']:.1f} "
-                 f"(runner-up {ev['runner_up']}: {ev['runner_up_delta_bic'] if ev['runner_up_delta_bic'] is None else round(ev['runner_up_delta_bic'], 1)}).")
+        runner_up = ev["runner_up_delta_bic"]
+        runner_up = runner_up if runner_up is None else round(runner_up, 1)
+        L.append(
+            f"Gap {s['gap_before']:.2f} -> {s['gap_after']:.2f}; evidence: delta QBIC {ev['delta_bic']:.1f} "
+            f"(runner-up {ev['runner_up']}: {runner_up})."
+        )
         L.append("")
-        L.append("Features that moved most: " + ", ".join(
-            f"`{m['feature']}` {m['residual_before']:.1f} -> {m['residual_after']:.1f}" for m in s["features_moved"]))
+        L.append(
+            "Features that moved most: "
+            + ", ".join(
+                f"`{m['feature']}` {m['residual_before']:.1f} -> {m['residual_after']:.1f}" for m in s["features_moved"]
+            )
+        )
         L.append("")
         L.append("| candidate | delta QBIC | gap after | parameters |")
         L.append("|---|---|---|---|")
         for e, t in s["candidates"].items():
             if "delta_bic" in t:
-                L.append(f"| {e} | {t['delta_bic']:.1f} | {t['gap_after']:.2f} | "
-                         + ", ".join(f"{k.split('.')[-1]}={v:.4g}" for k, v in t["parameters"].items()) + " |")
+                L.append(
+                    f"| {e} | {t['delta_bic']:.1f} | {t['gap_after']:.2f} | "
+                    + ", ".join(f"{k.split('.')[-1]}={v:.4g}" for k, v in t["parameters"].items())
+                    + " |"
+                )
             else:
                 L.append(f"| {e} | skipped | | {t.get('skipped', '')} |")
         L.append("")
@@ -302,13 +420,17 @@ def _markdown(rep: dict, figures: list) -> str:
     L.append("| feature | measured | +- | baseline | extended | residual before | after |")
     L.append("|---|---|---|---|---|---|---|")
     for r in rep["largest_disagreements"]:
-        L.append(f"| {r['feature']} | {r['measured']:.3f} | {r['measured_std']:.3f} | {r['baseline']:.3f} | "
-                 f"{r['extended']:.3f} | {r['residual_before']:.1f} | {r['residual_after']:.1f} |")
+        L.append(
+            f"| {r['feature']} | {r['measured']:.3f} | {r['measured_std']:.3f} | {r['baseline']:.3f} | "
+            f"{r['extended']:.3f} | {r['residual_before']:.1f} | {r['residual_after']:.1f} |"
+        )
     L.append("")
     for h in rep["holdouts"]:
         L.append(f"## Held-out record {h['name']}")
-        L.append(f"Effect parameters kept, only the operating conditions changed: gap {h['gap_before']:.2f} -> "
-                 f"{h['gap_after']:.2f}.")
+        L.append(
+            f"Effect parameters kept, only the operating conditions changed: gap {h['gap_before']:.2f} -> "
+            f"{h['gap_after']:.2f}."
+        )
         L.append("")
     if rep["warnings"]:
         L.append("## Warnings")
@@ -334,8 +456,13 @@ def write_outputs(result: DiscrepancyResult, out_dir: str | Path, source: str = 
     (out / "report.json").write_text(json.dumps(rep, indent=2))
     (out / "report.md").write_text(_markdown(rep, figs))
     cfg = result.model_config()
-    changed = {k: v for k, v in cfg.to_dict().items() if k in cfg.changed_from_default() or k in
-               ("bearing", "speed_rpm", "load_n", "sample_rate_hz")}
-    (out / "model.yaml").write_text("# extended model written by bearing-sim discrepancy\n"
-                                    + yaml.safe_dump(nest(to_jsonable(changed)), sort_keys=True))
+    changed = {
+        k: v
+        for k, v in cfg.to_dict().items()
+        if k in cfg.changed_from_default() or k in ("bearing", "speed_rpm", "load_n", "sample_rate_hz")
+    }
+    (out / "model.yaml").write_text(
+        "# extended model written by bearing-sim discrepancy\n"
+        + yaml.safe_dump(nest(to_jsonable(changed)), sort_keys=True)
+    )
     return rep

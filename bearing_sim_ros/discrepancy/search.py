@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
@@ -38,8 +38,16 @@ from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, StepTooLarge
 
-from .features import (FeatureSet, FeatureSpec, compute_features, default_band_edges, estimate_noise_fraction,
-                       floor_of, line_floors, line_frequencies)
+from .features import (
+    FeatureSet,
+    FeatureSpec,
+    compute_features,
+    default_band_edges,
+    estimate_noise_fraction,
+    floor_of,
+    line_floors,
+    line_frequencies,
+)
 
 CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
 SOFT = 10.0
@@ -121,21 +129,41 @@ class Problem:
     _cache: dict = field(default=None, repr=False)
 
     @classmethod
-    def build(cls, x: np.ndarray, base: SimConfig, n_segments: int = 8, reference: "Problem | None" = None,
-              progress: Callable | None = None) -> "Problem":
+    def build(
+        cls,
+        x: np.ndarray,
+        base: SimConfig,
+        n_segments: int = 8,
+        reference: Problem | None = None,
+        progress: Callable | None = None,
+    ) -> Problem:
         fs = float(base["sample_rate_hz"])
         ff = fault_frequencies(get_bearing(base["bearing"]), base["speed_rpm"] / 60.0)
         cutoff = float(base["solver.antialias_cutoff"])
         lines = line_frequencies(x, fs, ff, n_lines=3, fmax=cutoff * fs, exclude_harmonics=True)
-        spec = FeatureSpec(fs=fs, ff=ff, n_segments=n_segments, band_edges_hz=default_band_edges(fs, cutoff),
-                           extra_lines_hz=lines, cutoff=cutoff)
+        spec = FeatureSpec(
+            fs=fs,
+            ff=ff,
+            n_segments=n_segments,
+            band_edges_hz=default_band_edges(fs, cutoff),
+            extra_lines_hz=lines,
+            cutoff=cutoff,
+        )
         spec.line_floors = line_floors(x, fs, [f0 for _, f0 in spec.line_freqs], n_segments)
         meas = compute_features(x, spec, seed=1)
         nf = estimate_noise_fraction(x, fs, cutoff)
         noise = np.random.default_rng(CRN_SEED + 1).standard_normal(x.size)
-        return cls(base=base, x=np.asarray(x, float), spec=spec, meas=meas, noise_fraction=nf,
-                   n_samples=x.size, progress=progress, _noise=noise,
-                   noise_observable=min(cutoff + 0.05, 0.485) >= cutoff + 0.03)
+        return cls(
+            base=base,
+            x=np.asarray(x, float),
+            spec=spec,
+            meas=meas,
+            noise_fraction=nf,
+            n_samples=x.size,
+            progress=progress,
+            _noise=noise,
+            noise_observable=min(cutoff + 0.05, 0.485) >= cutoff + 0.03,
+        )
 
     def set_noise_fraction(self, nf: float) -> None:
         """Fix the relative sensor-noise level (drops cached evaluations made at another level)."""
@@ -185,8 +213,9 @@ class Problem:
             xs = run_simulation(cfg, self.n_samples)
         except (SimulationDiverged, ConfigError):
             self.n_evals += 1
-            return Evaluation(dict(params), float("inf"), float("inf"), np.full(len(self.meas.names), np.inf),
-                              self.meas, float("nan"))
+            return Evaluation(
+                dict(params), float("inf"), float("inf"), np.full(len(self.meas.names), np.inf), self.meas, float("nan")
+            )
         nf = float(params.get("_noise_fraction", self.noise_fraction))
         rs = float(np.std(xs)) or 1e-30
         y = xs + (nf / math.sqrt(max(1.0 - nf * nf, 1e-6))) * rs * self._noise[: xs.size]
@@ -198,8 +227,9 @@ class Problem:
         self.sim_time_s += time.perf_counter() - t0
         if self.progress is not None:
             self.progress()
-        return Evaluation(dict(params), chi2, math.sqrt(chi2 / max(self.n_features, 1)), r, feats, gain,
-                          y if keep_signal else None)
+        return Evaluation(
+            dict(params), chi2, math.sqrt(chi2 / max(self.n_features, 1)), r, feats, gain, y if keep_signal else None
+        )
 
 
 # -------------------------------------------------------------------- fitting one candidate
@@ -219,7 +249,7 @@ class Fit:
 
 def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict, cutoff: float = 0.4) -> dict:
     out = dict(fixed)
-    for name, ui in zip(names, u):
+    for name, ui in zip(names, u, strict=False):
         out[f"effects.{effect}.{name}"] = from_unit(effect, name, ui, fs, cutoff)
     return out
 
@@ -245,8 +275,9 @@ def _load_from_unit(u: float) -> float:
     return float(math.exp(a + min(max(float(u), 0.0), 1.0) * (b - a)))
 
 
-def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int = 14,
-                  free_load: bool = False, free_prior: tuple = ()) -> Fit:
+def fit_candidate(
+    problem: Problem, effect: str, fixed: dict, refine_evals: int = 14, free_load: bool = False, free_prior: tuple = ()
+) -> Fit:
     """Fit ``effect``'s parameters (others in ``fixed`` held) by grid + bounded Nelder-Mead in unit space.
 
     ``free_load``: the load is a fitted nuisance (unknown for the measured record); the grid is screened at
@@ -269,7 +300,7 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
 
     def params(u):
         out = _params_of(effect, u[:nd], names, fs, fixed, cutoff)
-        for (e, q), ui in zip(prior, u[nd:nd + npr]):
+        for (e, q), ui in zip(prior, u[nd : nd + npr], strict=False):
             out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
         if free_load and len(u) > nd + npr:
             out["load_n"] = _load_from_unit(u[nd + npr])
@@ -286,34 +317,65 @@ def fit_candidate(problem: Problem, effect: str, fixed: dict, refine_evals: int 
     u0 = np.array(grid[int(np.argmin(vals))], float)
     step = 0.5 / (len(np.unique([g[0] for g in grid])) - 1)
     steps = np.full(len(u0), step)
-    steps[nd:nd + npr] = 0.05  # the prior effect is close to its fit: a small step
+    steps[nd : nd + npr] = 0.05  # the prior effect is close to its fit: a small step
     if free_load:
         steps[-1] = 0.15
-    simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -st, st) * e, 0, 1) if i >= nd else
-                      np.clip(u0 + st * e, 0, 1) for i, (st, e) in enumerate(zip(steps, np.eye(len(u0))))]
+    simplex = [u0] + [
+        np.clip(u0 + np.where(u0 > 0.5, -st, st) * e, 0, 1) if i >= nd else np.clip(u0 + st * e, 0, 1)
+        for i, (st, e) in enumerate(zip(steps, np.eye(len(u0)), strict=False))
+    ]
     extra = (12 if free_load else 0) + 12 * npr
     if refine_evals > 0:
-        minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
-                 options={"maxfev": refine_evals * nd + extra, "initial_simplex": np.array(simplex),
-                          "xatol": 1e-3, "fatol": 0.5})
+        minimize(
+            f,
+            u0,
+            method="Nelder-Mead",
+            bounds=[(0, 1)] * len(u0),
+            options={
+                "maxfev": refine_evals * nd + extra,
+                "initial_simplex": np.array(simplex),
+                "xatol": 1e-3,
+                "fatol": 0.5,
+            },
+        )
         # one restart from the best point with a simplex a quarter the size: the chi2 valley of a sharp
         # resonance is narrow in frequency and a first simplex collapses on its wall (measured: 3032 Hz,
         # zeta 0.055, chi2 69 against 8 at the truth 3027 Hz, 0.045)
         u1 = np.array(min(cache, key=lambda k: cache[k].chi2), float)
-        simplex = [u1] + [np.clip(u1 + np.where(u1 > 0.5, -0.25, 0.25) * st * e, 0, 1)
-                          for st, e in zip(steps, np.eye(len(u1)))]
-        minimize(f, u1, method="Nelder-Mead", bounds=[(0, 1)] * len(u1),
-                 options={"maxfev": refine_evals // 2 * nd + extra // 2, "initial_simplex": np.array(simplex),
-                          "xatol": 1e-4, "fatol": 0.5})
+        simplex = [u1] + [
+            np.clip(u1 + np.where(u1 > 0.5, -0.25, 0.25) * st * e, 0, 1)
+            for st, e in zip(steps, np.eye(len(u1)), strict=False)
+        ]
+        minimize(
+            f,
+            u1,
+            method="Nelder-Mead",
+            bounds=[(0, 1)] * len(u1),
+            options={
+                "maxfev": refine_evals // 2 * nd + extra // 2,
+                "initial_simplex": np.array(simplex),
+                "xatol": 1e-4,
+                "fatol": 0.5,
+            },
+        )
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
     disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
     unc = _uncertainty([(effect, name) for name in names] + prior, cache, ev, fs, cutoff, delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     prior_values = {f"effects.{e}.{q}": ev.params[f"effects.{e}.{q}"] for e, q in prior}
-    return Fit(effect, {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")}, ev,
-               len(names), 0.0, {k: v for k, v in unc.items() if k.startswith(f"effects.{effect}.")}, len(cache),
-               nuis, prior_values, {k: unc[k] for k in prior_values})
+    return Fit(
+        effect,
+        {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")},
+        ev,
+        len(names),
+        0.0,
+        {k: v for k, v in unc.items() if k.startswith(f"effects.{effect}.")},
+        len(cache),
+        nuis,
+        prior_values,
+        {k: unc[k] for k in prior_values},
+    )
 
 
 def _unit_objective(problem: Problem, params_of: Callable[[np.ndarray], dict]):
@@ -331,8 +393,9 @@ def _unit_objective(problem: Problem, params_of: Callable[[np.ndarray], dict]):
     return f, visited
 
 
-def _uncertainty(params: list, visited: dict, best: Evaluation, fs: float, cutoff: float = 0.4,
-                 delta: float = 1.0) -> dict:
+def _uncertainty(
+    params: list, visited: dict, best: Evaluation, fs: float, cutoff: float = 0.4, delta: float = 1.0
+) -> dict:
     """Range of each ``(effect, parameter)`` in ``params`` (the first coordinates of the unit-box points in
     ``visited``, in that order) over the visited points with chi2 <= min + delta, widened to hold the estimate
     in ``best`` (1 sigma profile, from the points the search visited; a coarse but honest bracket). ``delta`` is
@@ -391,35 +454,56 @@ def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
         for ua in (0.05, 0.5, 0.95):
             ev(o, ua)
     if lines.size:
-        profiled = {o: _profiled_line_chi2(problem, lines, evaluation(o, u_lo), evaluation(o, u_hi), u_lo, u_hi)
-                    for o in orders}
+        profiled = {
+            o: _profiled_line_chi2(problem, lines, evaluation(o, u_lo), evaluation(o, u_hi), u_lo, u_hi) for o in orders
+        }
         for o in sorted(profiled, key=lambda o: profiled[o][0])[:2]:
             u_star = profiled[o][1]
-            minimize_scalar(lambda u: line_chi2(o, u), bounds=(max(0.0, u_star - 0.2), min(1.0, u_star + 0.2)),
-                            method="bounded", options={"maxiter": 6, "xatol": 0.01})
+            minimize_scalar(
+                lambda u: line_chi2(o, u),  # noqa: B023 (called here, within this iteration)
+                bounds=(max(0.0, u_star - 0.2), min(1.0, u_star + 0.2)),
+                method="bounded",
+                options={"maxiter": 6, "xatol": 0.01},
+            )
     o_best, ua_best = min(cache, key=lambda k: cache[k].chi2)
     if refine_evals > 0:
-        minimize(lambda u: ev(o_best, u[0]), [ua_best], method="Nelder-Mead", bounds=[(0, 1)],
-                 options={"maxfev": max(4, refine_evals // 2),
-                          "initial_simplex": np.array([[ua_best], [min(ua_best + 0.1, 1.0)]]), "xatol": 1e-3})
+        minimize(
+            lambda u: ev(o_best, u[0]),
+            [ua_best],
+            method="Nelder-Mead",
+            bounds=[(0, 1)],
+            options={
+                "maxfev": max(4, refine_evals // 2),
+                "initial_simplex": np.array([[ua_best], [min(ua_best + 0.1, 1.0)]]),
+                "xatol": 1e-3,
+            },
+        )
     key = min(cache, key=lambda k: cache[k].chi2)
     e = cache[key]
     ok = [k for k in cache if k[0] == key[0] and cache[k].chi2 <= e.chi2 + 1.0]
-    unc = {"effects.waviness.order": [key[0], key[0]],
-           "effects.waviness.amplitude_um": [from_unit("waviness", "amplitude_um", min(k[1] for k in ok), fs),
-                                             from_unit("waviness", "amplitude_um", max(k[1] for k in ok), fs)]}
-    return Fit("waviness", {k: v for k, v in e.params.items() if k.startswith("effects.waviness.")}, e, 2, 0.0,
-               unc, len(cache))
+    unc = {
+        "effects.waviness.order": [key[0], key[0]],
+        "effects.waviness.amplitude_um": [
+            from_unit("waviness", "amplitude_um", min(k[1] for k in ok), fs),
+            from_unit("waviness", "amplitude_um", max(k[1] for k in ok), fs),
+        ],
+    }
+    return Fit(
+        "waviness", {k: v for k, v in e.params.items() if k.startswith("effects.waviness.")}, e, 2, 0.0, unc, len(cache)
+    )
 
 
 def _line_indices(problem: Problem) -> np.ndarray:
     """Indices of the line features (``line_*``, ``line@F``) the measured record has."""
-    return np.array([i for i, n in enumerate(problem.meas.names)
-                     if n.startswith("line") and np.isfinite(problem.meas.values[i])], int)
+    return np.array(
+        [i for i, n in enumerate(problem.meas.names) if n.startswith("line") and np.isfinite(problem.meas.values[i])],
+        int,
+    )
 
 
-def _profiled_line_chi2(problem: Problem, lines: np.ndarray, ev_a: Evaluation, ev_b: Evaluation,
-                        u_a: float, u_b: float, n_grid: int = 41) -> tuple[float, float]:
+def _profiled_line_chi2(
+    problem: Problem, lines: np.ndarray, ev_a: Evaluation, ev_b: Evaluation, u_a: float, u_b: float, n_grid: int = 41
+) -> tuple[float, float]:
     """Lowest line-only chi2 over the unit amplitude ``u`` in [0, 1], and where, with the simulated line
     levels (dB) interpolated linearly in ``u`` (log amplitude) between the evaluations at ``u_a`` and ``u_b``."""
     m = problem.meas.values[lines]
@@ -472,9 +556,14 @@ class Path:
 
 def _own(fit: Fit) -> Fit:
     """A copy of ``fit`` whose parameter dictionaries can be changed without touching the original."""
-    return replace(fit, params=dict(fit.params), uncertainty={k: list(v) for k, v in fit.uncertainty.items()},
-                   nuisance=dict(fit.nuisance), prior=dict(fit.prior),
-                   prior_uncertainty={k: list(v) for k, v in fit.prior_uncertainty.items()})
+    return replace(
+        fit,
+        params=dict(fit.params),
+        uncertainty={k: list(v) for k, v in fit.uncertainty.items()},
+        nuisance=dict(fit.nuisance),
+        prior=dict(fit.prior),
+        prior_uncertainty={k: list(v) for k, v in fit.prior_uncertainty.items()},
+    )
 
 
 def continuous_params(effects) -> list:
@@ -482,8 +571,15 @@ def continuous_params(effects) -> list:
     return [(e, p.name) for e in effects for p in EFFECTS_BY_NAME[e].params if not p.integer]
 
 
-def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int, refine_evals: int,
-                      free_load: bool, log: Callable[[str], None]) -> dict:
+def screen_candidates(
+    problem: Problem,
+    path: Path,
+    candidates,
+    refine_top: int,
+    refine_evals: int,
+    free_load: bool,
+    log: Callable[[str], None],
+) -> dict:
     """1) screen every candidate not yet in ``path`` on its coarse grid; 2) refine the ``refine_top`` best;
     3) score with the quasi-likelihood BIC: chi2 divided by the dispersion c = max(1, chi2_fit / (n - k)) of
     the larger model, so that a residual the model cannot explain does not pass for evidence."""
@@ -500,16 +596,29 @@ def screen_candidates(problem: Problem, path: Path, candidates, refine_top: int,
         screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=0)
     top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
     for eff in top:
-        screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=refine_evals, free_load=free_load,
-                                      free_prior=continuous_params(path.effects))
+        screened[eff] = fit_candidate(
+            problem,
+            eff,
+            path.fixed,
+            refine_evals=refine_evals,
+            free_load=free_load,
+            free_prior=continuous_params(path.effects),
+        )
     for eff, fit in screened.items():
         k_new = path.k + fit.k
         c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
         fit.bic = fit.evaluation.chi2 / c_hat + k_new * pen
         d = (path.current.chi2 / c_hat + path.k * pen) - fit.bic
-        table[eff] = {"delta_bic": d, "dispersion": c_hat, "gap_after": fit.evaluation.gap,
-                      "parameters": fit.params, "uncertainty": fit.uncertainty, "n_evals": fit.n_evals,
-                      "refined": eff in top, "fit": fit}
+        table[eff] = {
+            "delta_bic": d,
+            "dispersion": c_hat,
+            "gap_after": fit.evaluation.gap,
+            "parameters": fit.params,
+            "uncertainty": fit.uncertainty,
+            "n_evals": fit.n_evals,
+            "refined": eff in top,
+            "fit": fit,
+        }
         log(f"  {eff:18s} dQBIC={d:10.1f} c={c_hat:6.2f} gap={fit.evaluation.gap:8.2f} {fmt_params(fit.params)}")
     return table
 
@@ -529,7 +638,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
 
     def params(u):
         out = dict(path.fixed)
-        for (e, q), ui in zip(names, u):
+        for (e, q), ui in zip(names, u, strict=False):
             out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
         if use_load:
             out["load_n"] = _load_from_unit(u[-1])
@@ -539,8 +648,13 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     f(u0)
     # a small simplex: the greedy solution is close; steps towards the interior of the unit box
     simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -0.06, 0.06) * e, 0, 1) for e in np.eye(len(u0))]
-    minimize(f, u0, method="Nelder-Mead", bounds=[(0, 1)] * len(u0),
-             options={"maxfev": max_evals, "initial_simplex": np.array(simplex), "xatol": 1e-3, "fatol": 0.5})
+    minimize(
+        f,
+        u0,
+        method="Nelder-Mead",
+        bounds=[(0, 1)] * len(u0),
+        options={"maxfev": max_evals, "initial_simplex": np.array(simplex), "xatol": 1e-3, "fatol": 0.5},
+    )
     best = min(visited, key=lambda k: visited[k].chi2)
     if visited[best].chi2 >= path.current.chi2:
         return
@@ -561,10 +675,20 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     path.current = ev
 
 
-def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int = 2, min_delta_bic: float = 10.0,
-                   candidates=CANDIDATES, refine_top: int = 2, refine_evals: int = 24,
-                   log: Callable[[str], None] | None = None, free_load: bool = False, beam: int = 2,
-                   beam_ratio: float = 0.5, joint_evals: int = 20) -> tuple[Evaluation, list, dict, list]:
+def select_effects(
+    problem: Problem,
+    fixed: dict | None = None,
+    max_effects: int = 2,
+    min_delta_bic: float = 10.0,
+    candidates=CANDIDATES,
+    refine_top: int = 2,
+    refine_evals: int = 24,
+    log: Callable[[str], None] | None = None,
+    free_load: bool = False,
+    beam: int = 2,
+    beam_ratio: float = 0.5,
+    joint_evals: int = 20,
+) -> tuple[Evaluation, list, dict, list]:
     """Forward selection with a small beam: at the first step every candidate that passes the evidence
     threshold with at least ``beam_ratio`` of the best one's evidence (at most ``beam``) starts a branch, so
     that an effect which explains the baseline's residual slightly better on its own (a waviness mimicking a
@@ -607,9 +731,14 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
                 fit.evaluation = ev
                 others = [e for e in order if e != eff]
                 runner = others[0] if others else None
-                step = Step(fit, path.current, scored[eff]["delta_bic"], runner,
-                            scored[runner]["delta_bic"] if runner else None,
-                            {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()})
+                step = Step(
+                    fit,
+                    path.current,
+                    scored[eff]["delta_bic"],
+                    runner,
+                    scored[runner]["delta_bic"] if runner else None,
+                    {e: {k: v for k, v in t.items() if k != "fit"} for e, t in table.items()},
+                )
                 steps = [replace(s, fit=_own(s.fit)) for s in path.steps] + [step]
                 for s in steps[:-1]:  # earlier effects moved in this step's refine
                     moved = {k: v for k, v in fit.prior.items() if k.startswith(f"effects.{s.fit.effect}.")}
@@ -618,8 +747,10 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
                         s.fit.uncertainty.update({k: fit.prior_uncertainty[k] for k in moved})
                         s.jointly_refitted = True
                 grown.append(Path(fixed_new, steps, path.k + fit.k, ev, table))
-                log(f"accepted {eff} (dQBIC {scored[eff]['delta_bic']:.1f}); gap {path.current.gap:.2f} -> "
-                    f"{ev.gap:.2f}" + (" [branch]" if len(branches) > 1 else ""))
+                log(
+                    f"accepted {eff} (dQBIC {scored[eff]['delta_bic']:.1f}); gap {path.current.gap:.2f} -> "
+                    f"{ev.gap:.2f}" + (" [branch]" if len(branches) > 1 else "")
+                )
         paths = grown
         if all(p.done for p in paths):
             break
@@ -642,8 +773,10 @@ def select_effects(problem: Problem, fixed: dict | None = None, max_effects: int
     paths.sort(key=lambda p: p.qbic)
     winner = paths[0]
     if len(paths) > 1:
-        log("branches: " + "; ".join(f"{' + '.join(p.effects) or 'none'} QBIC {p.qbic:.1f} gap {p.current.gap:.2f}"
-                                     for p in paths))
+        log(
+            "branches: "
+            + "; ".join(f"{' + '.join(p.effects) or 'none'} QBIC {p.qbic:.1f} gap {p.current.gap:.2f}" for p in paths)
+        )
     branches = [{"effects": p.effects, "gap": p.current.gap, "qbic": p.qbic, "chosen": p is winner} for p in paths]
     return base_ev, winner.steps, winner.table, branches
 
@@ -655,7 +788,9 @@ def fmt_params(params: dict) -> str:
 NOISE_GRID = (0.0, 0.1, 0.2, 0.35, 0.5)
 
 
-def fit_load(problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0), fixed: dict | None = None) -> tuple[float, Evaluation]:
+def fit_load(
+    problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0), fixed: dict | None = None
+) -> tuple[float, Evaluation]:
     """Load as a nuisance (unknown for the measured record): the best of a log grid, refined by a parabola.
 
     When the record has no clean band above its anti-alias cut-off (``problem.noise_observable`` false: a
@@ -665,14 +800,15 @@ def fit_load(problem: Problem, loads=(50.0, 150.0, 400.0, 1000.0, 2500.0), fixed
     in ``problem`` (``problem.noise_fraction``) for the rest of the run."""
     fixed = dict(fixed or {})
     if not problem.noise_observable:
-        evs = {(L, nf): problem.evaluate({**fixed, "load_n": L, "_noise_fraction": nf}) for L in loads
-               for nf in NOISE_GRID}
+        evs = {
+            (L, nf): problem.evaluate({**fixed, "load_n": L, "_noise_fraction": nf}) for L in loads for nf in NOISE_GRID
+        }
         (_, nf_best) = min(evs, key=lambda k: evs[k].chi2)
         # refine the noise level by a parabola in nf at the best load
         L_b = min(evs, key=lambda k: evs[k].chi2)[0]
         j = NOISE_GRID.index(nf_best)
         if 0 < j < len(NOISE_GRID) - 1:
-            xs_ = NOISE_GRID[j - 1: j + 2]
+            xs_ = NOISE_GRID[j - 1 : j + 2]
             ys_ = [evs[(L_b, v)].chi2 for v in xs_]
             cpoly = np.polyfit(xs_, ys_, 2)
             if cpoly[0] > 0:

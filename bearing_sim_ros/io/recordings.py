@@ -134,9 +134,16 @@ def _read_mat(path: str, channel: str | None) -> Recording:
             meta["load"] = float(np.squeeze(b.load))
         rate = float(np.squeeze(b.rate)) if "rate" in fields else None
         fs = float(np.squeeze(b.sr)) if "sr" in fields else float("nan")
-        return Recording(signal=np.asarray(getattr(b, name), dtype=float) * G0, sample_rate_hz=fs,
-                         rpm=None if rate is None else rate * 60.0, channel=name, source=path,
-                         bearing_hint="mfpt", channels=sig_names, metadata=meta)
+        return Recording(
+            signal=np.asarray(getattr(b, name), dtype=float) * G0,
+            sample_rate_hz=fs,
+            rpm=None if rate is None else rate * 60.0,
+            channel=name,
+            source=path,
+            bearing_hint="mfpt",
+            channels=sig_names,
+            metadata=meta,
+        )
     sig_names = [k for k in keys if isinstance(m[k], np.ndarray) and m[k].size > 1 and m[k].dtype.kind in "fiu"]
     if not sig_names:
         raise RecordingError(f"{path}: no signal arrays found (keys: {', '.join(keys)})")
@@ -159,9 +166,16 @@ def _read_mat(path: str, channel: str | None) -> Recording:
     else:
         fs = CWRU_DEFAULT_FS
     hint = "6203" if "_FE_" in name else ("6205" if ("_DE_" in name or "_BA_" in name) else None)
-    return Recording(signal=np.asarray(m[name], dtype=float) * G0, sample_rate_hz=fs, rpm=rpm,
-                     channel=name, source=path, bearing_hint=hint, channels=sig_names,
-                     metadata={"layout": "cwru", "unit_in_file": "g"})
+    return Recording(
+        signal=np.asarray(m[name], dtype=float) * G0,
+        sample_rate_hz=fs,
+        rpm=rpm,
+        channel=name,
+        source=path,
+        bearing_hint=hint,
+        channels=sig_names,
+        metadata={"layout": "cwru", "unit_in_file": "g"},
+    )
 
 
 def _read_npz(path: str, channel: str | None) -> Recording:
@@ -188,8 +202,16 @@ def _read_npz(path: str, channel: str | None) -> Recording:
         else:
             fs = float(meta.get("sample_rate_hz", float("nan")))
     rpm, bearing = _rpm_bearing(meta)
-    return Recording(signal=sig, sample_rate_hz=fs, rpm=rpm, channel=name, source=path, bearing_hint=bearing,
-                     channels=names, metadata=meta)
+    return Recording(
+        signal=sig,
+        sample_rate_hz=fs,
+        rpm=rpm,
+        channel=name,
+        source=path,
+        bearing_hint=bearing,
+        channels=names,
+        metadata=meta,
+    )
 
 
 _CSV_META = re.compile(r"metadata=(\{.*\})\s*$")
@@ -229,8 +251,16 @@ def _read_csv(path: str, channel: str | None) -> Recording:
     if not np.isfinite(fs) and "sample_rate_hz" in meta:
         fs = float(meta["sample_rate_hz"])
     rpm, hint = _rpm_bearing(meta)
-    return Recording(signal=data[:, cols.index(name)], sample_rate_hz=fs, rpm=rpm, channel=name,
-                     source=path, bearing_hint=hint, channels=names, metadata=meta)
+    return Recording(
+        signal=data[:, cols.index(name)],
+        sample_rate_hz=fs,
+        rpm=rpm,
+        channel=name,
+        source=path,
+        bearing_hint=hint,
+        channels=names,
+        metadata=meta,
+    )
 
 
 def _rpm_bearing(meta: dict) -> tuple[float | None, str | None]:
@@ -261,8 +291,16 @@ def _read_mcap(path: str, channel: str | None) -> Recording:
     except Exception as exc:  # noqa: BLE001 -- any reader failure is one line naming the file, not a traceback
         raise RecordingError(f"{path}: mcap reading failed ({type(exc).__name__}: {exc})") from None
     rpm, hint = _rpm_bearing(meta)
-    return Recording(signal=np.asarray(sig), sample_rate_hz=float(fs), rpm=rpm, channel=channel or "accel",
-                     source=path, bearing_hint=hint, channels=[channel or "accel"], metadata=meta)
+    return Recording(
+        signal=np.asarray(sig),
+        sample_rate_hz=float(fs),
+        rpm=rpm,
+        channel=channel or "accel",
+        source=path,
+        bearing_hint=hint,
+        channels=[channel or "accel"],
+        metadata=meta,
+    )
 
 
 def read_recording(
@@ -282,8 +320,9 @@ def read_recording(
     if not os.path.exists(path):
         raise RecordingError(f"{path}: no such file")
     if os.path.isdir(path):
-        if not (os.path.isfile(os.path.join(path, "metadata.yaml"))
-                or any(n.endswith(".mcap") for n in os.listdir(path))):
+        if not (
+            os.path.isfile(os.path.join(path, "metadata.yaml")) or any(n.endswith(".mcap") for n in os.listdir(path))
+        ):
             raise RecordingError(f"{path}: is a directory but not a bag (no metadata.yaml, no .mcap file)")
         return _finish(_read_mcap(path, channel), fs, rpm)
     ext = os.path.splitext(path)[1].lower()

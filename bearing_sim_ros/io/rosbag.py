@@ -97,8 +97,21 @@ _BUILTIN_HASHES = {
     "sensor_msgs/msg/PointCloud2": "RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5",
 }
 _PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
-    "int64", "uint64", "string", "wstring",
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
 }
 
 
@@ -195,13 +208,24 @@ def type_description_hash(type_name: str) -> str:
     return _BUILTIN_HASHES.get(type_name, "")
 
 
-def qos_profile_dict(reliability: str = "reliable", durability: str = "volatile", history: str = "keep_last",
-                     depth: int = 10, liveliness: str = "automatic") -> dict:
+def qos_profile_dict(
+    reliability: str = "reliable",
+    durability: str = "volatile",
+    history: str = "keep_last",
+    depth: int = 10,
+    liveliness: str = "automatic",
+) -> dict:
     """One offered QoS profile in rosbag2 v9 form (lower-case policy names, durations sec/nsec)."""
     return {
-        "history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
-        "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": liveliness,
-        "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False,
+        "history": history,
+        "depth": int(depth),
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": dict(INFINITE),
+        "lifespan": dict(INFINITE),
+        "liveliness": liveliness,
+        "liveliness_lease_duration": dict(INFINITE),
+        "avoid_ros_namespace_conventions": False,
     }
 
 
@@ -227,8 +251,9 @@ _YamlDumper.add_representer(type(None), lambda d, _v: d.represent_scalar("tag:ya
 
 def metadata_yaml_text(info: Mapping[str, Any]) -> str:
     """``metadata.yaml`` text for ``info`` (the ``rosbag2_bagfile_information`` mapping)."""
-    return yaml.dump({"rosbag2_bagfile_information": dict(info)}, Dumper=_YamlDumper, default_flow_style=False,
-                     sort_keys=False)
+    return yaml.dump(
+        {"rosbag2_bagfile_information": dict(info)}, Dumper=_YamlDumper, default_flow_style=False, sort_keys=False
+    )
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -247,8 +272,13 @@ def _write_atomic(path: Path, text: str) -> None:
         raise
 
 
-def bag_info(mcap_name: str, topics: Sequence[Mapping[str, Any]], min_ns: int | None, max_ns: int | None,
-             custom_data: Mapping[str, str] | None) -> dict:
+def bag_info(
+    mcap_name: str,
+    topics: Sequence[Mapping[str, Any]],
+    min_ns: int | None,
+    max_ns: int | None,
+    custom_data: Mapping[str, str] | None,
+) -> dict:
     """The version-9 ``rosbag2_bagfile_information`` fields, in the order of rosbag2_storage's yaml.hpp
     (``convert<BagMetadata>::encode``). ``topics``: dicts with name, type, qos (list of profile dicts), hash,
     count; times in ns since the epoch."""
@@ -264,8 +294,11 @@ def bag_info(mcap_name: str, topics: Sequence[Mapping[str, Any]], min_ns: int | 
         "topics_with_message_count": [
             {
                 "topic_metadata": {
-                    "name": t["name"], "type": t["type"], "serialization_format": "cdr",
-                    "offered_qos_profiles": [dict(p) for p in t["qos"]], "type_description_hash": t["hash"],
+                    "name": t["name"],
+                    "type": t["type"],
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": [dict(p) for p in t["qos"]],
+                    "type_description_hash": t["hash"],
                 },
                 "message_count": int(t["count"]),
             }
@@ -298,8 +331,9 @@ def _fsync(fh) -> None:
 
 def _is_bag_dir(path: Path) -> bool:
     """A directory holding only what a bag holds (metadata.yaml, *.mcap, our temporaries)."""
-    return path.is_dir() and all(p.is_file() and (p.name.startswith("metadata.yaml") or ".mcap" in p.name)
-                                 for p in path.iterdir())
+    return path.is_dir() and all(
+        p.is_file() and (p.name.startswith("metadata.yaml") or ".mcap" in p.name) for p in path.iterdir()
+    )
 
 
 class BagWriter:
@@ -320,9 +354,15 @@ class BagWriter:
     the file. ``opener(path) -> binary file`` replaces ``open(path, "wb")`` (tests).
     """
 
-    def __init__(self, path: str | os.PathLike, custom_data: Mapping[str, Any] | None = None,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, flush_period_s: float | None = DEFAULT_FLUSH_PERIOD_S,
-                 overwrite: bool | None = None, opener: Callable[[Path], Any] | None = None):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        custom_data: Mapping[str, Any] | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        flush_period_s: float | None = DEFAULT_FLUSH_PERIOD_S,
+        overwrite: bool | None = None,
+        opener: Callable[[Path], Any] | None = None,
+    ):
         import shutil
 
         path = Path(path)
@@ -378,8 +418,14 @@ class BagWriter:
             raise self.failed from None
 
     # topics
-    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping] | None = None,
-                  msgdef: str | None = None, type_hash: str | None = None) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        type_name: str,
+        qos_profiles: Sequence[Mapping] | None = None,
+        msgdef: str | None = None,
+        type_hash: str | None = None,
+    ) -> None:
         """Register a topic (name as recorded, e.g. ``/accel/batch``) and its type ``pkg/msg/Type``;
         ``qos_profiles``: the publishers' offered profiles (dicts as :func:`qos_profile_dict`)."""
         if topic in self._topics:
@@ -392,11 +438,12 @@ class BagWriter:
                 text = msgdef if msgdef is not None else ros2msg_definition(type_name)
                 self._schemas[type_name] = self._writer.register_schema(type_name, "ros2msg", text.encode())
             channel_id = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
+                topic=topic,
+                message_encoding="cdr",
+                schema_id=self._schemas[type_name],
                 metadata={"offered_qos_profiles": _qos_yaml(profiles), "topic_type_hash": thash},
             )
-            self._topics[topic] = {"channel": channel_id, "type": type_name, "qos": profiles, "count": 0,
-                                   "hash": thash}
+            self._topics[topic] = {"channel": channel_id, "type": type_name, "qos": profiles, "count": 0, "hash": thash}
 
         self._guard(register)
 
@@ -411,10 +458,13 @@ class BagWriter:
         log_time_ns = int(log_time_ns)
 
         def add() -> None:
-            self._writer.add_message(t["channel"], log_time=log_time_ns, data=bytes(data),
-                                     publish_time=int(publish_time_ns if publish_time_ns is not None
-                                                      else log_time_ns),
-                                     sequence=0)  # rosbag2's mcap_storage.cpp writes sequence 0
+            self._writer.add_message(
+                t["channel"],
+                log_time=log_time_ns,
+                data=bytes(data),
+                publish_time=int(publish_time_ns if publish_time_ns is not None else log_time_ns),
+                sequence=0,
+            )  # rosbag2's mcap_storage.cpp writes sequence 0
 
         self._guard(add)
         t["count"] += 1
@@ -477,8 +527,10 @@ class BagWriter:
         _fsync(self._fh)
 
     def _topic_rows(self) -> list[dict]:
-        return [{"name": k, "type": v["type"], "qos": v["qos"], "hash": v["hash"], "count": v["count"]}
-                for k, v in self._topics.items()]
+        return [
+            {"name": k, "type": v["type"], "qos": v["qos"], "hash": v["hash"], "count": v["count"]}
+            for k, v in self._topics.items()
+        ]
 
     def _write_metadata_yaml(self) -> None:
         info = bag_info(self.mcap_path.name, self._topic_rows(), self.min_ns, self.max_ns, self.custom_data)
@@ -554,10 +606,16 @@ def _cdr_pointcloud2(stamp_ns: int, frame_id: str, names: Sequence[str], n: int,
     return bytes(out)
 
 
-def write_acceleration_mcap(path: str | os.PathLike, accel: np.ndarray, sample_rate_hz: float,
-                            samples_per_message: int = 1000, start_time_ns: int | None = None,
-                            frame_id: str = "bearing_accel", metadata: Mapping[str, Any] | None = None,
-                            topic: str = "/" + TOPIC_BATCH) -> Path:
+def write_acceleration_mcap(
+    path: str | os.PathLike,
+    accel: np.ndarray,
+    sample_rate_hz: float,
+    samples_per_message: int = 1000,
+    start_time_ns: int | None = None,
+    frame_id: str = "bearing_accel",
+    metadata: Mapping[str, Any] | None = None,
+    topic: str = "/" + TOPIC_BATCH,
+) -> Path:
     """Write ``accel`` (m/s^2, gravity excluded) as the ``accel/batch`` stream to ``path``.
 
     ``path`` ending in ``.mcap`` -> a single rosbag2-compatible MCAP file; otherwise a bag directory
@@ -577,9 +635,15 @@ def write_acceleration_mcap(path: str | os.PathLike, accel: np.ndarray, sample_r
         raise ValueError("need at least 2 samples")
     if start_time_ns is None:
         start_time_ns = time.time_ns()
-    meta = {"sample_rate_hz": fs, "samples_per_message": n_per, "n_samples": int(accel.size),
-            "start_time_ns": int(start_time_ns), "frame_id": frame_id, "units": "m/s^2",
-            "gravity_included": False}
+    meta = {
+        "sample_rate_hz": fs,
+        "samples_per_message": n_per,
+        "n_samples": int(accel.size),
+        "start_time_ns": int(start_time_ns),
+        "frame_id": frame_id,
+        "units": "m/s^2",
+        "gravity_included": False,
+    }
     meta.update(dict(metadata or {}))
     bounds = list(range(0, accel.size, n_per))
     if len(bounds) > 1 and accel.size - bounds[-1] < 2:  # keep every message >= 2 samples
@@ -688,8 +752,9 @@ def _stream_records(fh) -> Iterator[Any]:
         yield record
 
 
-def iter_bag_messages(path: str | os.PathLike, report: ReadReport | None = None,
-                      warn: Callable[[str], None] | None = None) -> Iterator[tuple[Any, Any, Any]]:
+def iter_bag_messages(
+    path: str | os.PathLike, report: ReadReport | None = None, warn: Callable[[str], None] | None = None
+) -> Iterator[tuple[Any, Any, Any]]:
     """``(schema, channel, message)`` of every message of a bag directory or ``.mcap`` file, in log-time order
     (file order for a file without footer). A file without a valid footer/summary is read with a streaming
     reader up to its last complete chunk, and ``warn`` (default: a ``warning: ...`` line on stderr) is told
@@ -755,9 +820,9 @@ def iter_bag_messages(path: str | os.PathLike, report: ReadReport | None = None,
         warn(msg)
 
 
-def read_bag_messages(path: str | os.PathLike, topics: Sequence[str] | None = None,
-                      warn: Callable[[str], None] | None = None) -> tuple[list[tuple[str, str, int, bytes]],
-                                                                          ReadReport]:
+def read_bag_messages(
+    path: str | os.PathLike, topics: Sequence[str] | None = None, warn: Callable[[str], None] | None = None
+) -> tuple[list[tuple[str, str, int, bytes]], ReadReport]:
     """All messages (``topic, type, log_time_ns, cdr bytes``), optionally only of ``topics``, and the
     :class:`ReadReport` (see :func:`iter_bag_messages` for the fallback on a truncated file)."""
     report = ReadReport()
@@ -765,8 +830,7 @@ def read_bag_messages(path: str | os.PathLike, topics: Sequence[str] | None = No
     for schema, channel, message in iter_bag_messages(path, report, warn):
         if topics is not None and channel.topic not in topics:
             continue
-        out.append((channel.topic, schema.name if schema is not None else "", message.log_time,
-                    bytes(message.data)))
+        out.append((channel.topic, schema.name if schema is not None else "", message.log_time, bytes(message.data)))
     return out, report
 
 
@@ -795,9 +859,14 @@ class Segment:
         return None if not self.speed_hz else float(np.median(self.speed_hz)) * 60.0
 
     def summary(self) -> dict:
-        out = {"index": self.index, "first_index": self.first_index, "n_samples": int(self.accel.size),
-               "duration_s": self.duration_s, "start_time_ns": self.start_time_ns,
-               "missing_samples": self.missing_samples}
+        out = {
+            "index": self.index,
+            "first_index": self.first_index,
+            "n_samples": int(self.accel.size),
+            "duration_s": self.duration_s,
+            "start_time_ns": self.start_time_ns,
+            "missing_samples": self.missing_samples,
+        }
         if self.speed_hz:
             out["speed_rpm"] = self.speed_rpm
         return out
@@ -834,16 +903,25 @@ def _segment_of(k: int, batches: list) -> Segment:
     covered = np.zeros(end - first, dtype=bool)
     for b in batches:
         s = b.first_index - first
-        accel[s:s + b.n] = b.accel
-        covered[s:s + b.n] = True
+        accel[s : s + b.n] = b.accel
+        covered[s : s + b.n] = True
     t0 = batches[0].stamp_ns - int(round(first * 1e9 / fs))
     last = batches[-1]
-    return Segment(k, fs, first, t0, batches[0].frame_id, accel, int((~covered).sum()),
-                   (batches[0].stamp_ns, int(last.stamp_ns + round((last.n - 1) * 1e9 / fs))))
+    return Segment(
+        k,
+        fs,
+        first,
+        t0,
+        batches[0].frame_id,
+        accel,
+        int((~covered).sum()),
+        (batches[0].stamp_ns, int(last.stamp_ns + round((last.n - 1) * 1e9 / fs))),
+    )
 
 
-def read_acceleration_segments(path: str | os.PathLike, topic: str | None = None,
-                               warn: Callable[[str], None] | None = None) -> tuple[list[Segment], dict]:
+def read_acceleration_segments(
+    path: str | os.PathLike, topic: str | None = None, warn: Callable[[str], None] | None = None
+) -> tuple[list[Segment], dict]:
     """The ``accel/batch`` stream of a bag as :class:`Segment` s (one per sensor run), with the shaft speed
     of each from a recorded ``speed`` topic (``sensor_msgs/JointState``, ``shaft``, rad/s) when present, and
     the run metadata (``bearing_sim`` record, JSON values decoded; ``warnings``)."""
@@ -857,8 +935,9 @@ def read_acceleration_segments(path: str | os.PathLike, topic: str | None = None
         for schema, channel, message in iter_bag_messages(path, report, warn):
             if schema is None:
                 continue
-            if schema.name == TYPE_POINTCLOUD2 and (channel.topic == topic if topic is not None
-                                                     else channel.topic.endswith(TOPIC_BATCH)):
+            if schema.name == TYPE_POINTCLOUD2 and (
+                channel.topic == topic if topic is not None else channel.topic.endswith(TOPIC_BATCH)
+            ):
                 decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
                 batches.append(batch_from_msg(decoded))
             elif schema.name == TYPE_JOINTSTATE and channel.topic.endswith(TOPIC_SPEED):
@@ -885,9 +964,13 @@ def read_acceleration_segments(path: str | os.PathLike, topic: str | None = None
     return segments, meta
 
 
-def read_acceleration_mcap(path: str | os.PathLike, topic: str | None = None, allow_gaps: bool = False,
-                           segment: int | None = None, warn: Callable[[str], None] | None = None
-                           ) -> tuple[np.ndarray, float, dict]:
+def read_acceleration_mcap(
+    path: str | os.PathLike,
+    topic: str | None = None,
+    allow_gaps: bool = False,
+    segment: int | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> tuple[np.ndarray, float, dict]:
     """Read an ``accel/batch`` stream back: ``(accel, sample_rate_hz, metadata)``.
 
     Works on a ``.mcap`` file or a bag directory (ours, or recorded by ``ros2 bag record`` /
@@ -906,10 +989,12 @@ def read_acceleration_mcap(path: str | os.PathLike, topic: str | None = None, al
     if segment is None:
         chosen = max(segments, key=lambda s: (s.accel.size - s.missing_samples, -s.index))
         if len(segments) > 1:
-            msg = (f"{path}: the sensor stream restarts {len(segments) - 1} time(s) (sample index back to "
-                   f"{segments[1].first_index}): {len(segments)} segments of "
-                   + ", ".join(f"{s.duration_s:.1f}" for s in segments)
-                   + f" s; using segment {chosen.index} (the longest; choose another with segment=)")
+            msg = (
+                f"{path}: the sensor stream restarts {len(segments) - 1} time(s) (sample index back to "
+                f"{segments[1].first_index}): {len(segments)} segments of "
+                + ", ".join(f"{s.duration_s:.1f}" for s in segments)
+                + f" s; using segment {chosen.index} (the longest; choose another with segment=)"
+            )
             meta["warnings"].append(msg)
             warn(msg)
     else:
@@ -918,8 +1003,9 @@ def read_acceleration_mcap(path: str | os.PathLike, topic: str | None = None, al
         chosen = segments[segment]
     if chosen.missing_samples and not allow_gaps:
         where = f" in segment {chosen.index}" if len(segments) > 1 else ""
-        raise BagReadError(f"{path}: {chosen.missing_samples} samples missing from the stream{where} "
-                           "(gaps in the sample index)")
+        raise BagReadError(
+            f"{path}: {chosen.missing_samples} samples missing from the stream{where} (gaps in the sample index)"
+        )
     if len(segments) > 1 or "start_time_ns" not in meta:
         meta["start_time_ns"] = chosen.start_time_ns
     meta.setdefault("frame_id", chosen.frame_id)
@@ -932,8 +1018,10 @@ def read_acceleration_mcap(path: str | os.PathLike, topic: str | None = None, al
         meta["speed_rpm"] = float(np.median(rpm))
         meta["speed_source"] = "recorded speed topic (median)"
         if rpm.max() - rpm.min() > 0.005 * np.median(rpm):
-            msg = (f"{path}: the shaft speed varies from {rpm.min():.6g} to {rpm.max():.6g} r/min in the segment; "
-                   f"using the median {np.median(rpm):.6g}")
+            msg = (
+                f"{path}: the shaft speed varies from {rpm.min():.6g} to {rpm.max():.6g} r/min in the segment; "
+                f"using the median {np.median(rpm):.6g}"
+            )
             meta["warnings"].append(msg)
             warn(msg)
     return chosen.accel, chosen.sample_rate_hz, meta
@@ -956,8 +1044,15 @@ def _topics_from_summary(summary) -> list[dict]:
             qos = yaml.safe_load(ch.metadata.get("offered_qos_profiles", "")) or []
         except yaml.YAMLError:
             qos = []
-        rows.append({"name": ch.topic, "type": schema.name if schema else "", "qos": qos,
-                     "hash": ch.metadata.get("topic_type_hash", ""), "count": int(counts.get(cid, 0))})
+        rows.append(
+            {
+                "name": ch.topic,
+                "type": schema.name if schema else "",
+                "qos": qos,
+                "hash": ch.metadata.get("topic_type_hash", ""),
+                "count": int(counts.get(cid, 0)),
+            }
+        )
     return rows
 
 
@@ -1007,13 +1102,21 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
                     schema_ids[record.id] = writer.register_schema(record.name, record.encoding, record.data)
                 elif isinstance(record, Channel) and record.id not in channel_ids:
                     channel_ids[record.id] = writer.register_channel(
-                        topic=record.topic, message_encoding=record.message_encoding,
-                        schema_id=schema_ids.get(record.schema_id, 0), metadata=dict(record.metadata))
+                        topic=record.topic,
+                        message_encoding=record.message_encoding,
+                        schema_id=schema_ids.get(record.schema_id, 0),
+                        metadata=dict(record.metadata),
+                    )
                 elif isinstance(record, Metadata):
                     writer.add_metadata(record.name, dict(record.metadata))
                 elif isinstance(record, Message) and record.channel_id in channel_ids:
-                    writer.add_message(channel_ids[record.channel_id], record.log_time, bytes(record.data),
-                                       record.publish_time, record.sequence)
+                    writer.add_message(
+                        channel_ids[record.channel_id],
+                        record.log_time,
+                        bytes(record.data),
+                        record.publish_time,
+                        record.sequence,
+                    )
                     n += 1
                     first = record.log_time if first is None else min(first, record.log_time)
                     last = record.log_time if last is None else max(last, record.log_time)
@@ -1044,8 +1147,13 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
         st = summary.statistics
         if path.is_dir():
             count = st.message_count if st else 0
-            info = bag_info(f.name, topics, st.message_start_time if count else None,
-                            st.message_end_time if count else None, custom)
+            info = bag_info(
+                f.name, topics, st.message_start_time if count else None, st.message_end_time if count else None, custom
+            )
             _write_atomic(path / "metadata.yaml", metadata_yaml_text(info))
-    return {"files": [str(f) for f in files], "rewritten": [str(f) for f in rewritten], "message_count": total,
-            "topics": {t["name"]: t["count"] for t in topics}}
+    return {
+        "files": [str(f) for f in files],
+        "rewritten": [str(f) for f in rewritten],
+        "message_count": total,
+        "topics": {t["name"]: t["count"] for t in topics},
+    }

@@ -22,9 +22,27 @@ from .geometry import PRESETS, get_bearing
 from .grease import GREASES as _GREASE_TABLE
 from .params_schema import MAX_ECHO, ConfigError, ParamSpec, clip, show
 
-__all__ = ["ConfigError", "ParamSpec", "SimConfig", "param_specs", "clip", "show", "MAX_ECHO", "load_config",
-           "check_values", "read_parameter_file", "read_yaml_file", "parse_assignment", "flatten", "nest",
-           "BASE_PARAMS", "GREASES", "EXP_STEP_DEFAULT", "MAX_YAML_BYTES", "MAX_YAML_NODES"]
+__all__ = [
+    "ConfigError",
+    "ParamSpec",
+    "SimConfig",
+    "param_specs",
+    "clip",
+    "show",
+    "MAX_ECHO",
+    "load_config",
+    "check_values",
+    "read_parameter_file",
+    "read_yaml_file",
+    "parse_assignment",
+    "flatten",
+    "nest",
+    "BASE_PARAMS",
+    "GREASES",
+    "EXP_STEP_DEFAULT",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_NODES",
+]
 
 #: Largest parameter / conditions / geometry YAML file read (bytes).
 MAX_YAML_BYTES = 1 << 20
@@ -97,8 +115,10 @@ def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
     if not _stat.S_ISREG(st.st_mode):
         raise ConfigError(f"{name}: not a regular file; {option} expects a YAML file")
     if st.st_size > MAX_YAML_BYTES:
-        raise ConfigError(f"{name}: {st.st_size} bytes is too large for a YAML file given to {option} "
-                          f"(at most {MAX_YAML_BYTES} bytes)")
+        raise ConfigError(
+            f"{name}: {st.st_size} bytes is too large for a YAML file given to {option} "
+            f"(at most {MAX_YAML_BYTES} bytes)"
+        )
     try:
         with open(path, "rb") as fh:
             raw = fh.read(MAX_YAML_BYTES + 1)
@@ -112,8 +132,9 @@ def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise ConfigError(f"{name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}), "
-                          "not a YAML file") from None
+        raise ConfigError(
+            f"{name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}), not a YAML file"
+        ) from None
     loader = yaml.SafeLoader(text)
     try:
         node = loader.get_single_node()
@@ -124,8 +145,10 @@ def read_yaml_file(path: str | os.PathLike, option: str = "--config") -> Any:
         except ValueError as exc:
             raise ConfigError(f"{name}: not usable YAML: {exc}") from None
         if n_nodes > MAX_YAML_NODES:
-            raise ConfigError(f"{name}: refused: its aliases expand to more than {MAX_YAML_NODES} YAML nodes "
-                              "(an alias bomb?); write the values out")
+            raise ConfigError(
+                f"{name}: refused: its aliases expand to more than {MAX_YAML_NODES} YAML nodes "
+                "(an alias bomb?); write the values out"
+            )
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{name}: not valid YAML: {_yaml_problem(exc)}") from None
@@ -148,63 +171,183 @@ EXP_STEP_DEFAULT = 1.0e-5
 BASE_PARAMS: tuple[ParamSpec, ...] = (
     _p("bearing", str, "6204", "Bearing preset", choices=tuple(sorted(PRESETS))),
     _p("load_n", float, PAPER_LOAD_N, "Radial load applied downward on the housing", "N", 0.0, 5000.0, runtime=True),
-    _p("speed_rpm", float, 1800.0, "Shaft (inner-ring) speed", "r/min", 0.0, 20000.0, runtime=True,
-       min_exclusive=True),
-    _p("grease", str, "LGHP2", "Grease (sets the ball-raceway damping through the grease model)",
-       choices=GREASES, runtime=True),
-    _p("temperature_c", float, 40.0, "Bearing operating temperature (grease viscosity)", "degC", -30.0, 150.0,
-       runtime=True),
-    _p("damping_ns_per_m", float, 0.0,
-       "Ball-raceway viscous damping coefficient c_b; 0 = from the grease model", "N s/m", 0.0, 5000.0,
-       runtime=True),
+    _p("speed_rpm", float, 1800.0, "Shaft (inner-ring) speed", "r/min", 0.0, 20000.0, runtime=True, min_exclusive=True),
+    _p(
+        "grease",
+        str,
+        "LGHP2",
+        "Grease (sets the ball-raceway damping through the grease model)",
+        choices=GREASES,
+        runtime=True,
+    ),
+    _p(
+        "temperature_c",
+        float,
+        40.0,
+        "Bearing operating temperature (grease viscosity)",
+        "degC",
+        -30.0,
+        150.0,
+        runtime=True,
+    ),
+    _p(
+        "damping_ns_per_m",
+        float,
+        0.0,
+        "Ball-raceway viscous damping coefficient c_b; 0 = from the grease model",
+        "N s/m",
+        0.0,
+        5000.0,
+        runtime=True,
+    ),
     _p("sample_rate_hz", float, 20000.0, "Output sampling rate of the accelerometer", "Hz", 1000.0, 200000.0),
     _p("noise_stddev", float, 0.0, "White sensor noise standard deviation", "m/s^2", 0.0, 1000.0, runtime=True),
     _p("seed", int, 0, "Random seed of the sensor noise and stochastic effects", "", 0, 2**31 - 1),
-    _p("clearance_um", float, 5.0,
-       "Radial clearance: gap between ball and raceways at each ball with concentric rings "
-       "(R_o - R_i - d; half the diametral clearance)", "um", 0.0, 100.0),
+    _p(
+        "clearance_um",
+        float,
+        5.0,
+        "Radial clearance: gap between ball and raceways at each ball with concentric rings "
+        "(R_o - R_i - d; half the diametral clearance)",
+        "um",
+        0.0,
+        100.0,
+    ),
     _p("defect.enabled", bool, True, "Localised outer-race defect present"),
-    _p("defect.width_mm", float, 0.2, "Defect width in the rolling direction", "mm", 0.0, 20.0,
-       min_exclusive=True),
-    _p("defect.length_mm", float, 0.0,
-       "Defect length across the raceway (axial); 0 = across the whole raceway (the paper's 14 mm slot "
-       "on the 14 mm wide 6204). The model assumes it spans the contact ellipse", "mm", 0.0, 50.0),
-    _p("defect.depth_mm", float, 1.0, "Defect depth (a limit on the ball's drop)", "mm", 0.0, 10.0,
-       min_exclusive=True),
-    _p("defect.angle_deg", float, 90.0, "Angular position of the defect centre, from +x towards +y (90 = top)",
-       "deg", 0.0, 360.0),
-    _p("structure.inner_mass_kg", float, 0.5, "Mass of inner ring + shaft share M_in", "kg", 0.0, 1000.0,
-       min_exclusive=True),
-    _p("structure.outer_mass_kg", float, 1.0, "Mass of outer ring + housing M_out", "kg", 0.0, 1000.0,
-       min_exclusive=True),
-    _p("structure.shaft_stiffness_n_per_m", float, 2.0e7, "Shaft stiffness K_s at the bearing (x and y)",
-       "N/m", 0.0, 1e12, min_exclusive=True),
-    _p("structure.shaft_loss_factor", float, 0.02, "Shaft material loss factor (c_s = eta sqrt(K_s M_in))",
-       "", 0.0, 2.0),
-    _p("structure.housing_stiffness_n_per_m", float, 0.0, "Optional vertical support stiffness of the housing",
-       "N/m", 0.0, 1e12),
-    _p("structure.housing_damping_ns_per_m", float, 0.0, "Optional vertical support damping of the housing",
-       "N s/m", 0.0, 1e9),
+    _p("defect.width_mm", float, 0.2, "Defect width in the rolling direction", "mm", 0.0, 20.0, min_exclusive=True),
+    _p(
+        "defect.length_mm",
+        float,
+        0.0,
+        "Defect length across the raceway (axial); 0 = across the whole raceway (the paper's 14 mm slot "
+        "on the 14 mm wide 6204). The model assumes it spans the contact ellipse",
+        "mm",
+        0.0,
+        50.0,
+    ),
+    _p("defect.depth_mm", float, 1.0, "Defect depth (a limit on the ball's drop)", "mm", 0.0, 10.0, min_exclusive=True),
+    _p(
+        "defect.angle_deg",
+        float,
+        90.0,
+        "Angular position of the defect centre, from +x towards +y (90 = top)",
+        "deg",
+        0.0,
+        360.0,
+    ),
+    _p(
+        "structure.inner_mass_kg",
+        float,
+        0.5,
+        "Mass of inner ring + shaft share M_in",
+        "kg",
+        0.0,
+        1000.0,
+        min_exclusive=True,
+    ),
+    _p(
+        "structure.outer_mass_kg",
+        float,
+        1.0,
+        "Mass of outer ring + housing M_out",
+        "kg",
+        0.0,
+        1000.0,
+        min_exclusive=True,
+    ),
+    _p(
+        "structure.shaft_stiffness_n_per_m",
+        float,
+        2.0e7,
+        "Shaft stiffness K_s at the bearing (x and y)",
+        "N/m",
+        0.0,
+        1e12,
+        min_exclusive=True,
+    ),
+    _p(
+        "structure.shaft_loss_factor",
+        float,
+        0.02,
+        "Shaft material loss factor (c_s = eta sqrt(K_s M_in))",
+        "",
+        0.0,
+        2.0,
+    ),
+    _p(
+        "structure.housing_stiffness_n_per_m",
+        float,
+        0.0,
+        "Optional vertical support stiffness of the housing",
+        "N/m",
+        0.0,
+        1e12,
+    ),
+    _p(
+        "structure.housing_damping_ns_per_m",
+        float,
+        0.0,
+        "Optional vertical support damping of the housing",
+        "N s/m",
+        0.0,
+        1e9,
+    ),
     _p("material.youngs_modulus_pa", float, 208e9, "Young's modulus of balls and rings", "Pa", 1e9, 1e12),
     _p("material.poisson_ratio", float, 0.3, "Poisson's ratio of balls and rings", "", 0.0, 0.5),
     _p("material.density_kg_per_m3", float, 7850.0, "Density of the balls", "kg/m^3", 100.0, 30000.0),
-    _p("solver.step_s", float, 5.0e-6,
-       "Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s)))",
-       "s", 1e-8, 1e-4),
-    _p("solver.damping_mode", str, "always",
-       "Ball-raceway damping acts always (grease film) or only while in contact", choices=("always", "contact")),
-    _p("solver.antialias_cutoff", float, 0.4,
-       "Cut-off of the acquisition's anti-alias low-pass as a fraction of sample_rate_hz", "", 0.2, 0.48),
-    _p("solver.settle_s", float, 0.05, "Simulated time discarded after start to let the start transient die out",
-       "s", 0.0, 10.0),
-    _p("solver.scheme", str, "rk4",
-       "Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates "
-       "each ball's stiff radial damping exactly, krogstad_rk4 (recommended), etd_rk4 or lawson_rk4 "
-       "(step solver.exp_step_s; docs/kernel.md)",
-       choices=("rk4", "etd_rk4", "krogstad_rk4", "lawson_rk4")),
-    _p("solver.exp_step_s", float, EXP_STEP_DEFAULT,
-       "Largest step of the exponential schemes (solver.scheme other than rk4); the step used is "
-       "1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * exp_step_s)))", "s", 1e-8, 1e-3),
+    _p(
+        "solver.step_s",
+        float,
+        5.0e-6,
+        "Largest RK4 step; the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * step_s)))",
+        "s",
+        1e-8,
+        1e-4,
+    ),
+    _p(
+        "solver.damping_mode",
+        str,
+        "always",
+        "Ball-raceway damping acts always (grease film) or only while in contact",
+        choices=("always", "contact"),
+    ),
+    _p(
+        "solver.antialias_cutoff",
+        float,
+        0.4,
+        "Cut-off of the acquisition's anti-alias low-pass as a fraction of sample_rate_hz",
+        "",
+        0.2,
+        0.48,
+    ),
+    _p(
+        "solver.settle_s",
+        float,
+        0.05,
+        "Simulated time discarded after start to let the start transient die out",
+        "s",
+        0.0,
+        10.0,
+    ),
+    _p(
+        "solver.scheme",
+        str,
+        "rk4",
+        "Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates "
+        "each ball's stiff radial damping exactly, krogstad_rk4 (recommended), etd_rk4 or lawson_rk4 "
+        "(step solver.exp_step_s; docs/kernel.md)",
+        choices=("rk4", "etd_rk4", "krogstad_rk4", "lawson_rk4"),
+    ),
+    _p(
+        "solver.exp_step_s",
+        float,
+        EXP_STEP_DEFAULT,
+        "Largest step of the exponential schemes (solver.scheme other than rk4); the step used is "
+        "1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * exp_step_s)))",
+        "s",
+        1e-8,
+        1e-3,
+    ),
 )
 
 
@@ -260,7 +403,7 @@ class SimConfig(Mapping):
         self._values = merged
 
     @classmethod
-    def _from_valid(cls, values: dict[str, Any]) -> "SimConfig":
+    def _from_valid(cls, values: dict[str, Any]) -> SimConfig:
         """A config from a complete set of values each already checked by its spec (cross-field check only)."""
         _check_cross_fields(values)
         obj = cls.__new__(cls)
@@ -276,7 +419,7 @@ class SimConfig(Mapping):
     def __len__(self) -> int:
         return len(self._values)
 
-    def replace(self, changes: Mapping[str, Any] | None = None, **kwargs: Any) -> "SimConfig":
+    def replace(self, changes: Mapping[str, Any] | None = None, **kwargs: Any) -> SimConfig:
         """A new validated config with ``changes`` applied; ``self`` is untouched on error. Only the changed
         values are checked (the others were checked when ``self`` was made)."""
         given = dict(changes or {})
@@ -347,8 +490,7 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
         )
     if v["solver.step_s"] > 1.0 / v["sample_rate_hz"]:
         raise ConfigError(
-            f"solver.step_s: {v['solver.step_s']:g} s is longer than one output sample "
-            f"(1/{v['sample_rate_hz']:g} Hz)"
+            f"solver.step_s: {v['solver.step_s']:g} s is longer than one output sample (1/{v['sample_rate_hz']:g} Hz)"
         )
 
 
@@ -363,8 +505,9 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     if key not in param_specs():
         raise ConfigError(f"--set {clip(key, 80)}: unknown parameter{_suggest(key, param_specs())}")
     if len(raw) > MAX_ECHO * 5:
-        raise ConfigError(f"--set {key}: the value is {len(raw)} characters long; a parameter value is a "
-                          "number, true/false or a name")
+        raise ConfigError(
+            f"--set {key}: the value is {len(raw)} characters long; a parameter value is a number, true/false or a name"
+        )
     try:
         value = yaml.safe_load(raw) if raw.strip() else raw
     except yaml.YAMLError:
@@ -380,8 +523,10 @@ def check_values(values: Mapping[str, Any], where: str, sep: str = ": ") -> dict
     for name, value in values.items():
         name = str(name)
         if name not in specs:
-            raise ConfigError(f"{where}{sep}{clip(name, 80)}: unknown parameter{_suggest(name, specs)} "
-                              "(bearing-sim params lists them)")
+            raise ConfigError(
+                f"{where}{sep}{clip(name, 80)}: unknown parameter{_suggest(name, specs)} "
+                "(bearing-sim params lists them)"
+            )
         if value is None and name == "damping_ns_per_m":
             value = 0.0
         try:
@@ -399,8 +544,9 @@ def read_parameter_file(path: str | os.PathLike, option: str = "--config") -> di
     if data is None:
         return {}
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{name}: expected a mapping of parameter names at the top level, found "
-                          f"{describe_yaml(data)}")
+        raise ConfigError(
+            f"{name}: expected a mapping of parameter names at the top level, found {describe_yaml(data)}"
+        )
     data = _strip_ros_wrapper(data, name)
     return check_values(flatten(data), name)
 
@@ -414,8 +560,7 @@ def describe_yaml(data: Any) -> str:
     return f"{type(data).__name__} {show(data)}"
 
 
-def load_config(path: str | Path | None = None, overrides: Iterable[str] = (), option: str = "--config"
-                ) -> SimConfig:
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = (), option: str = "--config") -> SimConfig:
     """Read a YAML config (flat or nested names, or a ROS ``node: ros__parameters:`` file) and apply
     ``key=value`` overrides; returns a validated :class:`SimConfig`. ``option`` names the file's
     command-line option in error messages."""

@@ -23,7 +23,8 @@ def ball_drop(x_m: float, ball_radius_m: float, raceway_radius_m: float, depth_m
     if x >= ball_radius_m:
         return depth_m
     h = (ball_radius_m - math.sqrt(ball_radius_m**2 - x**2)) - (
-        raceway_radius_m - math.sqrt(raceway_radius_m**2 - x**2))
+        raceway_radius_m - math.sqrt(raceway_radius_m**2 - x**2)
+    )
     return min(max(h, 0.0), depth_m)
 
 

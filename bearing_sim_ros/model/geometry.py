@@ -62,9 +62,7 @@ def get_bearing(name: str) -> BearingGeometry:
     try:
         return PRESETS[str(name)]
     except KeyError:
-        raise ValueError(
-            f"bearing: unknown preset {name!r}; allowed: {', '.join(sorted(PRESETS))}"
-        ) from None
+        raise ValueError(f"bearing: unknown preset {name!r}; allowed: {', '.join(sorted(PRESETS))}") from None
 
 
 def bearing_from_dict(data: dict) -> BearingGeometry:

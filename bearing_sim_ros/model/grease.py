@@ -72,13 +72,18 @@ def reference_load_n(outer_mass_kg: float) -> float:
     return PAPER_LOAD_N + outer_mass_kg * GRAVITY
 
 
-def ball_raceway_damping(grease: str, speed_rpm: float, radial_load_n: float, temperature_c: float,
-                         reference_load_n: float) -> float:
+def ball_raceway_damping(
+    grease: str, speed_rpm: float, radial_load_n: float, temperature_c: float, reference_load_n: float
+) -> float:
     """Ball-raceway viscous damping coefficient c_b (N s/m) from the grease model (see module docstring):
     ``speed_rpm`` in r/min, ``radial_load_n`` and ``reference_load_n`` (:func:`reference_load_n`) in N,
     ``temperature_c`` in degC."""
     nu = get_grease(grease).viscosity(temperature_c)
     speed = max(speed_rpm, 1.0)
     load = max(radial_load_n, 1.0)
-    return (C_REF_NS_PER_M * (nu / NU_REF_MM2_S) ** VISCOSITY_EXPONENT * (speed / SPEED_REF_RPM) ** -SPEED_EXPONENT
-            * (load / reference_load_n) ** -LOAD_EXPONENT)
+    return (
+        C_REF_NS_PER_M
+        * (nu / NU_REF_MM2_S) ** VISCOSITY_EXPONENT
+        * (speed / SPEED_REF_RPM) ** -SPEED_EXPONENT
+        * (load / reference_load_n) ** -LOAD_EXPONENT
+    )

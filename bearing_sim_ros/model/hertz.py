@@ -66,8 +66,7 @@ def effective_modulus(youngs_modulus_pa: float, poisson_ratio: float) -> float:
     return youngs_modulus_pa / (1.0 - poisson_ratio**2)
 
 
-def hertz_contact(rx: float, ry: float, youngs_modulus_pa: float = 208e9, poisson_ratio: float = 0.3
-                  ) -> HertzContact:
+def hertz_contact(rx: float, ry: float, youngs_modulus_pa: float = 208e9, poisson_ratio: float = 0.3) -> HertzContact:
     """Contact constants for effective radii ``rx`` (rolling direction) and ``ry`` (transverse), with ry >= rx."""
     if rx <= 0 or ry <= 0:
         raise ValueError("hertz_contact: effective radii must be positive (conforming contact?)")
@@ -81,8 +80,9 @@ def hertz_contact(rx: float, ry: float, youngs_modulus_pa: float = 208e9, poisso
     return HertzContact(rx, ry, r_eff, kappa, e_int, f_int, e_eff, stiffness)
 
 
-def raceway_contacts(geometry: BearingGeometry, youngs_modulus_pa: float = 208e9, poisson_ratio: float = 0.3
-                     ) -> tuple[HertzContact, HertzContact]:
+def raceway_contacts(
+    geometry: BearingGeometry, youngs_modulus_pa: float = 208e9, poisson_ratio: float = 0.3
+) -> tuple[HertzContact, HertzContact]:
     """Inner and outer ball-raceway contacts of a deep-groove ball bearing.
 
     Rolling direction: ball (convex, radius d/2) on the inner raceway (convex, radius D_p/2 - d/2) or the
@@ -93,12 +93,18 @@ def raceway_contacts(geometry: BearingGeometry, youngs_modulus_pa: float = 208e9
     cos_a = math.cos(geometry.contact_angle_rad)
     race_i = (rp - r * cos_a) / cos_a
     race_o = (rp + r * cos_a) / cos_a
-    inner = hertz_contact(1.0 / (1.0 / r + 1.0 / race_i),
-                          1.0 / (1.0 / r - 1.0 / (geometry.groove_ratio_inner * 2 * r)),
-                          youngs_modulus_pa, poisson_ratio)
-    outer = hertz_contact(1.0 / (1.0 / r - 1.0 / race_o),
-                          1.0 / (1.0 / r - 1.0 / (geometry.groove_ratio_outer * 2 * r)),
-                          youngs_modulus_pa, poisson_ratio)
+    inner = hertz_contact(
+        1.0 / (1.0 / r + 1.0 / race_i),
+        1.0 / (1.0 / r - 1.0 / (geometry.groove_ratio_inner * 2 * r)),
+        youngs_modulus_pa,
+        poisson_ratio,
+    )
+    outer = hertz_contact(
+        1.0 / (1.0 / r - 1.0 / race_o),
+        1.0 / (1.0 / r - 1.0 / (geometry.groove_ratio_outer * 2 * r)),
+        youngs_modulus_pa,
+        poisson_ratio,
+    )
     return inner, outer
 
 

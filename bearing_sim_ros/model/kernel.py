@@ -124,6 +124,7 @@ def sensor_index(nb: int) -> int:
     """Index of the sensor mass's position y_s (m) in the state."""
     return BALL_DOF0 + nb
 
+
 # Indices into the integer bookkeeping vector.
 I_FIR_POS = 0
 I_STEP_MOD = 1
@@ -311,8 +312,9 @@ def seed_kernel_rng(seed):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def integrate(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
-              out, rec_stride, rec_q, rec_f):
+def integrate(
+    y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate, out, rec_stride, rec_q, rec_f
+):
     """Advance by ``n_out`` output samples (``n_out * steps_per_out`` RK4 steps of ``h`` seconds).
 
     ``phase = [phi_c, phi_s]`` (cage and shaft angles, rad) is advanced in place. The housing's vertical
@@ -560,12 +562,22 @@ def matrix_functions(mats: np.ndarray, funs, m: int = 128) -> np.ndarray:
     r = np.sqrt(np.abs(centre * centre - det))
     radius = r + np.maximum(1.0, r)
     theta = np.pi * (np.arange(1, m + 1) - 0.5) / m
-    w = centre[:, None] + radius[:, None] * np.exp(1j * theta)[None, :]      # (n, m)
+    w = centre[:, None] + radius[:, None] * np.exp(1j * theta)[None, :]  # (n, m)
     dw = w - centre[:, None]
     d = (w - mats[:, 0, 0, None]) * (w - mats[:, 1, 1, None]) - mats[:, 0, 1, None] * mats[:, 1, 0, None]
     # (w I - M)^-1 = [[w - m11, m01], [m10, w - m00]] / d
-    res = np.stack([(w - mats[:, 1, 1, None]), mats[:, 0, 1, None] + 0 * w, mats[:, 1, 0, None] + 0 * w,
-                    (w - mats[:, 0, 0, None])], axis=-1) / d[..., None]       # (n, m, 4)
+    res = (
+        np.stack(
+            [
+                (w - mats[:, 1, 1, None]),
+                mats[:, 0, 1, None] + 0 * w,
+                mats[:, 1, 0, None] + 0 * w,
+                (w - mats[:, 0, 0, None]),
+            ],
+            axis=-1,
+        )
+        / d[..., None]
+    )  # (n, m, 4)
     out = np.empty((mats.shape[0], len(funs), 4))
     for c, fun in enumerate(funs):
         out[:, c, :] = np.real(np.mean((fun(w) * dw)[..., None] * res, axis=1))
@@ -595,8 +607,10 @@ def exp_step_matrix(w_ball: float, decay: float, h: float, scheme: str) -> np.nd
     jac = np.array([[0.0, 1.0], [-w_ball * w_ball, -decay]])
     cols = []
     for y in np.eye(2):
-        def g(u: np.ndarray) -> np.ndarray:   # G = f(U) - L (U - y)
-            return jac @ u - lin @ (u - y)
+
+        def g(u: np.ndarray) -> np.ndarray:  # G = f(U) - L (U - y)
+            return jac @ u - lin @ (u - y)  # noqa: B023 (called within this iteration only)
+
         g1 = g(y)
         g2 = g(y + cf[C_A] @ g1)
         g3 = g(y + cf[C_B1] @ g1 + cf[C_B] @ g2)
@@ -605,12 +619,14 @@ def exp_step_matrix(w_ball: float, decay: float, h: float, scheme: str) -> np.nd
     return np.array(cols).T
 
 
-def exp_stability_limit(decay: float, w_ball: float, w_other: float = 0.0, scheme: str = "etd_rk4",
-                        h_max: float = 1e-3) -> float:
+def exp_stability_limit(
+    decay: float, w_ball: float, w_other: float = 0.0, scheme: str = "etd_rk4", h_max: float = 1e-3
+) -> float:
     """Largest step (s) for which ``scheme`` is stable on the linearised loaded ball (see
     :func:`exp_step_matrix`; w_ball in rad/s, decay = 2 c_b / m_b in 1/s) and plain RK4 on any other undamped
     mode ``w_other`` (rad/s, e.g. the sensor resonance: |w h| <= 2.5), with a margin of 10 %: the first step
     from below at which the step matrix's spectral radius exceeds 1 (scan, then bisection)."""
+
     def unstable(h: float) -> bool:
         return float(np.max(np.abs(np.linalg.eigvals(exp_step_matrix(w_ball, decay, h, scheme))))) > 1.0 + 1e-9
 
@@ -633,8 +649,25 @@ def exp_stability_limit(decay: float, w_ball: float, w_other: float = 0.0, schem
 
 
 @njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}, error_model="numpy")
-def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate,
-                  out, rec_stride, rec_q, rec_f, coef):
+def integrate_exp(
+    y,
+    phase,
+    n_out,
+    steps_per_out,
+    h,
+    p,
+    nb,
+    th_base,
+    last_rev,
+    fir,
+    fir_buf,
+    istate,
+    out,
+    rec_stride,
+    rec_q,
+    rec_f,
+    coef,
+):
     """As :func:`integrate`, with an exponential RK4 step for each ball's (rho, rho') pair.
 
     ``coef`` (:func:`exp_coefficients`) holds the step coefficients of the damping levels n = 0, 1, 2. Each
@@ -657,7 +690,7 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
     sb = np.empty(nb)
     forces = np.zeros((2, nb))
     work = np.zeros((12, nb))
-    ld = np.empty(nb)   # n_j c_b / m_b of the step (1/s)
+    ld = np.empty(nb)  # n_j c_b / m_b of the step (1/s)
     lvl = np.zeros(nb, dtype=np.int64)
     rate = p[P_CB] / p[P_MB]
     r0 = BALL_DOF0
@@ -745,10 +778,20 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             av = g1[v0 + j]
             gr = g2[r0 + j]
             gv = g2[v0 + j]
-            tmp[r0 + j] = (y[r0 + j] + coef[lvl[j], C_B1, E_RR] * ar + coef[lvl[j], C_B1, E_RV] * av
-                           + coef[lvl[j], C_B, E_RR] * gr + coef[lvl[j], C_B, E_RV] * gv)
-            tmp[v0 + j] = (y[v0 + j] + coef[lvl[j], C_B1, E_VR] * ar + coef[lvl[j], C_B1, E_VV] * av
-                           + coef[lvl[j], C_B, E_VR] * gr + coef[lvl[j], C_B, E_VV] * gv)
+            tmp[r0 + j] = (
+                y[r0 + j]
+                + coef[lvl[j], C_B1, E_RR] * ar
+                + coef[lvl[j], C_B1, E_RV] * av
+                + coef[lvl[j], C_B, E_RR] * gr
+                + coef[lvl[j], C_B, E_RV] * gv
+            )
+            tmp[v0 + j] = (
+                y[v0 + j]
+                + coef[lvl[j], C_B1, E_VR] * ar
+                + coef[lvl[j], C_B1, E_VV] * av
+                + coef[lvl[j], C_B, E_VR] * gr
+                + coef[lvl[j], C_B, E_VV] * gv
+            )
         rhs(tmp, g3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
         for j in range(nb):
             dv = tmp[v0 + j] - y[v0 + j]
@@ -762,10 +805,20 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             av = g1[v0 + j]
             cr = g3[r0 + j]
             cv = g3[v0 + j]
-            tmp[r0 + j] = (y[r0 + j] + coef[lvl[j], C_C1, E_RR] * ar + coef[lvl[j], C_C1, E_RV] * av
-                           + coef[lvl[j], C_C3, E_RR] * cr + coef[lvl[j], C_C3, E_RV] * cv)
-            tmp[v0 + j] = (y[v0 + j] + coef[lvl[j], C_C1, E_VR] * ar + coef[lvl[j], C_C1, E_VV] * av
-                           + coef[lvl[j], C_C3, E_VR] * cr + coef[lvl[j], C_C3, E_VV] * cv)
+            tmp[r0 + j] = (
+                y[r0 + j]
+                + coef[lvl[j], C_C1, E_RR] * ar
+                + coef[lvl[j], C_C1, E_RV] * av
+                + coef[lvl[j], C_C3, E_RR] * cr
+                + coef[lvl[j], C_C3, E_RV] * cv
+            )
+            tmp[v0 + j] = (
+                y[v0 + j]
+                + coef[lvl[j], C_C1, E_VR] * ar
+                + coef[lvl[j], C_C1, E_VV] * av
+                + coef[lvl[j], C_C3, E_VR] * cr
+                + coef[lvl[j], C_C3, E_VV] * cv
+            )
         rhs(tmp, g4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
         for j in range(nb):
             dv = tmp[v0 + j] - y[v0 + j]
@@ -781,14 +834,26 @@ def integrate_exp(y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, f
             q3v = g3[v0 + j]
             q4r = g4[r0 + j]
             q4v = g4[v0 + j]
-            tmp[r0 + j] = y[r0 + j] + (coef[lvl[j], C_W1, E_RR] * q1r + coef[lvl[j], C_W1, E_RV] * q1v
-                                       + coef[lvl[j], C_W2, E_RR] * q2r + coef[lvl[j], C_W2, E_RV] * q2v
-                                       + coef[lvl[j], C_W3, E_RR] * q3r + coef[lvl[j], C_W3, E_RV] * q3v
-                                       + coef[lvl[j], C_W4, E_RR] * q4r + coef[lvl[j], C_W4, E_RV] * q4v)
-            tmp[v0 + j] = y[v0 + j] + (coef[lvl[j], C_W1, E_VR] * q1r + coef[lvl[j], C_W1, E_VV] * q1v
-                                       + coef[lvl[j], C_W2, E_VR] * q2r + coef[lvl[j], C_W2, E_VV] * q2v
-                                       + coef[lvl[j], C_W3, E_VR] * q3r + coef[lvl[j], C_W3, E_VV] * q3v
-                                       + coef[lvl[j], C_W4, E_VR] * q4r + coef[lvl[j], C_W4, E_VV] * q4v)
+            tmp[r0 + j] = y[r0 + j] + (
+                coef[lvl[j], C_W1, E_RR] * q1r
+                + coef[lvl[j], C_W1, E_RV] * q1v
+                + coef[lvl[j], C_W2, E_RR] * q2r
+                + coef[lvl[j], C_W2, E_RV] * q2v
+                + coef[lvl[j], C_W3, E_RR] * q3r
+                + coef[lvl[j], C_W3, E_RV] * q3v
+                + coef[lvl[j], C_W4, E_RR] * q4r
+                + coef[lvl[j], C_W4, E_RV] * q4v
+            )
+            tmp[v0 + j] = y[v0 + j] + (
+                coef[lvl[j], C_W1, E_VR] * q1r
+                + coef[lvl[j], C_W1, E_VV] * q1v
+                + coef[lvl[j], C_W2, E_VR] * q2r
+                + coef[lvl[j], C_W2, E_VV] * q2v
+                + coef[lvl[j], C_W3, E_VR] * q3r
+                + coef[lvl[j], C_W3, E_VV] * q3v
+                + coef[lvl[j], C_W4, E_VR] * q4r
+                + coef[lvl[j], C_W4, E_VV] * q4v
+            )
         for i in range(n):
             y[i] += sixth_h * (g1[i] + 2.0 * g2[i] + 2.0 * g3[i] + g4[i])
         for j in range(nb):

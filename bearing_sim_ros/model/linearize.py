@@ -55,8 +55,17 @@ from . import kernel as K
 from .config import SimConfig
 from .simulator import BearingSimulator, stable_step_config, static_equilibrium
 
-__all__ = ["Mode", "Linearization", "HousingModeSweep", "equilibrium", "jacobian", "linearize",
-           "housing_mode_over_cage", "impact_cage_phase", "DOF_NAMES"]
+__all__ = [
+    "Mode",
+    "Linearization",
+    "HousingModeSweep",
+    "equilibrium",
+    "jacobian",
+    "linearize",
+    "housing_mode_over_cage",
+    "impact_cage_phase",
+    "DOF_NAMES",
+]
 
 #: Names of the position coordinates kept (velocities follow in the same order).
 DOF_NAMES_BASE = ("inner_x", "inner_y", "outer_x", "outer_y")
@@ -93,10 +102,14 @@ class Mode:
 
     def to_dict(self) -> dict[str, Any]:
         top = sorted(self.energy_share.items(), key=lambda kv: -kv[1])[:3]
-        return {"frequency_hz": self.frequency_hz, "damped_hz": self.damped_hz, "zeta": self.zeta,
-                "eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
-                "strike_response_m_s2_per_n_s": self.strike_response,
-                "energy_share_top": {k: round(v, 4) for k, v in top}}
+        return {
+            "frequency_hz": self.frequency_hz,
+            "damped_hz": self.damped_hz,
+            "zeta": self.zeta,
+            "eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
+            "strike_response_m_s2_per_n_s": self.strike_response,
+            "energy_share_top": {k: round(v, 4) for k, v in top},
+        }
 
 
 @dataclass
@@ -136,10 +149,15 @@ class HousingModeSweep:
         return float(np.mean(self.zeta))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"cage_phase_deg": np.degrees(self.cage_phases).round(3).tolist(),
-                "frequency_hz": self.frequency_hz.tolist(), "zeta": self.zeta.tolist(),
-                "zeta_mean": self.mean_zeta, "zeta_min": float(self.zeta.min()), "zeta_max": float(self.zeta.max()),
-                "at_impact": self.at_impact.to_dict()}
+        return {
+            "cage_phase_deg": np.degrees(self.cage_phases).round(3).tolist(),
+            "frequency_hz": self.frequency_hz.tolist(),
+            "zeta": self.zeta.tolist(),
+            "zeta_mean": self.mean_zeta,
+            "zeta_min": float(self.zeta.min()),
+            "zeta_max": float(self.zeta.max()),
+            "at_impact": self.at_impact.to_dict(),
+        }
 
 
 def _simulator(model: BearingSimulator | SimConfig | Mapping[str, Any] | None) -> BearingSimulator:
@@ -190,13 +208,19 @@ def equilibrium(sim: BearingSimulator, cage_phase: float = 0.0) -> np.ndarray:
     for frac in (0.25, 0.5, 0.75, 1.0):
         y, err = static_equilibrium(sim.derived, p, angles, frac * p[K.P_CB], start=y)
     if err > 1e-6:
-        raise RuntimeError(f"linearize: no equilibrium found at cage phase {cage_phase:.4f} rad "
-                           f"(force residual {err:.3g} N)")
+        raise RuntimeError(
+            f"linearize: no equilibrium found at cage phase {cage_phase:.4f} rad (force residual {err:.3g} N)"
+        )
     return y
 
 
-def jacobian(sim: BearingSimulator, state: np.ndarray, cage_phase: float = 0.0,
-             position_step_m: float = 1e-10, velocity_step_m_s: float = 1e-3) -> np.ndarray:
+def jacobian(
+    sim: BearingSimulator,
+    state: np.ndarray,
+    cage_phase: float = 0.0,
+    position_step_m: float = 1e-10,
+    velocity_step_m_s: float = 1e-3,
+) -> np.ndarray:
     """Central-difference Jacobian of the kernel's right-hand side over rings and balls.
 
     Returns the (2 n, 2 n) matrix, n = 4 + Z, over positions then velocities in :func:`DOF_NAMES` order
@@ -205,7 +229,7 @@ def jacobian(sim: BearingSimulator, state: np.ndarray, cage_phase: float = 0.0,
     nb = sim.n_balls
     nq = K.n_positions(nb)
     n = K.n_positions(nb) - K.SENSOR_DOFS
-    keep = np.r_[0:n, nq:nq + n]
+    keep = np.r_[0:n, nq : nq + n]
     p = _params(sim)
     angles = sim.ball_angles(cage_phase)
     jac = np.zeros((2 * n, 2 * n))
@@ -219,8 +243,9 @@ def jacobian(sim: BearingSimulator, state: np.ndarray, cage_phase: float = 0.0,
     return jac
 
 
-def _modes(jac: np.ndarray, masses: np.ndarray, names: tuple[str, ...], strike_ball: int
-           ) -> tuple[np.ndarray, list[Mode]]:
+def _modes(
+    jac: np.ndarray, masses: np.ndarray, names: tuple[str, ...], strike_ball: int
+) -> tuple[np.ndarray, list[Mode]]:
     n = masses.size
     vals, vecs = np.linalg.eig(jac)
     left = np.linalg.inv(vecs)  # rows: left eigenvectors, normalised against the right ones
@@ -241,17 +266,27 @@ def _modes(jac: np.ndarray, masses: np.ndarray, names: tuple[str, ...], strike_b
         # Housing acceleration after the impulse: sum_k lam_k (c.v_k)(w_k.b) exp(lam_k t) (+ conjugate).
         residue = 2.0 * abs(lam * (vecs[n + 3, k]) * (left[k] @ b))
         shape = shape / shape[np.argmax(np.abs(shape))]
-        modes.append(Mode(eigenvalue=complex(lam), frequency_hz=abs(lam) / (2 * math.pi),
-                          damped_hz=lam.imag / (2 * math.pi), zeta=-lam.real / abs(lam), shape=shape,
-                          energy_share={nm: float(s) for nm, s in zip(names, share)},
-                          strike_response=float(residue)))
+        modes.append(
+            Mode(
+                eigenvalue=complex(lam),
+                frequency_hz=abs(lam) / (2 * math.pi),
+                damped_hz=lam.imag / (2 * math.pi),
+                zeta=-lam.real / abs(lam),
+                shape=shape,
+                energy_share={nm: float(s) for nm, s in zip(names, share, strict=False)},
+                strike_response=float(residue),
+            )
+        )
     del c
     modes.sort(key=lambda m: m.frequency_hz)
     return vals, modes
 
 
-def linearize(model: BearingSimulator | SimConfig | Mapping[str, Any] | None = None,
-              cage_phase: float | None = None, velocity_step_m_s: float = 1e-3) -> Linearization:
+def linearize(
+    model: BearingSimulator | SimConfig | Mapping[str, Any] | None = None,
+    cage_phase: float | None = None,
+    velocity_step_m_s: float = 1e-3,
+) -> Linearization:
     """Linearise the model at the frozen cage phase ``cage_phase`` (rad; default: ball at the strike).
 
     ``model`` is a simulator, a :class:`SimConfig` or a mapping of parameters. Returns a
@@ -275,13 +310,24 @@ def linearize(model: BearingSimulator | SimConfig | Mapping[str, Any] | None = N
     housing = max(structural, key=lambda m: m.strike_response)
     forces = np.zeros((2, nb))
     _rhs(state, sim.ball_angles(cage_phase), _params(sim), nb, forces)
-    return Linearization(state=state, jacobian=jac, eigenvalues=vals, modes=modes, housing_mode=housing,
-                         cage_phase=float(cage_phase), ball_angles_rad=sim.ball_angles(cage_phase),
-                         ball_damping_ns_per_m=float(p[K.P_CB]), outer_forces_n=forces[1].copy())
+    return Linearization(
+        state=state,
+        jacobian=jac,
+        eigenvalues=vals,
+        modes=modes,
+        housing_mode=housing,
+        cage_phase=float(cage_phase),
+        ball_angles_rad=sim.ball_angles(cage_phase),
+        ball_damping_ns_per_m=float(p[K.P_CB]),
+        outer_forces_n=forces[1].copy(),
+    )
 
 
-def housing_mode_over_cage(model: BearingSimulator | SimConfig | Mapping[str, Any] | None = None,
-                           n_phases: int = 9, velocity_step_m_s: float = 1e-3) -> HousingModeSweep:
+def housing_mode_over_cage(
+    model: BearingSimulator | SimConfig | Mapping[str, Any] | None = None,
+    n_phases: int = 9,
+    velocity_step_m_s: float = 1e-3,
+) -> HousingModeSweep:
     """The housing mode at ``n_phases`` cage phases over one ball spacing, and at the strike."""
     sim = _simulator(model)
     spacing = 2.0 * math.pi / sim.n_balls

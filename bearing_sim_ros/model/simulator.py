@@ -24,9 +24,9 @@ from scipy.signal import firwin
 
 from . import kernel as K
 from .config import ConfigError, SimConfig, param_specs
+from .constants import GRAVITY
 from .defect import OuterRaceDefect
 from .geometry import BearingGeometry, FaultFrequencies, fault_frequencies, get_bearing
-from .constants import GRAVITY
 from .grease import ball_raceway_damping, reference_load_n
 from .hertz import raceway_contacts, series_stiffness
 from .statics import static_approach
@@ -63,11 +63,11 @@ class DerivedModel:
 class Trace:
     """States kept during :meth:`BearingSimulator.advance` with ``trace=True`` (sampled every stride)."""
 
-    t: np.ndarray               # s, time of each trace sample
-    inner_xy: np.ndarray        # (n, 2) m, inner-ring centre
-    outer_xy: np.ndarray        # (n, 2) m, outer-ring centre
-    inner_force: np.ndarray     # (n, Z) N, ball-inner raceway normal force per ball
-    outer_force: np.ndarray     # (n, Z) N, ball-outer raceway normal force per ball
+    t: np.ndarray  # s, time of each trace sample
+    inner_xy: np.ndarray  # (n, 2) m, inner-ring centre
+    outer_xy: np.ndarray  # (n, 2) m, outer-ring centre
+    inner_force: np.ndarray  # (n, Z) N, ball-inner raceway normal force per ball
+    outer_force: np.ndarray  # (n, Z) N, ball-outer raceway normal force per ball
 
 
 def derive(config: SimConfig) -> DerivedModel:
@@ -77,8 +77,9 @@ def derive(config: SimConfig) -> DerivedModel:
     nu = config["material.poisson_ratio"]
     inner, outer = raceway_contacts(geom, e_mod, nu)
     r_b = 0.5 * geom.ball_diameter_m
-    clearance = (config["effects.clearance.clearance_um"] if config["effects.clearance.enabled"]
-                 else config["clearance_um"]) * 1e-6
+    clearance = (
+        config["effects.clearance.clearance_um"] if config["effects.clearance.enabled"] else config["clearance_um"]
+    ) * 1e-6
     r_i = 0.5 * geom.pitch_diameter_m - r_b - 0.5 * clearance
     r_o = 0.5 * geom.pitch_diameter_m + r_b + 0.5 * clearance
     m_b = config["material.density_kg_per_m3"] * math.pi / 6.0 * geom.ball_diameter_m**3
@@ -87,19 +88,32 @@ def derive(config: SimConfig) -> DerivedModel:
     k_s = config["structure.shaft_stiffness_n_per_m"]
     radial_load = config["load_n"] + m_out * GRAVITY
     c_b = config["damping_ns_per_m"] or ball_raceway_damping(
-        config["grease"], config["speed_rpm"], radial_load, config["temperature_c"],
-        reference_load_n(m_out))
+        config["grease"], config["speed_rpm"], radial_load, config["temperature_c"], reference_load_n(m_out)
+    )
     if config["effects.damping.enabled"]:
         c_b *= config["effects.damping.factor"]
     length = config["defect.length_mm"] * 1e-3 or geom.width_m
-    defect = OuterRaceDefect(math.radians(config["defect.angle_deg"]), config["defect.width_mm"] * 1e-3,
-                             length, config["defect.depth_mm"] * 1e-3)
+    defect = OuterRaceDefect(
+        math.radians(config["defect.angle_deg"]),
+        config["defect.width_mm"] * 1e-3,
+        length,
+        config["defect.depth_mm"] * 1e-3,
+    )
     return DerivedModel(
-        geometry=geom, k_inner=inner.stiffness, k_outer=outer.stiffness,
+        geometry=geom,
+        k_inner=inner.stiffness,
+        k_outer=outer.stiffness,
         k_series=series_stiffness(inner.stiffness, outer.stiffness),
-        inner_race_radius=r_i, outer_race_radius=r_o, ball_radius=r_b, ball_mass=m_b, clearance=clearance,
-        shaft_damping=config["structure.shaft_loss_factor"] * math.sqrt(k_s * m_in), ball_damping=c_b,
-        radial_load=radial_load, defect=defect, max_drop=defect.max_drop(r_b, r_o),
+        inner_race_radius=r_i,
+        outer_race_radius=r_o,
+        ball_radius=r_b,
+        ball_mass=m_b,
+        clearance=clearance,
+        shaft_damping=config["structure.shaft_loss_factor"] * math.sqrt(k_s * m_in),
+        ball_damping=c_b,
+        radial_load=radial_load,
+        defect=defect,
+        max_drop=defect.max_drop(r_b, r_o),
         # b = b_coef * Q^(1/3) and Q = K delta^1.5, so b = b_coef * K^(1/3) * sqrt(delta).
         b_coefficient=outer.b_coefficient * outer.stiffness ** (1.0 / 3.0),
     )
@@ -153,8 +167,13 @@ SLOT_VALUES: dict[str, Callable[[SimConfig, DerivedModel], float]] = {
     "wc": lambda c, d: 0.5 * _shaft_speed(c) * (1.0 - d.geometry.gamma),
     "ws": lambda c, d: _shaft_speed(c),
     "def_coslim": lambda c, d: _defect_coslim(d),
-    "slip_std": lambda c, d: ((c["effects.slip.jitter_percent"] if c["effects.slip.enabled"] else 0.0)
-                              / 100.0 * 2.0 * math.pi / d.geometry.n_balls),
+    "slip_std": lambda c, d: (
+        (c["effects.slip.jitter_percent"] if c["effects.slip.enabled"] else 0.0)
+        / 100.0
+        * 2.0
+        * math.pi
+        / d.geometry.n_balls
+    ),
     "slip_angle": lambda c, d: d.defect.angle_rad + math.pi,
     "res_on": lambda c, d: _on(c["effects.housing_resonance.enabled"]),
 }
@@ -206,8 +225,11 @@ def _stability_modes(config: SimConfig, d: DerivedModel) -> tuple[float, float, 
     k_lin = 1.5 * d.k_series ** (2.0 / 3.0) * q_ref ** (1.0 / 3.0) * 2.0
     w_ball = math.sqrt(k_lin / d.ball_mass)
     decay = 2.0 * d.ball_damping / d.ball_mass
-    w_other = (2.0 * math.pi * config["effects.housing_resonance.natural_frequency_hz"]
-               if config["effects.housing_resonance.enabled"] else 0.0)
+    w_other = (
+        2.0 * math.pi * config["effects.housing_resonance.natural_frequency_hz"]
+        if config["effects.housing_resonance.enabled"]
+        else 0.0
+    )
     return w_ball, decay, w_other
 
 
@@ -253,30 +275,45 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
             f"{cfg['solver.exp_step_s']:g} s at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for "
             f"stability of the loaded ball mode ({w_ball / 2 / math.pi:.0f} Hz, c_b = {d.ball_damping:.4g} N s/m) "
             f"or the sensor resonance; give a smaller solver.exp_step_s (allowed up to {limit:.3g} s)",
-            "solver.exp_step_s", limit, step_s)
+            "solver.exp_step_s",
+            limit,
+            step_s,
+        )
     if cfg["damping_ns_per_m"]:
         source = "set by damping_ns_per_m"
         fix = "lower damping_ns_per_m"
     else:
-        source = (f"from the grease model: {cfg['grease']} at temperature_c = {cfg['temperature_c']:g} degC, "
-                  f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N")
+        source = (
+            f"from the grease model: {cfg['grease']} at temperature_c = {cfg['temperature_c']:g} degC, "
+            f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N"
+        )
         fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
     if 2.7 / decay <= 2.5 / w_ball:
-        cause = (f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
-                 f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s")
+        cause = (
+            f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
+            f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s"
+        )
     else:
-        cause = (f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m "
-                 f"{source})")
+        cause = f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m {source})"
         fix = "the step must shrink"
     raise StepTooLarge(
         f"solver.step_s: the RK4 step in use, {step_s:.3g} s (solver.step_s = {cfg['solver.step_s']:g} s "
         f"at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for stability: {cause}, "
         f"stable only up to {limit:.3g} s; {fix}, or give a smaller solver.step_s "
-        f"(allowed up to {limit:.3g} s)", "solver.step_s", limit, step_s)
+        f"(allowed up to {limit:.3g} s)",
+        "solver.step_s",
+        limit,
+        step_s,
+    )
 
 
-def static_equilibrium(derived: DerivedModel, params: np.ndarray, angles: np.ndarray, damping_ns_per_m: float = 0.0,
-                       start: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+def static_equilibrium(
+    derived: DerivedModel,
+    params: np.ndarray,
+    angles: np.ndarray,
+    damping_ns_per_m: float = 0.0,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     """The static equilibrium of the defect-free bearing with the balls frozen at ``angles`` (rad): the ONE
     solver, for the simulator's starting state (undamped, cage at 0) and the linearisation's equilibrium.
 
@@ -305,8 +342,12 @@ def static_equilibrium(derived: DerivedModel, params: np.ndarray, angles: np.nda
         rho = d.outer_race_radius - d.ball_radius
         press = d.ball_mass * (rho * w_c**2 - GRAVITY * np.sin(angles))
         # (rho is measured from the bearing axis, the contact from the displaced outer ring's centre).
-        q0[balls] = (rho + (np.clip(press, 1e-3, None) / d.k_outer) ** (2.0 / 3.0)
-                     + q0[2] * np.cos(angles) + q0[3] * np.sin(angles))
+        q0[balls] = (
+            rho
+            + (np.clip(press, 1e-3, None) / d.k_outer) ** (2.0 / 3.0)
+            + q0[2] * np.cos(angles)
+            + q0[3] * np.sin(angles)
+        )
     else:
         q0 = np.array(start[:nq], dtype=float)
     p_static = params.copy()
@@ -321,12 +362,12 @@ def static_equilibrium(derived: DerivedModel, params: np.ndarray, angles: np.nda
     work = np.zeros((12, nb))
 
     def forces_at(q_free: np.ndarray) -> np.ndarray:
-        y[:nq - 1] = q_free
+        y[: nq - 1] = q_free
         y[nq - 1] = q_free[3]
         y[nq:] = 0.0
         # Balls roll: their tangential velocity enters the deformation rates only through damping.
         K.rhs(y, dy, cth, sth, angles, 0.0, 0.0, p_static, nb, forces, work)
-        return dy[nq:2 * nq - 1] * masses  # net forces (N)
+        return dy[nq : 2 * nq - 1] * masses  # net forces (N)
 
     def balance_balls(q_free: np.ndarray) -> np.ndarray:
         """Each ball's radial balance for fixed rings, by bisection on all balls at once."""
@@ -343,19 +384,19 @@ def static_equilibrium(derived: DerivedModel, params: np.ndarray, angles: np.nda
         return q
 
     def ring_residual(rings_um: np.ndarray) -> np.ndarray:
-        q = q0[:nq - 1].copy()
+        q = q0[: nq - 1].copy()
         q[:4] = rings_um * 1e-6
         q = balance_balls(q)
         q0[balls] = q[balls]  # warm start for the next evaluation
         return forces_at(q)[:4]
 
     sol = least_squares(ring_residual, q0[:4] * 1e6, xtol=1e-12, ftol=1e-12, gtol=1e-12, method="lm")
-    q = q0[:nq - 1].copy()
+    q = q0[: nq - 1].copy()
     q[:4] = sol.x * 1e-6
     q = balance_balls(q)
     residual = float(np.max(np.abs(forces_at(q))))
     y[:] = 0.0
-    y[:nq - 1] = q
+    y[: nq - 1] = q
     y[nq - 1] = q[3]
     return y.copy(), residual
 
@@ -380,8 +421,9 @@ class BearingSimulator:
         self._check_step_stability()
         n_taps = FIR_TAPS_PER_PHASE * self.steps_per_sample + 1
         fs_internal = self.sample_rate_hz * self.steps_per_sample
-        self._fir = firwin(n_taps, config["solver.antialias_cutoff"] * self.sample_rate_hz, window=("kaiser", 8.0),
-                           fs=fs_internal)
+        self._fir = firwin(
+            n_taps, config["solver.antialias_cutoff"] * self.sample_rate_hz, window=("kaiser", 8.0), fs=fs_internal
+        )
         self.output_delay_s = 0.5 * (n_taps - 1) / fs_internal
         self._fir_buf = np.zeros(2 * n_taps)
         self._istate = np.zeros(K.N_ISTATE, dtype=np.int64)
@@ -432,13 +474,44 @@ class BearingSimulator:
             rec_f = np.zeros((1, 2 * self.n_balls))
         self._istate[K.I_REC_N] = 0
         if self.config["solver.scheme"] == "rk4":
-            status = K.integrate(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
-                                 self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
-                                 self._istate, out, trace_stride, rec_q, rec_f)
+            status = K.integrate(
+                self._y,
+                self._phase,
+                n_out,
+                self.steps_per_sample,
+                self.step_s,
+                self._p,
+                self.n_balls,
+                self._th_base,
+                self._last_rev,
+                self._fir,
+                self._fir_buf,
+                self._istate,
+                out,
+                trace_stride,
+                rec_q,
+                rec_f,
+            )
         else:
-            status = K.integrate_exp(self._y, self._phase, n_out, self.steps_per_sample, self.step_s, self._p,
-                                     self.n_balls, self._th_base, self._last_rev, self._fir, self._fir_buf,
-                                     self._istate, out, trace_stride, rec_q, rec_f, self._coef)
+            status = K.integrate_exp(
+                self._y,
+                self._phase,
+                n_out,
+                self.steps_per_sample,
+                self.step_s,
+                self._p,
+                self.n_balls,
+                self._th_base,
+                self._last_rev,
+                self._fir,
+                self._fir_buf,
+                self._istate,
+                out,
+                trace_stride,
+                rec_q,
+                rec_f,
+                self._coef,
+            )
         self.steps_taken += n_out * self.steps_per_sample
         self._check_state(status)
         if trace_stride > 0:
@@ -456,7 +529,8 @@ class BearingSimulator:
             raise SimulationDiverged(
                 f"the integration diverged at t = {self.time_s:.6f} s (step {self.step_s:.3g} s); "
                 f"reduce {'solver.step_s' if self.config['solver.scheme'] == 'rk4' else 'solver.exp_step_s'} "
-                "or check the load and damping values")
+                "or check the load and damping values"
+            )
 
     def advance(self, n_samples: int, trace: bool = False, trace_stride: int | None = None):
         """The next ``n_samples`` of housing vertical acceleration (m/s^2, float64).
@@ -483,8 +557,7 @@ class BearingSimulator:
         rec_q, rec_f = rec
         nb = self.n_balls
         t = t0 + np.arange(rec_q.shape[0]) * stride * self.step_s
-        return accel, Trace(t, rec_q[:, 0:2].copy(), rec_q[:, 2:4].copy(), rec_f[:, :nb].copy(),
-                            rec_f[:, nb:].copy())
+        return accel, Trace(t, rec_q[:, 0:2].copy(), rec_q[:, 2:4].copy(), rec_f[:, :nb].copy(), rec_f[:, nb:].copy())
 
     # ------------------------------------------------------------------ run-time changes
     def update(self, changes: Mapping[str, Any]) -> None:
@@ -494,8 +567,10 @@ class BearingSimulator:
         changes = dict(changes)
         not_runtime = sorted(k for k in changes if k in param_specs() and k not in self.RUNTIME_PARAMS)
         if not_runtime:
-            raise ConfigError(f"{not_runtime[0]}: cannot change while running (restart the simulator); "
-                              f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}")
+            raise ConfigError(
+                f"{not_runtime[0]}: cannot change while running (restart the simulator); "
+                f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}"
+            )
         new_config = self.config.replace(changes)
         new_derived = derive(new_config)
         old = (self.config, self.derived)

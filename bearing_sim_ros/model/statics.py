@@ -12,8 +12,13 @@ import numpy as np
 from scipy.optimize import brentq
 
 
-def ball_loads(ring_approach_m: float, angles_rad: np.ndarray, clearance_m: float, stiffness: float,
-               load_direction_rad: float = math.pi / 2) -> np.ndarray:
+def ball_loads(
+    ring_approach_m: float,
+    angles_rad: np.ndarray,
+    clearance_m: float,
+    stiffness: float,
+    load_direction_rad: float = math.pi / 2,
+) -> np.ndarray:
     """Ball loads (N) for a relative radial approach of the rings ``ring_approach_m`` towards
     ``load_direction_rad``: Q_j = K (delta_r cos psi_j - c)_+^1.5, psi_j measured from the load direction."""
     psi = np.asarray(angles_rad) - load_direction_rad
@@ -21,8 +26,13 @@ def ball_loads(ring_approach_m: float, angles_rad: np.ndarray, clearance_m: floa
     return stiffness * np.clip(deformation, 0.0, None) ** 1.5
 
 
-def static_approach(radial_load_n: float, angles_rad: np.ndarray, clearance_m: float, stiffness: float,
-                    load_direction_rad: float = math.pi / 2) -> float:
+def static_approach(
+    radial_load_n: float,
+    angles_rad: np.ndarray,
+    clearance_m: float,
+    stiffness: float,
+    load_direction_rad: float = math.pi / 2,
+) -> float:
     """Relative ring approach delta_r (m) at which the ball loads balance ``radial_load_n``."""
     if radial_load_n <= 0.0:
         return clearance_m

@@ -46,12 +46,13 @@ def init_without_signal_handlers(rclpy, args=None) -> None:
 def _cli_args(args: list[str] | None) -> list[str]:
     """The command-line words before ``--ros-args`` (the node's own options)."""
     words = list(sys.argv[1:] if args is None else args)
-    return words[:words.index("--ros-args")] if "--ros-args" in words else words
+    return words[: words.index("--ros-args")] if "--ros-args" in words else words
 
 
 def _type_name(spec) -> str:
-    return {bool: "bool", int: "integer", float: "double", str: "string", list: "double[]"}.get(spec.type,
-                                                                                              str(spec.type))
+    return {bool: "bool", int: "integer", float: "double", str: "string", list: "double[]"}.get(
+        spec.type, str(spec.type)
+    )
 
 
 def _default_text(spec) -> str:
@@ -66,8 +67,11 @@ def _default_text(spec) -> str:
 def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
     """The ``--help`` text of a node executable: what it does and its topics (the module docstring), then
     every parameter with type, default, unit, allowed range and whether it changes at run time."""
-    lines = [f"usage: ros2 run bearing_sim_ros {program} [-h] [--ros-args -p NAME:=VALUE ... "
-             f"--params-file FILE -r __ns:=/NAMESPACE]", ""]
+    lines = [
+        f"usage: ros2 run bearing_sim_ros {program} [-h] [--ros-args -p NAME:=VALUE ... "
+        f"--params-file FILE -r __ns:=/NAMESPACE]",
+        "",
+    ]
     if doc:
         text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", textwrap.dedent(doc).strip())
         lines += [text.replace("``", ""), ""]
@@ -77,25 +81,41 @@ def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
         for spec in specs:
             unit = f" {spec.unit}" if spec.unit else ""
             bounded = spec.choices is not None or spec.min is not None or spec.max is not None
-            rows.append((spec.name, _type_name(spec), _default_text(spec) + unit,
-                         spec.range_text() if bounded else "any", "run time" if spec.runtime else "restart"))
+            rows.append(
+                (
+                    spec.name,
+                    _type_name(spec),
+                    _default_text(spec) + unit,
+                    spec.range_text() if bounded else "any",
+                    "run time" if spec.runtime else "restart",
+                )
+            )
         widths = [max(len(r[i]) for r in rows) for i in range(4)]
         lines.append("parameters (ros2 param describe <node> <name> tells the same):")
         for i, row in enumerate(rows):
-            lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[4])
+            lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=False)) + "  " + row[4])
             if i:
                 lines.append("      " + specs[i - 1].description)
         lines.append("")
-        lines.append("A whole number is accepted for a double parameter and a number for a string one; a bad "
-                     "value at start-up is one line and exit code 2. 'run time' parameters change with ros2 "
-                     "param set; 'restart' ones only at start-up (setting one to its current value is a no-op).")
+        lines.append(
+            "A whole number is accepted for a double parameter and a number for a string one; a bad "
+            "value at start-up is one line and exit code 2. 'run time' parameters change with ros2 "
+            "param set; 'restart' ones only at start-up (setting one to its current value is a no-op)."
+        )
     return "\n".join(lines) + "\n"
 
 
-def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None = None, *,
-             until: Callable[[Any], bool] | None = None, drain_s: float = 0.0,
-             close: Callable[[Any], None] | None = None, doc: str | None = None,
-             specs: Iterable[Any] | None = None) -> int:
+def run_node(
+    program: str,
+    make_node: Callable[[], Any],
+    args: list[str] | None = None,
+    *,
+    until: Callable[[Any], bool] | None = None,
+    drain_s: float = 0.0,
+    close: Callable[[Any], None] | None = None,
+    doc: str | None = None,
+    specs: Iterable[Any] | None = None,
+) -> int:
     """The life of one node process: init, build, spin until SIGINT/SIGTERM (or ``until(node)``), take what is
     still queued for ``drain_s`` seconds, ``close(node)`` while the context is valid, destroy, shut down.
 
@@ -117,8 +137,11 @@ def run_node(program: str, make_node: Callable[[], Any], args: list[str] | None 
         sys.stdout.write(usage_text(program, doc, specs))
         return 0
     if words:
-        print(f"{program}: unknown argument {words[0]!r} (parameters go after --ros-args: "
-              f"{program} --ros-args -p NAME:=VALUE; {program} --help lists them)", file=sys.stderr)
+        print(
+            f"{program}: unknown argument {words[0]!r} (parameters go after --ros-args: "
+            f"{program} --ros-args -p NAME:=VALUE; {program} --help lists them)",
+            file=sys.stderr,
+        )
         return 2
 
     import rclpy

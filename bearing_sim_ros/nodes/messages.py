@@ -106,13 +106,27 @@ def indicator_names(n_harmonics: int = 3) -> list[str]:
         names += [f"{key}_{k}x_amplitude" for k in range(1, int(n_harmonics) + 1)]
         names.append(f"{key}_snr_db")
     names += [f"decision_{k.decision}" for k in FAULT_KINDS]
-    names += ["confidence", "health_level", "damping_ratio", "damping_ratio_std", "ringing_hz", "damping_events",
-              "rms", "kurtosis", "crest_factor", "shaft_hz", "band_low_hz", "band_high_hz", "data_age_s"]
+    names += [
+        "confidence",
+        "health_level",
+        "damping_ratio",
+        "damping_ratio_std",
+        "ringing_hz",
+        "damping_events",
+        "rms",
+        "kurtosis",
+        "crest_factor",
+        "shaft_hz",
+        "band_low_hz",
+        "band_high_hz",
+        "data_age_s",
+    ]
     return names
 
 
-def indicators_from_result(result: Any, shaft_hz: float, n_harmonics: int = 3, health_level: int = 0,
-                           data_age_s: float = float("nan")) -> dict[str, float]:
+def indicators_from_result(
+    result: Any, shaft_hz: float, n_harmonics: int = 3, health_level: int = 0, data_age_s: float = float("nan")
+) -> dict[str, float]:
     """The ``monitor/indicators`` values of one analysed window (a
     :class:`~bearing_sim_ros.analysis.streaming.MonitorResult`), keyed and ordered by :func:`indicator_names`;
     NaN where the window has no value. ``shaft_hz`` in Hz, ``data_age_s`` in s."""
@@ -141,8 +155,14 @@ def indicators_from_result(result: Any, shaft_hz: float, n_harmonics: int = 3, h
     d = result.damping
     out["damping_events"] = 0.0
     if d is not None:
-        out.update({"damping_ratio": float(d.zeta), "damping_ratio_std": float(d.zeta_std),
-                    "ringing_hz": float(d.ringing_hz), "damping_events": float(d.n_events)})
+        out.update(
+            {
+                "damping_ratio": float(d.zeta),
+                "damping_ratio_std": float(d.zeta_std),
+                "ringing_hz": float(d.ringing_hz),
+                "damping_events": float(d.n_events),
+            }
+        )
     out["rms"] = float(getattr(result, "rms", nan))
     out["kurtosis"] = float(getattr(result, "kurtosis", nan))
     out["crest_factor"] = float(getattr(result, "crest_factor", nan))
@@ -164,8 +184,9 @@ def indicators_msg(values: Mapping[str, float], stamp_ns_: int, frame_id: str = 
     return msg
 
 
-def imu_msgs(accel: np.ndarray, first_index: int, sample_rate_hz: float, start_ns: int, frame_id: str,
-             noise_stddev: float = 0.0) -> list:
+def imu_msgs(
+    accel: np.ndarray, first_index: int, sample_rate_hz: float, start_ns: int, frame_id: str, noise_stddev: float = 0.0
+) -> list:
     """One REP 145 ``sensor_msgs/Imu`` per sample (specific force: +g on z)."""
     from sensor_msgs.msg import Imu
 

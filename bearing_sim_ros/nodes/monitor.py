@@ -55,38 +55,79 @@ from . import messages as M
 from .params import declare, node_spec, validator
 
 NODE_PARAMS = (
-    node_spec("bearing", str, "6204", "Bearing preset being monitored (geometry for the fault frequencies)",
-              choices=tuple(sorted(PRESETS))),
-    node_spec("speed_rpm", float, 1800.0, "Shaft speed used until a tachometer (speed) message arrives",
-              "r/min", 0.0, 20000.0, min_exclusive=True),
+    node_spec(
+        "bearing",
+        str,
+        "6204",
+        "Bearing preset being monitored (geometry for the fault frequencies)",
+        choices=tuple(sorted(PRESETS)),
+    ),
+    node_spec(
+        "speed_rpm",
+        float,
+        1800.0,
+        "Shaft speed used until a tachometer (speed) message arrives",
+        "r/min",
+        0.0,
+        20000.0,
+        min_exclusive=True,
+    ),
     node_spec("window_s", float, 1.0, "Analysis window length", "s", 0.05, 60.0),
-    node_spec("band_mode", str, "kurtogram", "How the demodulation band is chosen: kurtogram (fast kurtogram, "
-              "Antoni 2007), resonance (around the dominant structural resonance, where the lubricant's damping "
-              "shapes the envelope), fixed (band_low_hz to band_high_hz)",
-              choices=("kurtogram", "resonance", "fixed")),
-    node_spec("band_low_hz", float, 0.0, "Lower edge of the demodulation band with band_mode fixed", "Hz", 0.0,
-              1e6),
-    node_spec("band_high_hz", float, 0.0, "Upper edge of the demodulation band with band_mode fixed", "Hz", 0.0,
-              1e6),
+    node_spec(
+        "band_mode",
+        str,
+        "kurtogram",
+        "How the demodulation band is chosen: kurtogram (fast kurtogram, "
+        "Antoni 2007), resonance (around the dominant structural resonance, where the lubricant's damping "
+        "shapes the envelope), fixed (band_low_hz to band_high_hz)",
+        choices=("kurtogram", "resonance", "fixed"),
+    ),
+    node_spec("band_low_hz", float, 0.0, "Lower edge of the demodulation band with band_mode fixed", "Hz", 0.0, 1e6),
+    node_spec("band_high_hz", float, 0.0, "Upper edge of the demodulation band with band_mode fixed", "Hz", 0.0, 1e6),
     node_spec("n_harmonics", int, 3, "Fault-line harmonics evaluated", "", 1, 20, runtime=False),
     node_spec("publish_rate_hz", float, 2.0, "Rate of analysis results", "Hz", 0.05, 50.0, runtime=False),
-    node_spec("warn_snr_db", float, 6.0, "WARN when the decided fault's line SNR reaches this", "dB", -100.0,
-              200.0),
-    node_spec("error_snr_db", float, 12.0, "ERROR when the decided fault's line SNR reaches this", "dB", -100.0,
-              200.0),
-    node_spec("warn_amplitude", float, 0.0, "WARN when the decided fault's first-harmonic envelope amplitude "
-              "reaches this (0 = off)", "(m/s^2)^2", 0.0, 1e6),
-    node_spec("error_amplitude", float, 0.0, "ERROR when the decided fault's first-harmonic envelope amplitude "
-              "reaches this (0 = off)", "(m/s^2)^2", 0.0, 1e6),
+    node_spec("warn_snr_db", float, 6.0, "WARN when the decided fault's line SNR reaches this", "dB", -100.0, 200.0),
+    node_spec("error_snr_db", float, 12.0, "ERROR when the decided fault's line SNR reaches this", "dB", -100.0, 200.0),
+    node_spec(
+        "warn_amplitude",
+        float,
+        0.0,
+        "WARN when the decided fault's first-harmonic envelope amplitude reaches this (0 = off)",
+        "(m/s^2)^2",
+        0.0,
+        1e6,
+    ),
+    node_spec(
+        "error_amplitude",
+        float,
+        0.0,
+        "ERROR when the decided fault's first-harmonic envelope amplitude reaches this (0 = off)",
+        "(m/s^2)^2",
+        0.0,
+        1e6,
+    ),
     node_spec("stale_timeout_s", float, 2.0, "STALE when no batch arrived for this long", "s", 0.1, 3600.0),
-    node_spec("max_data_age_s", float, 5.0, "STALE when the analysed window's last sample is older than this "
-              "(node clock minus the sample's stamp; a stream far behind after CPU starvation); 0 = never", "s",
-              0.0, 86400.0),
-    node_spec("queue_depth", int, 100, "accel/batch subscription depth (best effort, KEEP_LAST)", "", 1, 10000,
-              runtime=False),
-    node_spec("hardware_id", str, "", "hardware_id of the /diagnostics status (empty: bearing_sim followed by "
-              "the node's namespace, e.g. bearing_sim/line1/b3, so that each bearing's status is distinct)",
-              runtime=False),
+    node_spec(
+        "max_data_age_s",
+        float,
+        5.0,
+        "STALE when the analysed window's last sample is older than this "
+        "(node clock minus the sample's stamp; a stream far behind after CPU starvation); 0 = never",
+        "s",
+        0.0,
+        86400.0,
+    ),
+    node_spec(
+        "queue_depth", int, 100, "accel/batch subscription depth (best effort, KEEP_LAST)", "", 1, 10000, runtime=False
+    ),
+    node_spec(
+        "hardware_id",
+        str,
+        "",
+        "hardware_id of the /diagnostics status (empty: bearing_sim followed by "
+        "the node's namespace, e.g. bearing_sim/line1/b3, so that each bearing's status is distinct)",
+        runtime=False,
+    ),
 )
 SPECS = {s.name: s for s in NODE_PARAMS}
 MAX_SHAFT_HZ = SPECS["speed_rpm"].max / 60.0  # a tachometer reading above the speed range is malformed
@@ -101,11 +142,11 @@ def check_cross(p: dict[str, Any], sample_rate_hz: float | None = None) -> None:
     if sample_rate_hz and p["band_mode"] == "fixed" and hi >= sample_rate_hz / 2:
         raise ConfigError(f"band_high_hz: {hi:g} Hz is not below the Nyquist frequency {sample_rate_hz / 2:g} Hz")
     if sample_rate_hz and p["window_s"] * sample_rate_hz < MIN_WINDOW_SAMPLES:
-        raise ConfigError(f"window_s: {p['window_s']:g} s holds fewer than {MIN_WINDOW_SAMPLES} samples at "
-                          f"{sample_rate_hz:g} Hz")
+        raise ConfigError(
+            f"window_s: {p['window_s']:g} s holds fewer than {MIN_WINDOW_SAMPLES} samples at {sample_rate_hz:g} Hz"
+        )
     if p["error_snr_db"] < p["warn_snr_db"]:
-        raise ConfigError(f"error_snr_db ({p['error_snr_db']:g}) must not be below warn_snr_db "
-                          f"({p['warn_snr_db']:g})")
+        raise ConfigError(f"error_snr_db ({p['error_snr_db']:g}) must not be below warn_snr_db ({p['warn_snr_db']:g})")
 
 
 def default_hardware_id(namespace: str) -> str:
@@ -151,9 +192,12 @@ class MonitorNode(Node):
         self.latency_s = float("nan")
         self.max_latency_s = 0.0
         self.analyses = 0
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p["queue_depth"],
-                         reliability=qos_profile_sensor_data.reliability,
-                         durability=qos_profile_sensor_data.durability)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.p["queue_depth"],
+            reliability=qos_profile_sensor_data.reliability,
+            durability=qos_profile_sensor_data.durability,
+        )
         self.create_subscription(PointCloud2, M.TOPIC_BATCH, self._on_batch, qos)
         self.create_subscription(JointState, M.TOPIC_SPEED, self._on_speed, qos_profile_sensor_data)
         self.pub_spec = self.create_publisher(PointCloud2, M.TOPIC_SPECTRUM, 10)
@@ -218,8 +262,10 @@ class MonitorNode(Node):
             self.bad_speeds += 1
         self.last_bad_reason = f"{topic}: {reason}"
         self.last_bad_wall = time.monotonic()
-        self.get_logger().warn(f"malformed {topic} message dropped ({self.bad_batches + self.bad_speeds} so "
-                               f"far): {reason}", throttle_duration_sec=2.0)
+        self.get_logger().warn(
+            f"malformed {topic} message dropped ({self.bad_batches + self.bad_speeds} so far): {reason}",
+            throttle_duration_sec=2.0,
+        )
 
     def _set_speed(self, shaft_hz: float) -> None:
         if not math.isclose(shaft_hz, self.shaft_hz, rel_tol=1e-9):
@@ -233,8 +279,9 @@ class MonitorNode(Node):
             try:
                 hz = M.shaft_hz_from_msg(msg)
                 if hz > MAX_SHAFT_HZ:
-                    raise M.MessageError(f"shaft speed {hz * 60:g} r/min above the range (max "
-                                         f"{MAX_SHAFT_HZ * 60:g} r/min)")
+                    raise M.MessageError(
+                        f"shaft speed {hz * 60:g} r/min above the range (max {MAX_SHAFT_HZ * 60:g} r/min)"
+                    )
             except M.MessageError as exc:
                 self._bad(M.TOPIC_SPEED, str(exc))
                 return
@@ -270,12 +317,15 @@ class MonitorNode(Node):
                     self.lost_samples += gap
                     self.lost_messages += max(1, int(round(gap / b.n)))
                     self.gaps += 1
-                    self.get_logger().warn(f"lost {gap} samples before index {b.first_index}",
-                                           throttle_duration_sec=2.0)
+                    self.get_logger().warn(
+                        f"lost {gap} samples before index {b.first_index}", throttle_duration_sec=2.0
+                    )
                 else:
                     self.restarts += 1
-                    self.get_logger().warn(f"stream restarted (index {b.first_index}, expected "
-                                           f"{self.expected_index})", throttle_duration_sec=2.0)
+                    self.get_logger().warn(
+                        f"stream restarted (index {b.first_index}, expected {self.expected_index})",
+                        throttle_duration_sec=2.0,
+                    )
             self.anchor_ns = b.stamp_ns - b.first_index * 1e9 / b.sample_rate_hz
             self.expected_index = b.first_index + b.n
             self.monitor.push(b.accel, b.first_index)
@@ -287,8 +337,13 @@ class MonitorNode(Node):
         """A StreamingMonitor for sample rate ``fs`` (Hz) with the current parameters; a rate the parameters
         cannot serve raises ConfigError (the batch is then counted as malformed)."""
         check_cross(self.p, fs)
-        monitor = StreamingMonitor(fs, get_bearing(self.p["bearing"]), window_s=self.p["window_s"],
-                                   band_hz=self._band(), n_harmonics=self.p["n_harmonics"])
+        monitor = StreamingMonitor(
+            fs,
+            get_bearing(self.p["bearing"]),
+            window_s=self.p["window_s"],
+            band_hz=self._band(),
+            n_harmonics=self.p["n_harmonics"],
+        )
         monitor.set_shaft_speed(self.shaft_hz)
         return monitor
 
@@ -310,8 +365,9 @@ class MonitorNode(Node):
         age = (self.get_clock().now().nanoseconds - end_ns) * 1e-9
         assessment = assess_result(result, HealthThresholds.from_mapping(p), data_age_s=age)
         indicators = M.indicators_from_result(result, shaft_hz, p["n_harmonics"], int(assessment.level), age)
-        self.pub_spec.publish(M.table_msg({"frequency_hz": result.frequencies_hz,
-                                           "amplitude": result.envelope_spectrum}, end_ns, frame))
+        self.pub_spec.publish(
+            M.table_msg({"frequency_hz": result.frequencies_hz, "amplitude": result.envelope_spectrum}, end_ns, frame)
+        )
         self.pub_indicators.publish(M.indicators_msg(indicators, end_ns, frame))
         values: dict[str, Any] = {"decision": result.decision}
         values.update(indicators)
@@ -333,16 +389,27 @@ class MonitorNode(Node):
             idle = None if self.last_batch_wall is None else now - self.last_batch_wall
             bad_age = None if self.last_bad_wall is None else now - self.last_bad_wall
             values = dict(self.last_values)
-            values.update({
-                "samples_received": self.samples_received, "messages_received": self.messages_received,
-                "lost_messages": self.lost_messages, "lost_samples": self.lost_samples,
-                "gaps": self.gaps, "restarts": self.restarts, "window_s": self.p["window_s"],
-                "sample_rate_hz": self.fs or float("nan"), "latency_s": self.latency_s,
-                "max_latency_s": self.max_latency_s, "analyses": self.analyses,
-                "analysis_errors": self.analysis_errors, "tachometer": self.tacho,
-                "bad_messages": self.bad_batches + self.bad_speeds, "bad_batch_messages": self.bad_batches,
-                "bad_speed_messages": self.bad_speeds, "last_bad_message": self.last_bad_reason,
-            })
+            values.update(
+                {
+                    "samples_received": self.samples_received,
+                    "messages_received": self.messages_received,
+                    "lost_messages": self.lost_messages,
+                    "lost_samples": self.lost_samples,
+                    "gaps": self.gaps,
+                    "restarts": self.restarts,
+                    "window_s": self.p["window_s"],
+                    "sample_rate_hz": self.fs or float("nan"),
+                    "latency_s": self.latency_s,
+                    "max_latency_s": self.max_latency_s,
+                    "analyses": self.analyses,
+                    "analysis_errors": self.analysis_errors,
+                    "tachometer": self.tacho,
+                    "bad_messages": self.bad_batches + self.bad_speeds,
+                    "bad_batch_messages": self.bad_batches,
+                    "bad_speed_messages": self.bad_speeds,
+                    "last_bad_message": self.last_bad_reason,
+                }
+            )
             assessment, reason, p = self.last_assessment, self.last_bad_reason, self.p
             name, hardware_id = self.status_name, self.hardware_id
         level, text = stream_health(assessment, HealthThresholds.from_mapping(p), idle, bad_age, reason)

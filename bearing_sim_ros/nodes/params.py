@@ -23,7 +23,8 @@ Semantics, as a ROS user expects them (:func:`declare`, :func:`coercer`, :func:`
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
 
 from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
 
@@ -87,8 +88,9 @@ def descriptor(spec: ParamSpec) -> Any:
     d.additional_constraints = "; ".join(constraints)
     if spec.min is not None and spec.max is not None:
         if spec.type is float:
-            d.floating_point_range = [FloatingPointRange(from_value=float(spec.min), to_value=float(spec.max),
-                                                         step=0.0)]
+            d.floating_point_range = [
+                FloatingPointRange(from_value=float(spec.min), to_value=float(spec.max), step=0.0)
+            ]
         elif spec.type is int:
             d.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max), step=1)]
     return d
@@ -113,8 +115,11 @@ def coerce(spec: ParamSpec, value: Any) -> Any:
         return str(value) if isinstance(value, int) else repr(float(value))
     if spec.type is int and isinstance(value, float) and value.is_integer():
         return int(value)
-    if spec.type is list and isinstance(value, (list, tuple)) and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+    if (
+        spec.type is list
+        and isinstance(value, (list, tuple))
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    ):
         return [float(v) for v in value]
     return value
 
@@ -232,8 +237,9 @@ def changes_from(parameters) -> dict[str, Any]:
     return {p.name: p.value for p in parameters}
 
 
-def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], None],
-              current: Callable[[str], Any] | None = None) -> Callable[[list], Any]:
+def validator(
+    specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], None], current: Callable[[str], Any] | None = None
+) -> Callable[[list], Any]:
     """An ``add_on_set_parameters_callback`` callback: all-or-nothing.
 
     Each parameter of ``specs`` is checked against its spec (:func:`check_value`). With ``current`` (name ->
@@ -260,7 +266,8 @@ def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], 
                 if not spec.runtime:
                     raise ConfigError(
                         f"{p.name}: cannot change while running; restart the node with "
-                        f"-p {p.name}:=<value> (or set it in the parameters file)")
+                        f"-p {p.name}:=<value> (or set it in the parameters file)"
+                    )
                 changes[p.name] = value
             apply(changes)
         except (ConfigError, ValueError, TypeError) as exc:
@@ -273,15 +280,24 @@ def validator(specs: Mapping[str, ParamSpec], apply: Callable[[dict[str, Any]], 
 def _same(a: Any, b: Any) -> bool:
     if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
         try:
-            return len(a) == len(b) and all(x == y for x, y in zip(a, b))
+            return len(a) == len(b) and all(x == y for x, y in zip(a, b, strict=False))
         except TypeError:
             return False
     return type(a) is type(b) and a == b
 
 
-def node_spec(name: str, type_: type, default: Any, description: str, unit: str = "", min: float | None = None,
-              max: float | None = None, choices: tuple[str, ...] | None = None, runtime: bool = True,
-              min_exclusive: bool = False) -> ParamSpec:
+def node_spec(
+    name: str,
+    type_: type,
+    default: Any,
+    description: str,
+    unit: str = "",
+    min: float | None = None,
+    max: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    runtime: bool = True,
+    min_exclusive: bool = False,
+) -> ParamSpec:
     """A node-only parameter in the schema's own type."""
     return ParamSpec(name, type_, default, description, unit, min, max, choices, runtime, min_exclusive)
 
@@ -319,4 +335,3 @@ def default_hardware_id(namespace: str) -> str:
     ``bearing_sim``): the ``hardware_id`` of a node's /diagnostics status when its parameter is left empty, so
     that the bearings of a machine are told apart."""
     return "bearing_sim" + namespace.rstrip("/")
-

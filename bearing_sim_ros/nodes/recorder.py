@@ -35,17 +35,39 @@ from .params import declare, node_spec
 DEFAULT_TOPICS = [M.TOPIC_BATCH, M.TOPIC_SPEED, M.TOPIC_SPECTRUM, M.TOPIC_INDICATORS, M.TOPIC_DIAGNOSTICS]
 
 NODE_PARAMS = (
-    node_spec("output", str, "", "Bag directory to create, or a .mcap file (empty: bearing_bag_<YYYYmmdd_HHMMSS>);"
-              " an existing one is refused unless overwrite", runtime=False),
-    node_spec("duration_s", float, 0.0, "Stop recording after this long (0 = until SIGINT)", "s", 0.0, 1e7,
-              runtime=False),
-    node_spec("discovery_period_s", float, 0.2, "How often to look for publishers of the chosen topics", "s",
-              0.01, 60.0, runtime=False),
+    node_spec(
+        "output",
+        str,
+        "",
+        "Bag directory to create, or a .mcap file (empty: bearing_bag_<YYYYmmdd_HHMMSS>);"
+        " an existing one is refused unless overwrite",
+        runtime=False,
+    ),
+    node_spec(
+        "duration_s", float, 0.0, "Stop recording after this long (0 = until SIGINT)", "s", 0.0, 1e7, runtime=False
+    ),
+    node_spec(
+        "discovery_period_s",
+        float,
+        0.2,
+        "How often to look for publishers of the chosen topics",
+        "s",
+        0.01,
+        60.0,
+        runtime=False,
+    ),
     node_spec("queue_depth", int, 1000, "Subscription history depth (KEEP_LAST)", "", 1, 100000, runtime=False),
-    node_spec("overwrite", bool, False, "Replace an existing output (default: refuse it and exit)",
-              runtime=False),
-    node_spec("flush_period_s", float, 1.0, "Close and fsync the open MCAP chunk at least this often (a crash "
-              "loses at most this much)", "s", 0.05, 60.0, runtime=False),
+    node_spec("overwrite", bool, False, "Replace an existing output (default: refuse it and exit)", runtime=False),
+    node_spec(
+        "flush_period_s",
+        float,
+        1.0,
+        "Close and fsync the open MCAP chunk at least this often (a crash loses at most this much)",
+        "s",
+        0.05,
+        60.0,
+        runtime=False,
+    ),
 )
 
 
@@ -78,9 +100,12 @@ def offered_qos_dict(qos) -> dict:
     policies (RELIABLE == KEEP_LAST == TRANSIENT_LOCAL == AUTOMATIC == 1), so one shared lookup table by value
     mixes them up."""
     return {
-        "history": _policy_name(qos.history), "depth": int(qos.depth),
-        "reliability": _policy_name(qos.reliability), "durability": _policy_name(qos.durability),
-        "deadline": _duration_dict(qos.deadline), "lifespan": _duration_dict(qos.lifespan),
+        "history": _policy_name(qos.history),
+        "depth": int(qos.depth),
+        "reliability": _policy_name(qos.reliability),
+        "durability": _policy_name(qos.durability),
+        "deadline": _duration_dict(qos.deadline),
+        "lifespan": _duration_dict(qos.lifespan),
         "liveliness": _policy_name(qos.liveliness),
         "liveliness_lease_duration": _duration_dict(qos.liveliness_lease_duration),
         "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
@@ -88,10 +113,10 @@ def offered_qos_dict(qos) -> dict:
 
 
 def make_node_class():
-    from rclpy.node import Node
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
     from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.node import Node
     from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from ..io.rosbag import BagWriteError, BagWriter
     from ..model.config import ConfigError
@@ -101,21 +126,29 @@ def make_node_class():
             super().__init__("bearing_recorder", **kwargs)
             self.values = declare(self, NODE_PARAMS)
             topics = self.declare_parameter(
-                "topics", DEFAULT_TOPICS,
-                ParameterDescriptor(type=Parameter.Type.STRING_ARRAY.value, read_only=True,
-                                    description="Topics to record (relative names resolve in the node's "
-                                                "namespace)")).value
+                "topics",
+                DEFAULT_TOPICS,
+                ParameterDescriptor(
+                    type=Parameter.Type.STRING_ARRAY.value,
+                    read_only=True,
+                    description="Topics to record (relative names resolve in the node's namespace)",
+                ),
+            ).value
             self.topics = [self.resolve_topic_name(t) for t in topics]
             output = self.values["output"] or time.strftime("bearing_bag_%Y%m%d_%H%M%S")
             self.output = output
             if Path(output).exists() and not self.values["overwrite"]:
-                raise ConfigError(f"output {output} exists already; not overwriting it "
-                                  "(choose another output, or pass -p overwrite:=true to replace it)")
+                raise ConfigError(
+                    f"output {output} exists already; not overwriting it "
+                    "(choose another output, or pass -p overwrite:=true to replace it)"
+                )
             try:
-                self.bag = BagWriter(output, custom_data={"recorded_by": "bearing_recorder",
-                                                          "topics": self.topics},
-                                     flush_period_s=self.values["flush_period_s"],
-                                     overwrite=bool(self.values["overwrite"]))
+                self.bag = BagWriter(
+                    output,
+                    custom_data={"recorded_by": "bearing_recorder", "topics": self.topics},
+                    flush_period_s=self.values["flush_period_s"],
+                    overwrite=bool(self.values["overwrite"]),
+                )
             except FileExistsError as exc:
                 raise ConfigError(f"output {exc}") from None
             except OSError as exc:
@@ -172,16 +205,17 @@ def make_node_class():
                 all_reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
                 transient = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
                 qos = QoSProfile(
-                    history=HistoryPolicy.KEEP_LAST, depth=self.values["queue_depth"],
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=self.values["queue_depth"],
                     reliability=ReliabilityPolicy.RELIABLE if all_reliable else ReliabilityPolicy.BEST_EFFORT,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+                )
                 try:
                     self.bag.add_topic(topic, type_name, offered)
                 except BagWriteError as exc:
                     self._fail(exc)
                     return
-                self._subs[topic] = self.create_subscription(
-                    cls, topic, self._make_callback(topic), qos, raw=True)
+                self._subs[topic] = self.create_subscription(cls, topic, self._make_callback(topic), qos, raw=True)
                 self.get_logger().info(f"recording {topic} [{type_name}]")
 
         def _make_callback(self, topic: str):
@@ -215,7 +249,8 @@ def make_node_class():
             if self.failure is None:
                 self.get_logger().info(
                     f"bag closed: {self.bag.count} messages "
-                    + ", ".join(f"{k}={v}" for k, v in self.bag.counts().items()))
+                    + ", ".join(f"{k}={v}" for k, v in self.bag.counts().items())
+                )
 
     return RecorderNode
 
@@ -231,13 +266,17 @@ def main(args=None) -> int:
 
     # Stop spinning on SIGINT/SIGTERM, at duration_s or when the bag cannot be written, take what is already
     # queued (bounded), then finish the .mcap and metadata.yaml while the context is still valid.
-    rc = run_node("bearing_recorder", make, args, until=lambda node: node.done, drain_s=0.5,
-                  close=lambda node: node.close())
+    rc = run_node(
+        "bearing_recorder", make, args, until=lambda node: node.done, drain_s=0.5, close=lambda node: node.close()
+    )
     node = holder.get("node")
     if node is not None and node.failure is not None:
         out = node.output
-        print(f"bearing_recorder: recording stopped: {node.failure}; {node.bag.flushed_count} messages saved "
-              f"in {out} (repair with: bearing-sim bag reindex {out})", file=sys.stderr)
+        print(
+            f"bearing_recorder: recording stopped: {node.failure}; {node.bag.flushed_count} messages saved "
+            f"in {out} (repair with: bearing-sim bag reindex {out})",
+            file=sys.stderr,
+        )
         return 1
     return rc
 

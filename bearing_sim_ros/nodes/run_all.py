@@ -67,23 +67,37 @@ def format_finding(values: dict, level: int, message: str) -> str:
     zeta = g("damping_ratio", "{:.4f}")
     if zeta != "-":
         zeta += " +/- " + g("damping_ratio_std", "{:.2g}")
-    return (f"[{names.get(level, level):5s}] {message} | shaft {g('shaft_hz', '{:.2f}')} Hz, "
-            f"BPFO {g('bpfo_hz', '{:.2f}')} Hz line {g('bpfo_1x_amplitude', '{:.3g}')} (m/s^2)^2 "
-            f"SNR {g('bpfo_snr_db', '{:.1f}')} dB | decision {g('decision')} ({g('confidence', '{:.2f}')}) | "
-            f"zeta {zeta} | received {g('samples_received', '{:.0f}')} lost {g('lost_samples', '{:.0f}')}")
+    return (
+        f"[{names.get(level, level):5s}] {message} | shaft {g('shaft_hz', '{:.2f}')} Hz, "
+        f"BPFO {g('bpfo_hz', '{:.2f}')} Hz line {g('bpfo_1x_amplitude', '{:.3g}')} (m/s^2)^2 "
+        f"SNR {g('bpfo_snr_db', '{:.1f}')} dB | decision {g('decision')} ({g('confidence', '{:.2f}')}) | "
+        f"zeta {zeta} | received {g('samples_received', '{:.0f}')} lost {g('lost_samples', '{:.0f}')}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m bearing_sim_ros.nodes.run_all", description=__doc__.split("\n")[0],
+        prog="python -m bearing_sim_ros.nodes.run_all",
+        description=__doc__.split("\n")[0],
         epilog="It reads the monitor's status on /diagnostics and prints a line whenever it changes. The nodes' "
-               "parameters (type, default, unit, range, run time or restart) and topics: bearing_sensor --help, "
-               "bearing_monitor --help, bearing_recorder --help.")
+        "parameters (type, default, unit, range, run time or restart) and topics: bearing_sensor --help, "
+        "bearing_monitor --help, bearing_recorder --help.",
+    )
     ap.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = Ctrl-C)")
-    ap.add_argument("--sensor-param", action="append", default=[], metavar="KEY=VALUE",
-                    help="a bearing_sensor parameter (repeatable), e.g. grease=LGEV2")
-    ap.add_argument("--monitor-param", action="append", default=[], metavar="KEY=VALUE",
-                    help="a bearing_monitor parameter (repeatable), e.g. window_s=2.0")
+    ap.add_argument(
+        "--sensor-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a bearing_sensor parameter (repeatable), e.g. grease=LGEV2",
+    )
+    ap.add_argument(
+        "--monitor-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a bearing_monitor parameter (repeatable), e.g. window_s=2.0",
+    )
     ap.add_argument("--sensor-params-file", help="ROS 2 parameters file of the sensor (e.g. config/sensor.yaml)")
     ap.add_argument("--monitor-params-file", help="ROS 2 parameters file of the monitor (e.g. config/monitor.yaml)")
     ap.add_argument("--record", metavar="BAG_DIR", help="also run bearing_recorder into this bag directory")

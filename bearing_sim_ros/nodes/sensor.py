@@ -55,27 +55,70 @@ from .params import declare, declare_config, default_hardware_id, node_spec, val
 MAX_MESSAGES_PER_S = 500.0
 
 NODE_PARAMS = (
-    node_spec("samples_per_message", int, 1000, "Accelerometer samples per accel/batch message (at most "
-              f"{MAX_MESSAGES_PER_S:g} messages/s: at least sample_rate_hz / {MAX_MESSAGES_PER_S:g})", "", 2,
-              100000),
-    node_spec("frame_id", str, "bearing_accel", "Frame of the accelerometer (z = measuring axis, up)",
-              runtime=False),
-    node_spec("hardware_id", str, "", "hardware_id of the /diagnostics status (empty: bearing_sim followed by "
-              "the namespace, e.g. bearing_sim/line1/b3)", runtime=False),
+    node_spec(
+        "samples_per_message",
+        int,
+        1000,
+        "Accelerometer samples per accel/batch message (at most "
+        f"{MAX_MESSAGES_PER_S:g} messages/s: at least sample_rate_hz / {MAX_MESSAGES_PER_S:g})",
+        "",
+        2,
+        100000,
+    ),
+    node_spec("frame_id", str, "bearing_accel", "Frame of the accelerometer (z = measuring axis, up)", runtime=False),
+    node_spec(
+        "hardware_id",
+        str,
+        "",
+        "hardware_id of the /diagnostics status (empty: bearing_sim followed by "
+        "the namespace, e.g. bearing_sim/line1/b3)",
+        runtime=False,
+    ),
     node_spec("publish_imu", bool, False, "Also publish one sensor_msgs/Imu per sample on imu (low rates only)"),
-    node_spec("realtime", bool, True, "Pace the stream at wall-clock speed (false = as fast as possible)",
-              runtime=False),
-    node_spec("late_tolerance_s", float, 0.02, "A batch published later than this after its last sample's time "
-              "counts as late", "s", 0.0, 60.0),
-    node_spec("max_lag_s", float, 1.0, "Largest lag behind the wall clock (realtime): further behind, the "
-              "stream skips ahead (a marked gap in the sample index, counted in /diagnostics)", "s", 0.01,
-              3600.0),
-    node_spec("wait_for_subscribers", int, 0, "Start streaming only once accel/batch has this many "
-              "subscribers (so a recorder gets sample 0); 0 = start at once", "", 0, 1000, runtime=False),
-    node_spec("wait_timeout_s", float, 30.0, "Start anyway after waiting this long for subscribers", "s", 0.0,
-              3600.0, runtime=False),
-    node_spec("diagnostics_period_s", float, 1.0, "Period of the /diagnostics status", "s", 0.05, 60.0,
-              runtime=False),
+    node_spec(
+        "realtime", bool, True, "Pace the stream at wall-clock speed (false = as fast as possible)", runtime=False
+    ),
+    node_spec(
+        "late_tolerance_s",
+        float,
+        0.02,
+        "A batch published later than this after its last sample's time counts as late",
+        "s",
+        0.0,
+        60.0,
+    ),
+    node_spec(
+        "max_lag_s",
+        float,
+        1.0,
+        "Largest lag behind the wall clock (realtime): further behind, the "
+        "stream skips ahead (a marked gap in the sample index, counted in /diagnostics)",
+        "s",
+        0.01,
+        3600.0,
+    ),
+    node_spec(
+        "wait_for_subscribers",
+        int,
+        0,
+        "Start streaming only once accel/batch has this many "
+        "subscribers (so a recorder gets sample 0); 0 = start at once",
+        "",
+        0,
+        1000,
+        runtime=False,
+    ),
+    node_spec(
+        "wait_timeout_s",
+        float,
+        30.0,
+        "Start anyway after waiting this long for subscribers",
+        "s",
+        0.0,
+        3600.0,
+        runtime=False,
+    ),
+    node_spec("diagnostics_period_s", float, 1.0, "Period of the /diagnostics status", "s", 0.05, 60.0, runtime=False),
 )
 
 
@@ -94,7 +137,8 @@ def check_message_rate(samples_per_message: int, sample_rate_hz: float) -> None:
         raise ConfigError(
             f"samples_per_message: {samples_per_message} at sample_rate_hz {sample_rate_hz:g} Hz means "
             f"{rate:.0f} messages/s; at most {MAX_MESSAGES_PER_S:g}/s (per-message overhead would set the "
-            f"pace): use samples_per_message >= {need}")
+            f"pace): use samples_per_message >= {need}"
+        )
 
 
 def check_config(config: SimConfig) -> None:
@@ -120,7 +164,8 @@ class SensorNode(Node):
         self.sim = BearingSimulator(config)  # ConfigError from the step-stability check: one line
         self.get_logger().info(
             f"simulator ready in {time.perf_counter() - t0:.1f} s: fs {self.sim.sample_rate_hz:g} Hz, "
-            f"{config['bearing']} at {config['speed_rpm']:g} r/min, grease {config['grease']}")
+            f"{config['bearing']} at {config['speed_rpm']:g} r/min, grease {config['grease']}"
+        )
         self.fs = float(self.sim.sample_rate_hz)
         self.frame_id = values["frame_id"]
         self._values = dict(values)  # node values as the stream thread uses them
@@ -137,7 +182,8 @@ class SensorNode(Node):
         self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000) if values["publish_imu"] else None
         self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
         self.add_on_set_parameters_callback(
-            validator(all_specs(), self._validate, current=lambda name: self.get_parameter(name).value))
+            validator(all_specs(), self._validate, current=lambda name: self.get_parameter(name).value)
+        )
         self.add_post_set_parameters_callback(self._commit)
         # statistics (written by the stream thread, read by the diagnostics timer)
         self.start_ns = 0
@@ -188,8 +234,9 @@ class SensorNode(Node):
             self._target_values.update(node_changes)
             self._pending_sim.update(sim_changes)
             self._pending_node.update(node_changes)
-        self.get_logger().info("parameters changed: " + ", ".join(
-            f"{k}={v}" for k, v in {**sim_changes, **node_changes}.items()))
+        self.get_logger().info(
+            "parameters changed: " + ", ".join(f"{k}={v}" for k, v in {**sim_changes, **node_changes}.items())
+        )
 
     def _apply_pending(self) -> None:
         """In the stream thread, between batches: apply every change accepted since the last batch."""
@@ -273,7 +320,8 @@ class SensorNode(Node):
                     self.get_logger().warn(
                         f"cannot keep up: batch at sample {first} published {lag * 1e3:.1f} ms after its "
                         f"last sample's time (model real-time factor {self.real_time_factor():.2f})",
-                        throttle_duration_sec=5.0)
+                        throttle_duration_sec=5.0,
+                    )
             msg = M.batch_msg(accel, first, fs, stamp, self.frame_id)
             self.pub_speed.publish(M.speed_msg(shaft_hz, stamp, self.frame_id))
             self.pub_batch.publish(msg)
@@ -302,7 +350,8 @@ class SensorNode(Node):
         self.get_logger().warn(
             f"{behind_s:.2f} s behind the wall clock (max_lag_s {max_lag_s:g}): skipped {skipped} samples "
             f"({skipped / self.fs:.3f} s), index {n_next} -> {landing}; {self.skips} skips, "
-            f"{self.samples_skipped} samples skipped so far")
+            f"{self.samples_skipped} samples skipped so far"
+        )
         return landing
 
     def real_time_factor(self) -> float:
@@ -336,8 +385,13 @@ class SensorNode(Node):
         if self._fatal:
             level, text = 2, "stream stopped: " + self._fatal
         elif self._skips_in_period:
-            level, text = 1, (f"fell behind: {self._skips_in_period} skips ahead this period, "
-                              f"{self.samples_skipped} samples skipped in all (real-time factor {rtf:.2f})")
+            level, text = (
+                1,
+                (
+                    f"fell behind: {self._skips_in_period} skips ahead this period, "
+                    f"{self.samples_skipped} samples skipped in all (real-time factor {rtf:.2f})"
+                ),
+            )
         elif self._late_in_period:
             level, text = 1, f"cannot keep up: {self._late_in_period} late batches (real-time factor {rtf:.2f})"
         else:
@@ -345,9 +399,13 @@ class SensorNode(Node):
         self._late_in_period = 0
         self._skips_in_period = 0
         # the fully qualified name and a per-namespace hardware_id tell several bearings apart
-        status = M.diagnostic_status(f"{self.get_fully_qualified_name()}: accelerometer stream", level, text,
-                                     self._values["hardware_id"] or default_hardware_id(self.get_namespace()),
-                                     values)
+        status = M.diagnostic_status(
+            f"{self.get_fully_qualified_name()}: accelerometer stream",
+            level,
+            text,
+            self._values["hardware_id"] or default_hardware_id(self.get_namespace()),
+            values,
+        )
         self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
 
     def stop(self) -> None:
@@ -362,13 +420,15 @@ def main(args: list[str] | None = None) -> int:
 
     def close(node: SensorNode) -> None:
         node.stop()
-        print(f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
-              f"messages ({node.messages_late} late, {node.skips} skips, {node.samples_skipped} samples "
-              f"skipped; {node.changes_committed} parameter changes applied at {node.changes_applied} batch "
-              f"boundaries)", flush=True)
+        print(
+            f"bearing_sensor: published {node.samples_published} samples in {node.messages_published} "
+            f"messages ({node.messages_late} late, {node.skips} skips, {node.samples_skipped} samples "
+            f"skipped; {node.changes_committed} parameter changes applied at {node.changes_applied} batch "
+            f"boundaries)",
+            flush=True,
+        )
 
-    return run_node("bearing_sensor", SensorNode, args, close=close, doc=__doc__,
-                    specs=list(all_specs().values()))
+    return run_node("bearing_sensor", SensorNode, args, close=close, doc=__doc__, specs=list(all_specs().values()))
 
 
 if __name__ == "__main__":

@@ -35,8 +35,18 @@ from bearing_sim_ros.model.config import GREASES, SimConfig
 from bearing_sim_ros.model.constants import PAPER_WORKING_POINTS
 from bearing_sim_ros.model.simulator import BearingSimulator, derive, stable_step_config
 
-__all__ = ["CalibrationResult", "ModelDamping", "ring_band", "model_damping", "calibrate_damping",
-           "measured_damping", "figure9_table", "stable_config", "WORKING_POINTS", "FIG9_GREASES"]
+__all__ = [
+    "CalibrationResult",
+    "ModelDamping",
+    "ring_band",
+    "model_damping",
+    "calibrate_damping",
+    "measured_damping",
+    "figure9_table",
+    "stable_config",
+    "WORKING_POINTS",
+    "FIG9_GREASES",
+]
 
 #: The paper's working points: (load N, speed r/min).
 WORKING_POINTS: tuple[tuple[float, float], ...] = PAPER_WORKING_POINTS
@@ -120,9 +130,13 @@ def stable_config(config: SimConfig, c_b: float) -> SimConfig:
 _stable_config = stable_config
 
 
-def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m: float | None = None,
-                  duration_s: float = 0.5, method: str = "fit", band_hz: tuple[float, float] | None = None
-                  ) -> ModelDamping:
+def model_damping(
+    config: SimConfig | Mapping[str, Any] | None,
+    damping_ns_per_m: float | None = None,
+    duration_s: float = 0.5,
+    method: str = "fit",
+    band_hz: tuple[float, float] | None = None,
+) -> ModelDamping:
     """Simulate ``duration_s`` of housing acceleration with ``c_b = damping_ns_per_m`` (None: the
     config's own value, i.e. the grease model unless overridden) and estimate its damping ratio.
 
@@ -138,14 +152,27 @@ def model_damping(config: SimConfig | Mapping[str, Any] | None, damping_ns_per_m
     band = band_hz if band_hz is not None else (model_ring_band(cfg) or ring_band(x, fs))
     period = 1.0 / sim.fault_frequencies().bpfo
     est = estimate_damping(x, fs, band_hz=band, period_s=period, method=method)
-    return ModelDamping(float(sim.ball_raceway_damping), float(est.zeta), float(est.zeta_std),
-                        float(est.ringing_hz), int(est.n_events), (float(band[0]), float(band[1])))
+    return ModelDamping(
+        float(sim.ball_raceway_damping),
+        float(est.zeta),
+        float(est.zeta_std),
+        float(est.ringing_hz),
+        int(est.n_events),
+        (float(band[0]), float(band[1])),
+    )
 
 
-def calibrate_damping(target_zeta: float, config: SimConfig | Mapping[str, Any] | None = None,
-                      method: str = "fit", duration_s: float = 0.5, start_ns_per_m: float | None = None,
-                      bounds_ns_per_m: tuple[float, float] = (1.0, 3000.0), rtol: float = 0.01,
-                      max_iter: int = 30, band_hz: tuple[float, float] | None = None) -> CalibrationResult:
+def calibrate_damping(
+    target_zeta: float,
+    config: SimConfig | Mapping[str, Any] | None = None,
+    method: str = "fit",
+    duration_s: float = 0.5,
+    start_ns_per_m: float | None = None,
+    bounds_ns_per_m: tuple[float, float] = (1.0, 3000.0),
+    rtol: float = 0.01,
+    max_iter: int = 30,
+    band_hz: tuple[float, float] | None = None,
+) -> CalibrationResult:
     """Find ``c_b`` (N s/m) whose simulated, estimated damping ratio equals ``target_zeta``.
 
     Bracketing by factors of 2 from ``start_ns_per_m`` (default: the grease model's value for
@@ -184,7 +211,8 @@ def calibrate_damping(target_zeta: float, config: SimConfig | Mapping[str, Any] 
             raise ValueError(
                 f"target zeta {target_zeta:g} is out of reach: the model gives zeta {lo_z:.4g}..{hi_z:.4g} for "
                 f"c_b in {min(c for c, _ in history):.3g}..{max(c for c, _ in history):.3g} N s/m "
-                f"(limits {lo_b:g}..{hi_b:g} N s/m)")
+                f"(limits {lo_b:g}..{hi_b:g} N s/m)"
+            )
         u_a, g_a = u_b, g_b
         u_b = u_next
         g_b = evaluate(u_b)
@@ -196,8 +224,9 @@ def calibrate_damping(target_zeta: float, config: SimConfig | Mapping[str, Any] 
         lo_u, hi_u = sorted((u_a, u_b))
         # xtol on ln c_b: 0.1 rtol is far finer than zeta's sensitivity (zeta ~ c_b^(<=1)).
         try:
-            u_best = optimize.brentq(evaluate, lo_u, hi_u, xtol=0.1 * rtol, rtol=1e-12,
-                                     maxiter=max(1, max_iter - len(history)))
+            u_best = optimize.brentq(
+                evaluate, lo_u, hi_u, xtol=0.1 * rtol, rtol=1e-12, maxiter=max(1, max_iter - len(history))
+            )
         except RuntimeError:
             u_best = min(cache, key=lambda c: abs(cache[c].zeta - target_zeta))
             u_best = math.log(u_best)
@@ -209,16 +238,29 @@ def calibrate_damping(target_zeta: float, config: SimConfig | Mapping[str, Any] 
     rel = (best.zeta - target_zeta) / target_zeta
     converged = abs(rel) <= rtol
     return CalibrationResult(
-        target_zeta=float(target_zeta), damping_ns_per_m=c_best, zeta_reached=best.zeta, zeta_std=best.zeta_std,
-        ringing_hz=best.ringing_hz, relative_error=float(rel), iterations=len(history), converged=converged,
-        method=method, band_hz=best.band_hz, history=history,
+        target_zeta=float(target_zeta),
+        damping_ns_per_m=c_best,
+        zeta_reached=best.zeta,
+        zeta_std=best.zeta_std,
+        ringing_hz=best.ringing_hz,
+        relative_error=float(rel),
+        iterations=len(history),
+        converged=converged,
+        method=method,
+        band_hz=best.band_hz,
+        history=history,
         config=cfg.changed_from_default(),
-        message="" if converged else f"closest ratio {best.zeta:.4g} is {100 * rel:+.1f} % from the target")
+        message="" if converged else f"closest ratio {best.zeta:.4g} is {100 * rel:+.1f} % from the target",
+    )
 
 
-def measured_damping(signal: np.ndarray, fs: float, fault_hz: float | None = None,
-                     band_hz: tuple[float, float] | None = None, method: str = "fit") -> tuple[DampingEstimate,
-                                                                                          tuple[float, float]]:
+def measured_damping(
+    signal: np.ndarray,
+    fs: float,
+    fault_hz: float | None = None,
+    band_hz: tuple[float, float] | None = None,
+    method: str = "fit",
+) -> tuple[DampingEstimate, tuple[float, float]]:
     """Damping ratio of a measured recording with the estimator the calibration uses on the model.
 
     ``fault_hz``: expected impact rate (e.g. BPFO) for the impact spacing; ``band_hz`` default
@@ -229,9 +271,14 @@ def measured_damping(signal: np.ndarray, fs: float, fault_hz: float | None = Non
     return est, band
 
 
-def figure9_table(config: SimConfig | Mapping[str, Any] | None = None, greases: tuple[str, ...] = FIG9_GREASES,
-                  working_points: tuple[tuple[float, float], ...] = WORKING_POINTS, verify: bool = True,
-                  duration_s: float = 0.3, method: str = "fit") -> dict[str, Any]:
+def figure9_table(
+    config: SimConfig | Mapping[str, Any] | None = None,
+    greases: tuple[str, ...] = FIG9_GREASES,
+    working_points: tuple[tuple[float, float], ...] = WORKING_POINTS,
+    verify: bool = True,
+    duration_s: float = 0.3,
+    method: str = "fit",
+) -> dict[str, Any]:
     """The table behind the paper's figure 9, from the grease model, each entry verified by simulation.
 
     Returns ``{"source", "rows": [{grease, load_n, speed_rpm, damping_ns_per_m, zeta, zeta_std,
@@ -253,11 +300,16 @@ def figure9_table(config: SimConfig | Mapping[str, Any] | None = None, greases: 
                     md, used = model_damping(cfg, c_b, duration_s, "log_decrement"), "log_decrement"
                 row.update(zeta=md.zeta, zeta_std=md.zeta_std, ringing_hz=md.ringing_hz, estimator=used)
             rows.append(row)
-    return {"source": ("grease model (bearing_sim_ros.model.grease), not calibration against measurements: the "
-                       "paper's figure 9 came from measured damping ratios that we do not have; its trends are "
-                       "built into the grease model's exponents. zeta: estimated from the simulated signal with "
-                       f"that c_b ({method} estimator, {duration_s:g} s)."),
-            "rows": rows, "trends": table_trends(rows)}
+    return {
+        "source": (
+            "grease model (bearing_sim_ros.model.grease), not calibration against measurements: the "
+            "paper's figure 9 came from measured damping ratios that we do not have; its trends are "
+            "built into the grease model's exponents. zeta: estimated from the simulated signal with "
+            f"that c_b ({method} estimator, {duration_s:g} s)."
+        ),
+        "rows": rows,
+        "trends": table_trends(rows),
+    }
 
 
 def _lookup(rows, grease, load, speed, key):
@@ -277,13 +329,32 @@ def table_trends(rows: list[dict[str, Any]]) -> dict[str, Any]:
     for key in ("damping_ns_per_m", "zeta"):
         if any(key not in r for r in rows):
             continue
-        visc = [all(_lookup(rows, greases[i], l, s, key) < _lookup(rows, greases[i + 1], l, s, key)
-                    for i in range(len(greases) - 1)) for l in loads for s in speeds]
-        speed = [_lookup(rows, g, l, speeds[-1], key) < _lookup(rows, g, l, speeds[0], key)
-                 for g in greases for l in loads] if len(speeds) > 1 else []
-        load = [_lookup(rows, g, loads[-1], s, key) < _lookup(rows, g, loads[0], s, key)
-                for g in greases for s in speeds] if len(loads) > 1 else []
-        out[key] = {"rises_with_viscosity": bool(all(visc)), "falls_with_speed": bool(all(speed)),
-                    "falls_with_load": bool(all(load)),
-                    "pairs_checked": {"viscosity": len(visc), "speed": len(speed), "load": len(load)}}
+        visc = [
+            all(
+                _lookup(rows, greases[i], load, s, key) < _lookup(rows, greases[i + 1], load, s, key)
+                for i in range(len(greases) - 1)
+            )
+            for load in loads
+            for s in speeds
+        ]
+        speed = (
+            [
+                _lookup(rows, g, load, speeds[-1], key) < _lookup(rows, g, load, speeds[0], key)
+                for g in greases
+                for load in loads
+            ]
+            if len(speeds) > 1
+            else []
+        )
+        load = (
+            [_lookup(rows, g, loads[-1], s, key) < _lookup(rows, g, loads[0], s, key) for g in greases for s in speeds]
+            if len(loads) > 1
+            else []
+        )
+        out[key] = {
+            "rises_with_viscosity": bool(all(visc)),
+            "falls_with_speed": bool(all(speed)),
+            "falls_with_load": bool(all(load)),
+            "pairs_checked": {"viscosity": len(visc), "speed": len(speed), "load": len(load)},
+        }
     return out

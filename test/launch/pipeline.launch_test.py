@@ -13,7 +13,6 @@ import os
 import time
 import unittest
 
-import launch
 import launch_testing
 import launch_testing.actions
 import launch_testing.asserts
@@ -21,6 +20,8 @@ import pytest
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+import launch
 
 NAMESPACE = "lt/b1"
 BAG = os.environ.get("BEARING_LAUNCH_TEST_BAG", "/tmp/bearing_launch_test_bag")
@@ -31,7 +32,8 @@ def generate_test_description():
     share = get_package_share_directory("bearing_sim_ros")
     include = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(os.path.join(share, "launch", "bearing_sim.launch.py")),
-        launch_arguments={"namespace": NAMESPACE, "record": "true", "bag": BAG}.items())
+        launch_arguments={"namespace": NAMESPACE, "record": "true", "bag": BAG}.items(),
+    )
     return launch.LaunchDescription([include, launch_testing.actions.ReadyToTest()]), {"bag": BAG}
 
 
@@ -68,10 +70,12 @@ class TestRunningPipeline(unittest.TestCase):
 
         from bearing_sim_ros.nodes import messages as M
 
-        batches = [M.batch_from_msg(m) for m in
-                   self._collect(PointCloud2, f"/{NAMESPACE}/{M.TOPIC_BATCH}", 30, timeout=120.0, qos=100)]
+        batches = [
+            M.batch_from_msg(m)
+            for m in self._collect(PointCloud2, f"/{NAMESPACE}/{M.TOPIC_BATCH}", 30, timeout=120.0, qos=100)
+        ]
         self.assertGreaterEqual(len(batches), 30)
-        for a, b in zip(batches, batches[1:]):
+        for a, b in zip(batches, batches[1:], strict=False):
             self.assertEqual(b.first_index, a.first_index + a.n, "batches are not contiguous")
         self.assertEqual(batches[0].sample_rate_hz, 20000.0)
 
