@@ -1,4 +1,4 @@
-"""Run ``test/launch/pipeline.launch_test.py`` with the real ``launch_test`` command (launch_testing), in a
+"""Run ``test/launch/pipeline_checks.launch.py`` with the real ``launch_test`` command (launch_testing), in a
 colcon-built workspace, as ``colcon test`` runs a ROS package's launch tests."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from ros_harness import pick_domain_id  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-LAUNCH_TEST = Path(__file__).parent / "launch" / "pipeline.launch_test.py"
+LAUNCH_TEST = Path(__file__).parent / "launch" / "pipeline_checks.launch.py"
 
 
 def test_launch_file_passes_its_launch_tests(ros2_ws, tmp_path):

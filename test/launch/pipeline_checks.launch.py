@@ -1,6 +1,6 @@
 """launch_testing checks of ``bearing_sim.launch.py``, run by ``launch_test`` as ROS packages run theirs.
 
-    BEARING_LAUNCH_TEST_BAG=/tmp/run1 launch_test test/launch/pipeline.launch_test.py   (sourced workspace)
+    BEARING_LAUNCH_TEST_BAG=/tmp/run1 launch_test test/launch/pipeline_checks.launch.py   (sourced workspace)
 
 ``test/test_launch_testing.py`` runs this with the real ``launch_test`` command in a colcon-built workspace. It
 includes the installed launch file with a namespace, the recorder on, and a parameters file, then, while the
