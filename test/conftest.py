@@ -48,7 +48,7 @@ def ros2_ws(tmp_path_factory):
 # 2-core machine (from the durations report of a full run). The fast lane for a developer's loop:
 #     .venv/bin/python -m pytest -q -m "not slow and not ros"
 ROS_MODULES = ("test_ros_", "test_bag_crash", "test_bag_format", "test_launch_testing", "test_readme_ros_commands")
-SLOW_MODULES: tuple[str, ...] = ()
+SLOW_MODULES = ("test_discrepancy",)
 
 
 def pytest_collection_modifyitems(config, items):
