@@ -14,11 +14,14 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from ros_harness import stop_process_group  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -107,18 +110,10 @@ class Ros2Process:
 
     def stop(self, timeout: float = 15.0) -> int | None:
         """SIGINT (what Ctrl-C sends), then SIGTERM, then SIGKILL to the process group; the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            if self.proc.poll() is not None:
-                break
-            self.signal(sig)
-            try:
-                self.proc.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        self.signal(signal.SIGKILL)  # children (nodes of a launch) that outlived their parent
+        code = stop_process_group(self.proc, timeout, term_wait=5.0)
         if not self._log.closed:
             self._log.close()
-        return self.proc.returncode
+        return code
 
 
 class Ros2Workspace:

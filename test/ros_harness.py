@@ -84,18 +84,32 @@ class NodeProcess:
 
     def stop(self, timeout: float = 10.0) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
-            if self.proc.poll() is not None:
-                break
-            self.signal(sig)
-            try:
-                self.proc.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        # the group may still hold children
-        self.signal(signal.SIGKILL)
+        code = stop_process_group(self.proc, timeout)
         self._log.close()
-        return self.proc.returncode
+        return code
+
+
+def stop_process_group(proc: subprocess.Popen, timeout: float, term_wait: float = 3.0) -> int | None:
+    """SIGINT (what Ctrl-C sends), then SIGTERM, then SIGKILL to ``proc``'s process group, each after the
+    previous one had its time; then SIGKILL to whatever of the group is left (children that outlived their
+    parent). Returns the exit code."""
+
+    def send(sig: int) -> None:
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, term_wait), (signal.SIGKILL, term_wait)):
+        if proc.poll() is not None:
+            break
+        send(sig)
+        try:
+            proc.wait(wait)
+        except subprocess.TimeoutExpired:
+            continue
+    send(signal.SIGKILL)
+    return proc.returncode
 
 
 def _die_with_parent() -> None:

@@ -473,45 +473,28 @@ class BearingSimulator:
             rec_q = np.zeros((1, 4))
             rec_f = np.zeros((1, 2 * self.n_balls))
         self._istate[K.I_REC_N] = 0
+        args = (
+            self._y,
+            self._phase,
+            n_out,
+            self.steps_per_sample,
+            self.step_s,
+            self._p,
+            self.n_balls,
+            self._th_base,
+            self._last_rev,
+            self._fir,
+            self._fir_buf,
+            self._istate,
+            out,
+            trace_stride,
+            rec_q,
+            rec_f,
+        )
         if self.config["solver.scheme"] == "rk4":
-            status = K.integrate(
-                self._y,
-                self._phase,
-                n_out,
-                self.steps_per_sample,
-                self.step_s,
-                self._p,
-                self.n_balls,
-                self._th_base,
-                self._last_rev,
-                self._fir,
-                self._fir_buf,
-                self._istate,
-                out,
-                trace_stride,
-                rec_q,
-                rec_f,
-            )
+            status = K.integrate(*args)
         else:
-            status = K.integrate_exp(
-                self._y,
-                self._phase,
-                n_out,
-                self.steps_per_sample,
-                self.step_s,
-                self._p,
-                self.n_balls,
-                self._th_base,
-                self._last_rev,
-                self._fir,
-                self._fir_buf,
-                self._istate,
-                out,
-                trace_stride,
-                rec_q,
-                rec_f,
-                self._coef,
-            )
+            status = K.integrate_exp(*args, self._coef)
         self.steps_taken += n_out * self.steps_per_sample
         self._check_state(status)
         if trace_stride > 0:
