@@ -122,6 +122,7 @@ class Ros2Workspace:
     def __init__(self, root: Path):
         self.root = Path(root)
         self.processes: list[Ros2Process] = []
+        self._domains: set[int] = set()  # the ros2 CLI starts a daemon per domain: stopped in close()
         src = self.root / "src"
         src.mkdir(parents=True, exist_ok=True)
         link = src / "bearing_sim_ros"
@@ -148,6 +149,7 @@ class Ros2Workspace:
 
     def env(self, domain_id: int) -> dict[str, str]:
         """The sourced environment, DDS kept on this host in ``domain_id``."""
+        self._domains.add(int(domain_id))
         env = dict(self._env)
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -178,9 +180,16 @@ class Ros2Workspace:
         return p
 
     def close(self) -> None:
+        """Stop what is still running, and the ros2 daemons the commands started (one per domain)."""
         for p in self.processes:
             p.stop(timeout=5.0)
         self.processes.clear()
+        for domain in sorted(self._domains):
+            env = dict(self._env, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            subprocess.run(
+                ["ros2", "daemon", "stop"], env=env, capture_output=True, timeout=30, stdin=subprocess.DEVNULL
+            )
+        self._domains.clear()
 
     @property
     def install_prefix(self) -> Path:
