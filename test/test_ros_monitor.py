@@ -104,7 +104,9 @@ def bearings(ros2_ws):
 
 
 def _echo_indicators(ws, ns: str) -> tuple[dict, dict]:
-    out = ws.run(["ros2", "topic", "echo", "--once", f"{ns}/{M.TOPIC_INDICATORS}"], DOMAIN, timeout=60)
+    # with the type given, echo does not depend on the ros2 daemon having discovered the publisher yet
+    topic = f"{ns}/{M.TOPIC_INDICATORS}"
+    out = ws.run(["ros2", "topic", "echo", "--once", topic, "sensor_msgs/msg/JointState"], DOMAIN, timeout=60)
     assert out.returncode == 0, out.stderr
     doc = yaml.safe_load(out.stdout.split("\n---")[0])
     return doc, dict(zip(doc["name"], doc["position"], strict=False))
