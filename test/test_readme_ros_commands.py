@@ -118,10 +118,12 @@ def _wait_for_new_nodes(ws, domain: int, before: set[str], proc, timeout: float 
     """Wait until the graph holds nodes that were not there before and is the same twice in a row."""
     deadline = time.monotonic() + timeout
     last: set[str] | None = None
+    same = 0
     while time.monotonic() < deadline:
         assert proc.alive(), f"background command ended early:\n{proc.log()[-3000:]}"
         now = _nodes(ws, domain)
-        if now - before and now == last:
+        same = same + 1 if now == last else 0
+        if now - before and same >= 4:  # unchanged for 4 s: every node the command starts is up
             return now
         last = now
         time.sleep(1.0)
@@ -156,6 +158,12 @@ def run_block(ws, domain: int, block: list[Line], home: Path, report: list[str])
                 assert seen, f"{line.command}: nothing matching {pattern!r} in 40 s:\n{out[-2000:]}"
             else:
                 r = ws.run(["bash", "-c", cmd], domain, timeout=180, cwd=cwd)
+                # a query may be answered before discovery has reached the CLI: ask again, as a user would
+                for _ in range(10):
+                    if r.returncode == line.exit_code and all(e in r.stdout + r.stderr for e in line.expect):
+                        break
+                    time.sleep(2.0)
+                    r = ws.run(["bash", "-c", cmd], domain, timeout=180, cwd=cwd)
                 out, code = r.stdout + r.stderr, r.returncode
                 assert code == line.exit_code, f"{line.command}: exit {code}, expected {line.exit_code}:\n{out[-3000:]}"
             for text in line.expect:
