@@ -1,0 +1,5 @@
+"""Batches of independent simulations on local worker processes or a Dask cluster (:mod:`.executor`)."""
+
+from .executor import Executor, SchedulerError, TaskError, available_cores, make_executor, warm_up
+
+__all__ = ["Executor", "SchedulerError", "TaskError", "available_cores", "make_executor", "warm_up"]
