@@ -1,0 +1,218 @@
+"""A fleet of bearings advanced by one kernel call (ROS-free).
+
+>>> fleet = FleetSimulator({"de": SimConfig(), "fe": SimConfig({"load_n": 900.0})})
+>>> out = fleet.advance(1000)          # {"de": (1000,) m/s^2, "fe": (1000,) m/s^2}
+>>> fleet.update("fe", {"speed_rpm": 1200.0})
+
+Each bearing is a :class:`~bearing_sim_ros.model.simulator.BearingSimulator` (its own configuration, static
+equilibrium, settling, anti-alias FIR, noise generator and state). :meth:`FleetSimulator.advance` advances all
+of them by the same number of output samples in ONE call of :func:`advance_all`, a numba function (``nogil``:
+the GIL is released for the whole chunk, so a ROS executor keeps serving while the fleet computes) that loops
+over the bearings and calls the kernel's own integrators (:func:`kernel.integrate` for ``solver.scheme`` rk4,
+:func:`kernel.integrate_exp` for the exponential schemes) on each bearing's arrays, in place. The per-sample
+arithmetic is therefore the same compiled code on the same inputs as :meth:`BearingSimulator.advance`: each
+bearing's output is bit-identical to that bearing simulated alone (``test/test_fleet_model.py``), with one
+exception: the slip effect's jitter (``effects.slip.enabled``) draws from numba's one per-thread generator,
+which the bearings of a fleet share, so with slip on a bearing's jitter sequence depends on the others (it is
+still reproducible for the same fleet).
+
+Sample rates must be equal (one stream clock); everything else may differ per bearing, including the number
+of balls (bearing preset) and the scheme.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numba.typed import List
+
+from . import kernel as K
+from .config import ConfigError, SimConfig, param_specs
+from .simulator import BearingSimulator, DerivedModel, check_step_stability, derive
+
+#: Scheme codes of :func:`advance_all` (``solver.scheme`` rk4 -> 0, an exponential scheme -> 1).
+SCHEME_RK4 = 0
+SCHEME_EXP = 1
+
+
+@njit(cache=True, nogil=True)
+def advance_all(
+    n_out, ys, phases, steps, hs, ps, nbs, th_bases, last_revs, firs, fir_bufs, istates, outs, schemes, coefs,
+    rec_q, rec_fs, status,
+):  # fmt: skip
+    """Advance every bearing ``i`` of the fleet by ``n_out`` output samples, in place: one call for all.
+
+    Per bearing (typed lists / arrays indexed by ``i``): state ``ys[i]``, angles ``phases[i]``, internal steps
+    per sample ``steps[i]`` and step ``hs[i]`` (s), parameter vector ``ps[i]``, balls ``nbs[i]``, the kernel's
+    ball angles / revolution counters / FIR / FIR ring buffer / integer state, the output ``outs[i]``
+    (``n_out`` samples, m/s^2 before gain and noise), the scheme (``schemes[i]``: :data:`SCHEME_RK4` or
+    :data:`SCHEME_EXP` with coefficients ``coefs[i]``) and no trace (``rec_q`` / ``rec_fs[i]`` are unused
+    placeholders). Writes each bearing's kernel status to ``status[i]`` and returns how many are not OK.
+    A bearing that fails does not stop the others (its status tells)."""
+    bad = 0
+    for i in range(len(ys)):
+        if schemes[i] == SCHEME_RK4:
+            s = K.integrate(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i],
+            )  # fmt: skip
+        else:
+            s = K.integrate_exp(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i], coefs[i],
+            )  # fmt: skip
+        status[i] = s
+        if s != K.STATUS_OK:
+            bad += 1
+    return bad
+
+
+class FleetSimulator:
+    """N bearings, each a :class:`BearingSimulator`, advanced together by :func:`advance_all`.
+
+    ``configs``: bearing name -> configuration (:class:`SimConfig` or a mapping of parameter values); the
+    order is kept. Raises :class:`ConfigError` naming the bearing when a configuration is invalid or the
+    sample rates differ."""
+
+    def __init__(self, configs: Mapping[str, SimConfig | Mapping[str, Any]]):
+        if not configs:
+            raise ConfigError("fleet: no bearings")
+        self.names: list[str] = list(configs)
+        self.sims: dict[str, BearingSimulator] = {}
+        for name, config in configs.items():
+            try:
+                cfg = config if isinstance(config, SimConfig) else SimConfig(config)
+                self.sims[name] = BearingSimulator(cfg)
+            except ConfigError as exc:
+                raise ConfigError(f"{name}: {exc}") from None
+        rates = {float(s.sample_rate_hz) for s in self.sims.values()}
+        if len(rates) != 1:
+            raise ConfigError(
+                "fleet: every bearing needs the same sample_rate_hz; got "
+                + ", ".join(f"{n} {s.sample_rate_hz:g} Hz" for n, s in self.sims.items())
+            )
+        self.sample_rate_hz = rates.pop()
+        self._lists: tuple | None = None
+        self._n_out = -1
+
+    # ------------------------------------------------------------------ kernel arguments
+    def _build(self, n_out: int) -> tuple:
+        """The typed lists :func:`advance_all` takes: references to each simulator's own arrays (the kernel
+        works on them in place), plus one output buffer of ``n_out`` samples per bearing."""
+        sims = [self.sims[n] for n in self.names]
+        max_nb = max(s.n_balls for s in sims)
+
+        def typed(arrays: list) -> List:
+            out = List()
+            for a in arrays:
+                out.append(a)
+            return out
+
+        coef_list = []
+        for s in sims:
+            coef = getattr(s, "_coef", None) if s.config["solver.scheme"] != "rk4" else None
+            coef_list.append(coef if coef is not None else np.zeros(_coef_shape(sims)))
+        return (
+            typed([s._y for s in sims]),
+            typed([s._phase for s in sims]),
+            np.array([s.steps_per_sample for s in sims], dtype=np.int64),
+            np.array([s.step_s for s in sims], dtype=np.float64),
+            typed([s._p for s in sims]),
+            np.array([s.n_balls for s in sims], dtype=np.int64),
+            typed([s._th_base for s in sims]),
+            typed([s._last_rev for s in sims]),
+            typed([s._fir for s in sims]),
+            typed([s._fir_buf for s in sims]),
+            typed([s._istate for s in sims]),
+            typed([np.empty(n_out) for _ in sims]),
+            np.array([SCHEME_RK4 if s.config["solver.scheme"] == "rk4" else SCHEME_EXP for s in sims], dtype=np.int64),
+            typed(coef_list),
+            np.zeros((1, 4)),
+            typed([np.zeros((1, 2 * max_nb)) for _ in sims]),
+        )
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, n_samples: int) -> dict[str, np.ndarray]:
+        """The next ``n_samples`` of every bearing's housing vertical acceleration (m/s^2, float64), by name.
+
+        One :func:`advance_all` call for the whole fleet, then each bearing's gain and noise exactly as
+        :meth:`BearingSimulator.advance` applies them. Raises ``SimulationDiverged`` (the first bearing that
+        diverged, named) after all bearings were advanced."""
+        n = int(n_samples)
+        if n < 0:
+            raise ValueError("advance: n_samples must be >= 0")
+        if self._lists is None or n != self._n_out:
+            self._lists = self._build(n)
+            self._n_out = n
+        (ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs) = self._lists
+        status = np.zeros(len(self.names), dtype=np.int64)
+        for s in self.sims.values():
+            s._istate[K.I_REC_N] = 0
+        advance_all(n, ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs,
+                    status)  # fmt: skip
+        result: dict[str, np.ndarray] = {}
+        failure: Exception | None = None
+        for i, name in enumerate(self.names):
+            sim = self.sims[name]
+            sim.steps_taken += n * sim.steps_per_sample
+            try:
+                sim._check_state(int(status[i]))
+            except Exception as exc:  # noqa: BLE001 - reported after every bearing is accounted for
+                if failure is None:
+                    failure = type(exc)(f"{name}: {exc}")
+            accel = outs[i] * sim._gain
+            if sim._noise > 0.0:
+                accel = accel + sim._rng.normal(0.0, sim._noise, n)
+            sim.samples_emitted += n
+            result[name] = accel
+        if failure is not None:
+            raise failure
+        return result
+
+    # ------------------------------------------------------------------ run-time changes
+    def check(self, name: str, changes: Mapping[str, Any]) -> tuple[SimConfig, DerivedModel]:
+        """Validate run-time ``changes`` of bearing ``name`` as a whole, without touching it: the candidate
+        configuration and its derived model, for :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
+        sim = self.sims[name]
+        runtime = BearingSimulator.RUNTIME_PARAMS
+        fixed = sorted(k for k in changes if k in param_specs() and k not in runtime)
+        if fixed:
+            raise ConfigError(f"{fixed[0]}: cannot change while running (restart the fleet)")
+        config = sim.config.replace(dict(changes))
+        derived = derive(config)
+        check_step_stability(config, derived)
+        return config, derived
+
+    def apply(self, name: str, config: SimConfig, derived: DerivedModel) -> None:
+        """Install a configuration :meth:`check` accepted (no second validation), state and angles continuous."""
+        sim = self.sims[name]
+        sim.config, sim.derived = config, derived
+        sim._fill_params(config, derived)  # rewrites the parameter vector in place (the kernel's list holds it)
+        self._lists = None  # the exponential schemes' coefficients are a new array after a change
+
+    def update(self, name: str, changes: Mapping[str, Any]) -> None:
+        """:meth:`check` then :meth:`apply`: nothing changes on error (:class:`ConfigError`)."""
+        self.apply(name, *self.check(name, changes))
+
+    # ------------------------------------------------------------------ information
+    @property
+    def time_s(self) -> float:
+        """Simulated time of the next output sample (s), the same for every bearing."""
+        return self.sims[self.names[0]].time_s
+
+    def diagnostics(self, name: str) -> dict[str, Any]:
+        """The model summary of bearing ``name`` (:meth:`BearingSimulator.diagnostics`)."""
+        return self.sims[name].diagnostics()
+
+
+def _coef_shape(sims: list[BearingSimulator]) -> tuple[int, ...]:
+    """The shape of an exponential scheme's coefficient table (a placeholder of it for rk4 bearings: the
+    typed list needs one array type)."""
+    for s in sims:
+        coef = getattr(s, "_coef", None)
+        if coef is not None and s.config["solver.scheme"] != "rk4":
+            return tuple(coef.shape)
+    return (3, 1, 4)
