@@ -56,6 +56,10 @@ def pytest_collection_modifyitems(config, items):
         module = Path(str(item.fspath)).stem
         if module.startswith(ROS_MODULES):
             item.add_marker(pytest.mark.ros)
+            # Under pytest-xdist (`-n 2 --dist loadgroup`, the README's test command) the ROS tests share one
+            # worker: run one at a time they never meet on a DDS domain, and they keep one core's worth of
+            # timing headroom while the other worker runs the CPU-bound simulation tests.
+            item.add_marker(pytest.mark.xdist_group("ros"))
         if "shared_data" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.real_data)
         if module in SLOW_MODULES:

@@ -139,7 +139,7 @@ class Kurtogram:
         return best[1], best[2], best[0]
 
 
-def _split2(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _split2(c: np.ndarray) -> np.ndarray:
     """Binary split of nodes stacked along axis 0 (shape (n_nodes, n)) -> children (2*n_nodes, n//2)."""
     a = ss.lfilter(_H, 1.0, c, axis=-1)[:, 1::2]
     d = ss.lfilter(_G, 1.0, c, axis=-1)[:, 1::2]

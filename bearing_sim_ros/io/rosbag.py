@@ -533,6 +533,8 @@ class BagWriter:
         ]
 
     def _write_metadata_yaml(self) -> None:
+        if self.bag_dir is None:  # a plain .mcap file: no metadata.yaml beside it
+            return
         info = bag_info(self.mcap_path.name, self._topic_rows(), self.min_ns, self.max_ns, self.custom_data)
         _write_atomic(self.bag_dir / "metadata.yaml", metadata_yaml_text(info))
 
@@ -735,21 +737,56 @@ def _mcap_files(path: Path) -> list[Path]:
     return [path]
 
 
-def _stream_records(fh) -> Iterator[Any]:
-    """Records of an MCAP file in file order (chunks opened, chunk CRCs checked); stops quietly at the end of
-    what is readable -- the caller learns why from the ``StopIteration`` value (None = clean end)."""
-    from mcap.stream_reader import StreamReader
+class _RecoveredRecords:
+    """The records of an MCAP file without a valid footer, in file order (chunks opened, chunk CRCs checked), up
+    to its Footer or the end of what is readable. Counts the messages of known channels and their log-time
+    span; after the iteration ``stop`` says why reading ended (None: a clean end or the Footer)."""
 
-    reader = StreamReader(fh, validate_crcs=True, record_size_limit=1 << 31)
-    it = reader.records
-    while True:
-        try:
-            record = next(it)
-        except StopIteration:
-            return None
-        except Exception as exc:  # noqa: BLE001 - EndOfFile, RecordLengthLimitExceeded, CRC, struct.error ...
-            return f"{type(exc).__name__}"
-        yield record
+    def __init__(self, fh) -> None:
+        self._fh = fh
+        self.schemas: dict[int, Any] = {}
+        self.channels: dict[int, Any] = {}
+        self.n_messages = 0
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+        self.stop: str | None = None
+
+    def __iter__(self) -> Iterator[Any]:
+        from mcap.records import Channel, Footer, Message, Schema
+        from mcap.stream_reader import StreamReader
+
+        records = StreamReader(self._fh, validate_crcs=True, record_size_limit=1 << 31).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except Exception as exc:  # noqa: BLE001 - EndOfFile, RecordLengthLimitExceeded, CRC, struct.error ...
+                self.stop = type(exc).__name__
+                return
+            if isinstance(record, Footer):
+                return
+            if isinstance(record, Schema):
+                self.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                self.channels[record.id] = record
+            elif isinstance(record, Message):
+                if record.channel_id not in self.channels:
+                    continue  # a message whose channel record was lost: nothing can decode it
+                self.n_messages += 1
+                t = record.log_time
+                self.first_ns = t if self.first_ns is None else min(self.first_ns, t)
+                self.last_ns = t if self.last_ns is None else max(self.last_ns, t)
+            yield record
+
+    def span_text(self) -> str:
+        """`` up to <time> (x s after the first)`` and why reading stopped, for a warning line."""
+        text = ""
+        if self.last_ns is not None and self.first_ns is not None:
+            text += f" up to {_fmt_time(self.last_ns)} ({(self.last_ns - self.first_ns) / 1e9:.1f} s after the first)"
+        if self.stop not in (None, "EndOfFile"):  # EndOfFile: the file simply ends (no footer)
+            text += f" (then an unreadable record: {self.stop})"
+        return text
 
 
 def iter_bag_messages(
@@ -761,7 +798,7 @@ def iter_bag_messages(
     ``<file>: truncated bag: no footer; recovered N messages up to <time>``. ``report`` collects the MCAP
     Metadata records and the warnings (complete once the iterator is exhausted)."""
     from mcap.reader import make_reader
-    from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
+    from mcap.records import Header, Message, Metadata
 
     report = report if report is not None else ReadReport()
     warn = warn or _default_warn
@@ -778,42 +815,20 @@ def iter_bag_messages(
             continue
         if state.problem is not None and state.problem.startswith("not an MCAP"):
             raise BagReadError(f"{f}: {state.problem}")
-        schemas: dict[int, Any] = {}
-        channels: dict[int, Any] = {}
-        n, first, last = 0, None, None
         with open(f, "rb") as fh:
-            records = _stream_records(fh)
-            stop = None
-            while True:
-                try:
-                    record = next(records)
-                except StopIteration as done:
-                    stop = done.value
-                    break
+            recovered = _RecoveredRecords(fh)
+            for record in recovered:
                 if isinstance(record, Header):
                     report.header = record
-                elif isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
                 elif isinstance(record, Metadata):
                     report.metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    channel = channels[record.channel_id]
-                    n += 1
-                    first = record.log_time if first is None else min(first, record.log_time)
-                    last = record.log_time if last is None else max(last, record.log_time)
-                    yield schemas.get(channel.schema_id), channel, record
-                elif isinstance(record, Footer):
-                    break
+                elif isinstance(record, Message):
+                    channel = recovered.channels[record.channel_id]
+                    yield recovered.schemas.get(channel.schema_id), channel, record
         what = state.problem or "no footer"
         if what == "no footer" or what == "empty file":
             what = "no footer" if state.size else "empty file"
-        msg = f"{f}: truncated bag: {what}; recovered {n} messages"
-        if last is not None:
-            msg += f" up to {_fmt_time(last)} ({(last - first) / 1e9:.1f} s after the first)"
-        if stop not in (None, "EndOfFile"):  # EndOfFile: the file simply ends (no footer)
-            msg += f" (then an unreadable record: {stop})"
+        msg = f"{f}: truncated bag: {what}; recovered {recovered.n_messages} messages" + recovered.span_text()
         msg += f"; repair with: bearing-sim bag reindex {path}"
         report.warnings.append(msg)
         report.truncated.append(f)
@@ -859,7 +874,7 @@ class Segment:
         return None if not self.speed_hz else float(np.median(self.speed_hz)) * 60.0
 
     def summary(self) -> dict:
-        out = {
+        out: dict[str, Any] = {
             "index": self.index,
             "first_index": self.first_index,
             "n_samples": int(self.accel.size),
@@ -919,6 +934,14 @@ def _segment_of(k: int, batches: list) -> Segment:
     )
 
 
+def _decode(factory: Any, schema: Any, channel: Any, message: Any) -> Any:
+    """One CDR message decoded with mcap-ros2-support's decoder for its schema."""
+    decoder = factory.decoder_for(channel.message_encoding, schema)
+    if decoder is None:
+        raise BagReadError(f"{channel.topic}: no decoder for encoding {channel.message_encoding!r}")
+    return decoder(message.data)
+
+
 def read_acceleration_segments(
     path: str | os.PathLike, topic: str | None = None, warn: Callable[[str], None] | None = None
 ) -> tuple[list[Segment], dict]:
@@ -938,10 +961,9 @@ def read_acceleration_segments(
             if schema.name == TYPE_POINTCLOUD2 and (
                 channel.topic == topic if topic is not None else channel.topic.endswith(TOPIC_BATCH)
             ):
-                decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
-                batches.append(batch_from_msg(decoded))
+                batches.append(batch_from_msg(_decode(factory, schema, channel, message)))
             elif schema.name == TYPE_JOINTSTATE and channel.topic.endswith(TOPIC_SPEED):
-                decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
+                decoded = _decode(factory, schema, channel, message)
                 hz = speed_from_msg(decoded)
                 if hz is not None and np.isfinite(hz) and hz > 0:
                     speeds.append((stamp_ns(decoded.header.stamp), hz))
@@ -1063,7 +1085,7 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
     gets a fresh ``metadata.yaml`` (version 9) built from the file's summary. A complete bag only gets its
     ``metadata.yaml`` rewritten. Returns ``{"files", "rewritten", "message_count", "topics"}``."""
     from mcap.reader import make_reader
-    from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
+    from mcap.records import Channel, Header, Message, Metadata, Schema
 
     path = Path(path)
     files = _mcap_files(path)
@@ -1078,19 +1100,13 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
         if state.problem and state.problem.startswith("not an MCAP"):
             raise BagReadError(f"{f}: {state.problem}")
         tmp = f.with_name(f.name + ".reindex.tmp")
-        n, first, last, stop = 0, None, None, None
         with open(f, "rb") as src, open(tmp, "wb") as dst:
             writer = McapWriter(dst, chunk_size=DEFAULT_CHUNK_SIZE, compression=CompressionType.NONE)
             schema_ids: dict[int, int] = {}
             channel_ids: dict[int, int] = {}
             started = False
-            records = _stream_records(src)
-            while True:
-                try:
-                    record = next(records)
-                except StopIteration as done:
-                    stop = done.value
-                    break
+            recovered = _RecoveredRecords(src)
+            for record in recovered:
                 if isinstance(record, Header):
                     writer.start(profile=record.profile, library=record.library)
                     started = True
@@ -1109,7 +1125,7 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
                     )
                 elif isinstance(record, Metadata):
                     writer.add_metadata(record.name, dict(record.metadata))
-                elif isinstance(record, Message) and record.channel_id in channel_ids:
+                elif isinstance(record, Message):
                     writer.add_message(
                         channel_ids[record.channel_id],
                         record.log_time,
@@ -1117,11 +1133,6 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
                         record.publish_time,
                         record.sequence,
                     )
-                    n += 1
-                    first = record.log_time if first is None else min(first, record.log_time)
-                    last = record.log_time if last is None else max(last, record.log_time)
-                elif isinstance(record, Footer):
-                    break
             if not started:
                 writer.start(profile="ros2", library=f"bearing_sim_ros reindex (mcap {_mcap_version()})")
             writer.finish()
@@ -1129,11 +1140,7 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
             os.fsync(dst.fileno())
         os.replace(tmp, f)
         rewritten.append(f)
-        msg = f"{f}: rewritten with {n} recovered messages"
-        if last is not None:
-            msg += f" up to {_fmt_time(last)} ({(last - first) / 1e9:.1f} s after the first)"
-        if stop not in (None, "EndOfFile"):
-            msg += f" (then an unreadable record: {stop})"
+        msg = f"{f}: rewritten with {recovered.n_messages} recovered messages" + recovered.span_text()
         warn(msg)
     total = 0
     topics: list[dict] = []
@@ -1142,14 +1149,14 @@ def reindex_bag(path: str | os.PathLike, warn: Callable[[str], None] | None = No
             reader = make_reader(fh)
             summary = reader.get_summary()
             custom = {r.name: dict(r.metadata) for r in reader.iter_metadata()}.get(METADATA_NAME)
+        if summary is None:
+            raise BagReadError(f"{f}: no summary after reindexing")
         topics = _topics_from_summary(summary)
         total += sum(t["count"] for t in topics)
         st = summary.statistics
         if path.is_dir():
-            count = st.message_count if st else 0
-            info = bag_info(
-                f.name, topics, st.message_start_time if count else None, st.message_end_time if count else None, custom
-            )
+            start_ns, end_ns = (st.message_start_time, st.message_end_time) if st and st.message_count else (None, None)
+            info = bag_info(f.name, topics, start_ns, end_ns, custom)
             _write_atomic(path / "metadata.yaml", metadata_yaml_text(info))
     return {
         "files": [str(f) for f in files],

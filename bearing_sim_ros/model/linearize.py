@@ -98,7 +98,7 @@ class Mode:
 
     @property
     def dominant_dof(self) -> str:
-        return max(self.energy_share, key=self.energy_share.get)
+        return max(self.energy_share, key=lambda dof: self.energy_share[dof])
 
     def to_dict(self) -> dict[str, Any]:
         top = sorted(self.energy_share.items(), key=lambda kv: -kv[1])[:3]
