@@ -84,7 +84,7 @@ def _start_method() -> str:
 def _progress_bar(total: int, desc: str | None, enabled: bool):
     from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
-    return tqdm(total=total, desc=desc, disable=not enabled, unit="task", dynamic_ncols=True, leave=False)
+    return tqdm(total=total, desc=desc, disable=not enabled, unit="task", dynamic_ncols=True, leave=True)
 
 
 class Executor:
