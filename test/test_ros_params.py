@@ -338,3 +338,28 @@ def test_monitor_takes_whole_numbers_and_numeric_strings(ros2_ws):
         )
     finally:
         assert proc.stop() == 0, proc.log()[-3000:]
+
+
+def test_recorder_help_lists_every_parameter_it_declares(ros2_ws, tmp_path):
+    """The recorder's --help table names every parameter the running node declares (``topics``, a string array
+    declared outside the schema table, was missing), except rclpy's own two."""
+    code, help_text = run_to_end(ros2_ws, ["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--help"], DOM + 3)
+    assert code == 0, help_text[-2000:]
+    in_help = set(re.findall(r"^  ([a-z_][a-z0-9_.]*)\s+(?:string|double|integer|bool)", help_text, re.M))
+    proc = ros2_ws.start(
+        ["ros2", "run", "bearing_sim_ros", "bearing_recorder", "--ros-args", "-p", f"output:={tmp_path / 'bag'}"],
+        DOM + 3,
+        name="help_recorder",
+    )
+    try:
+        declared: set[str] = set()
+        for _ in range(30):
+            listed = ros2_ws.run(["ros2", "param", "list", "/bearing_recorder"], DOM + 3).stdout.split()
+            declared = set(listed) - {"use_sim_time", "start_type_description_service"}
+            if declared or not proc.alive():
+                break
+            time.sleep(0.5)
+    finally:
+        proc.stop()
+    assert "topics" in declared
+    assert declared == in_help, (declared ^ in_help, help_text[-2000:])

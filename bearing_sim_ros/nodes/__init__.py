@@ -50,6 +50,8 @@ def _cli_args(args: list[str] | None) -> list[str]:
 
 
 def _type_name(spec) -> str:
+    if spec.type is list and spec.default and all(isinstance(v, str) for v in spec.default):
+        return "string[]"
     return {bool: "bool", int: "integer", float: "double", str: "string", list: "double[]"}.get(
         spec.type, str(spec.type)
     )
@@ -61,6 +63,8 @@ def _default_text(spec) -> str:
         return "true" if value else "false"
     if isinstance(value, str):
         return f'"{value}"'
+    if isinstance(value, list):
+        return "[" + ", ".join(str(v) for v in value) + "]"
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -78,14 +82,18 @@ def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
     specs = list(specs)
     if specs:
         rows = [("NAME", "TYPE", "DEFAULT", "ALLOWED", "CHANGE")]
+        notes = []
         for spec in specs:
             unit = f" {spec.unit}" if spec.unit else ""
             bounded = spec.choices is not None or spec.min is not None or spec.max is not None
+            default = _default_text(spec) + unit
+            # A long default (a list of topics) goes under the description, not into the table's column.
+            notes.append(f" Default: {default}" if len(default) > 24 else "")
             rows.append(
                 (
                     spec.name,
                     _type_name(spec),
-                    _default_text(spec) + unit,
+                    "(below)" if notes[-1] else default,
                     spec.range_text() if bounded else "any",
                     "run time" if spec.runtime else "restart",
                 )
@@ -95,7 +103,7 @@ def usage_text(program: str, doc: str | None, specs: Iterable[Any] = ()) -> str:
         for i, row in enumerate(rows):
             lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=False)) + "  " + row[4])
             if i:
-                lines.append("      " + specs[i - 1].description)
+                lines.append("      " + specs[i - 1].description + notes[i - 1])
         lines.append("")
         lines.append(
             "A whole number is accepted for a double parameter and a number for a string one; a bad "

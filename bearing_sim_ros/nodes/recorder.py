@@ -69,6 +69,9 @@ NODE_PARAMS = (
         runtime=False,
     ),
 )
+TOPICS_SPEC = node_spec(
+    "topics", list, DEFAULT_TOPICS, "Topics to record (relative names resolve in the node's namespace)", runtime=False
+)
 
 
 def message_class(type_name: str):
@@ -125,13 +128,12 @@ def make_node_class():
         def __init__(self, **kwargs):
             super().__init__("bearing_recorder", **kwargs)
             self.values = declare(self, NODE_PARAMS)
+            # A string array: declared here, not by declare() (whose lists are arrays of numbers).
             topics = self.declare_parameter(
-                "topics",
-                DEFAULT_TOPICS,
+                TOPICS_SPEC.name,
+                list(TOPICS_SPEC.default),
                 ParameterDescriptor(
-                    type=Parameter.Type.STRING_ARRAY.value,
-                    read_only=True,
-                    description="Topics to record (relative names resolve in the node's namespace)",
+                    type=Parameter.Type.STRING_ARRAY.value, read_only=True, description=TOPICS_SPEC.description
                 ),
             ).value
             self.topics = [self.resolve_topic_name(t) for t in topics]
@@ -267,7 +269,13 @@ def main(args=None) -> int:
     # Stop spinning on SIGINT/SIGTERM, at duration_s or when the bag cannot be written, take what is already
     # queued (bounded), then finish the .mcap and metadata.yaml while the context is still valid.
     rc = run_node(
-        "bearing_recorder", make, args, until=lambda node: node.done, drain_s=0.5, close=lambda node: node.close()
+        "bearing_recorder",
+        make,
+        args,
+        specs=(*NODE_PARAMS, TOPICS_SPEC),
+        until=lambda node: node.done,
+        drain_s=0.5,
+        close=lambda node: node.close(),
     )
     node = holder.get("node")
     if node is not None and node.failure is not None:

@@ -45,10 +45,10 @@ class Case:
 def simulate_case(config: SimConfig, grease: str, load_n: float, speed_rpm: float, duration_s: float) -> Case:
     """One working point: acceleration plus a trace of ring centres and contact forces."""
     from ..model.simulator import BearingSimulator, derive
-    from .calibration import _stable_config
+    from .calibration import stable_config
 
     cfg = config.replace({"grease": grease, "load_n": load_n, "speed_rpm": speed_rpm})
-    cfg = _stable_config(cfg, derive(cfg).ball_damping)
+    cfg = stable_config(cfg, derive(cfg).ball_damping)
     sim = BearingSimulator(cfg)
     n = int(round(duration_s * sim.sample_rate_hz))
     accel, tr = sim.advance(n, trace=True)
