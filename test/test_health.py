@@ -42,7 +42,9 @@ def test_fault_kind_table_is_the_one_mapping():
 
 
 def test_diagnose_decides_through_the_table():
-    # a lone strong line at each kind's fundamental is decided as that kind (and nothing else is a candidate)
+    # a lone strong line family at each kind's fundamental is decided as that kind (and nothing else is a
+    # candidate); the inner race and the ball need their signature, +-shaft / +-FTF sidebands (else 'unclear':
+    # test_fault_kinds_real_data.py)
     f = np.linspace(0.0, 500.0, 5001)
     rng = np.random.default_rng(3)
     for kind in FAULT_KINDS:
@@ -52,6 +54,10 @@ def test_diagnose_decides_through_the_table():
         for k in range(1, 4):
             ses[int(round(k * f0 / 0.1))] = 400.0
         metrics = faults.fault_band_metrics(f, ses, ff)
+        if kind.key in ("bpfi", "2bsf"):
+            sb = ff.shaft_hz if kind.key == "bpfi" else ff.ftf
+            ses[int(round((f0 - sb) / 0.1))] = ses[int(round((f0 + sb) / 0.1))] = 100.0
+            metrics = faults.fault_band_metrics(f, ses, ff)
         decision, confidence, scores = faults.diagnose(metrics)
         assert decision == kind.decision, (kind, scores)
         assert 0.0 < confidence <= 1.0 and set(scores) <= {k.key for k in FAULT_KINDS}

@@ -16,6 +16,7 @@ __all__ = [
     "analytic_band",
     "squared_envelope",
     "squared_envelope_spectrum",
+    "band_kurtosis",
     "cepstrum_prewhiten",
 ]
 
@@ -104,6 +105,20 @@ def squared_envelope(
     """Squared envelope ``|analytic_band(x)|**2`` of the band-passed signal, shape (n,), unit x^2."""
     z = analytic_band(x, fs, band_hz, taper_hz)
     return z.real**2 + z.imag**2
+
+
+def band_kurtosis(
+    x: np.ndarray, fs: float, band_hz: tuple[float, float] | None = None, taper_hz: float | None = None
+) -> float:
+    """Spectral kurtosis of ``x`` in ``band_hz`` (Hz): ``mean(|z|^4) / mean(|z|^2)^2 - 2`` of the analytic band
+    signal ``z`` (:func:`analytic_band`); dimensionless, 0 for Gaussian noise, -1 for a pure tone, about
+    ``1/d - 2`` for bursts of equal energy that fill a fraction ``d`` of the time (a train of defect strikes).
+    NaN for a signal with no energy in the band."""
+    p = squared_envelope(x, fs, band_hz, taper_hz)
+    m = float(np.mean(p))
+    if not m > 0:
+        return float("nan")
+    return float(np.mean(p * p) / (m * m) - 2.0)
 
 
 def squared_envelope_spectrum(

@@ -16,6 +16,10 @@ false-alarm probability and the evidence ``-log10 p``.
 
 Decision rule (what :func:`diagnose` does)
 ------------------------------------------
+The answer is one of the :data:`FAULT_KINDS` decisions (``'outer_race'``, ``'inner_race'``, ``'ball'``,
+``'cage'``), ``'none'`` (no fault line) or ``'unclear'`` (:data:`UNCLEAR`: fault lines are there, but the evidence
+does not single out one kind -- a wrong name is worse than no name).
+
 1. A harmonic counts when it is *detected* (evidence >= ``min_evidence``, default 3, i.e. false-alarm
    probability <= 1e-3 against the local floor), is not *masked* by a shaft-rate harmonic within the
    tolerance that is at least as tall, and is not *explained* by a fault already chosen (within
@@ -23,13 +27,32 @@ Decision rule (what :func:`diagnose` does)
    ``|j| <= n_sidebands``, spacing = shaft rate, FTF for the ball). Its *excess* is its SNR minus the SNR
    at the detection threshold (dB, :func:`detection_threshold_db`).
 2. A fault's score is the sum of the excesses of its counted harmonics, and 0 unless its fundamental
-   counts. The candidates are the line keys of :data:`FAULT_KINDS` (BPFO, BPFI, 2xBSF -- a ball strikes
-   both races, so at twice the ball spin -- and FTF); the BSF line is measured but not a candidate.
+   counts. The candidates are the line keys of :data:`FAULT_KINDS`: BPFO (outer race), BPFI (inner race),
+   2xBSF (ball -- a ball strikes both races, so at twice the ball spin) and FTF (cage); the BSF line is
+   measured, and serves as evidence of the ball (step 5), but is not a candidate of its own.
 3. Greedy explaining-away: the best-scoring fault is chosen, its harmonics and sidebands are marked as
-   explained, the others are re-scored, and so on.
-4. The decision is the first chosen fault's :attr:`FaultKind.decision` if its score s1 >= ``min_score_db``
-   (default 6 dB), else ``'none'``. Confidence: ``(s1 - s2) / (s1 + min_score_db)`` for a fault (s2 the
-   re-scored runner-up), ``1 - s1 / min_score_db`` for ``'none'``; both clipped to 0..1.
+   explained, the others are re-scored, and so on. ``s1`` is the first chosen fault's score, ``s2`` the best
+   re-scored rival's.
+4. ``s1 < min_score_db`` (default 6 dB): ``'none'``, confidence ``1 - s1 / min_score_db``.
+5. Otherwise the first chosen fault is *named* only when all its checks pass, else the answer is ``'unclear'``
+   (the failed checks in :attr:`Diagnosis.reasons`, the would-be kind in :attr:`Diagnosis.candidate`):
+
+   * *margin*: ``s1 - s2 >= min_score_db`` -- the winner beats its rival by as much as a fault must beat
+     no fault (two kinds close -> unclear);
+   * *impulsive band* (when the caller passes ``band_kurtosis``, the spectral kurtosis of the demodulated
+     band, 0 for Gaussian noise): ``band_kurtosis >= min_kurtosis`` (default 0.5). A localised defect strikes:
+     ring-downs that fill a fraction ``d`` of the time give a kurtosis of about ``1/d - 2``, so 0.5 means a strike
+     train filling at most 40 % of the time. Periodic envelope lines in a band that is not impulsive
+     (modulated noise, electrical or rig lines) are not named as a bearing fault;
+   * *family signature*: the inner race needs at least one detected ``+-`` shaft-speed sideband around a counted
+     BPFI harmonic (the defect turns with the shaft through the load zone); the ball needs a detected
+     ``+-`` FTF sideband around a counted 2xBSF harmonic, or a detected BSF fundamental (the ball is carried
+     round by the cage and strikes each race once per spin). A sideband is detected when its amplitude
+     against its harmonic's floor has evidence >= ``min_evidence`` over the same number of bins. The outer race
+     and the cage need nothing more than their line family.
+
+   Confidence of a named fault: ``(s1 - s2) / (s1 + min_score_db)``, clipped to 0..1; of ``'unclear'``: the same
+   number for the candidate (how far it is from being named is in the reasons).
 
 Results are typed: :func:`fault_band_metrics` returns ``{line key: FaultMetrics}`` (:class:`FaultMetrics`,
 :class:`Harmonic`, :class:`Sideband`), :func:`diagnose` a :class:`Diagnosis`; ``to_jsonable()`` gives the
@@ -60,9 +83,14 @@ __all__ = [
     "fault_band_metrics",
     "diagnose",
     "detection_threshold_db",
+    "sideband_evidence",
+    "UNCLEAR",
+    "NONE",
 ]
 
 FAULT_NAMES = ("bpfo", "bpfi", "bsf", "2bsf", "ftf")  # the lines measured by fault_band_metrics
+NONE = "none"  #: decision: no fault line
+UNCLEAR = "unclear"  #: decision: fault lines, but the evidence does not single out one kind
 LN2 = math.log(2.0)
 
 
@@ -148,13 +176,34 @@ class FaultMetrics:
         return asdict(self)
 
 
-class Diagnosis(NamedTuple):
-    """The fault decision of :func:`diagnose`: ``decision`` ('none' or a :attr:`FaultKind.decision`),
-    ``confidence`` (0..1) and ``scores`` (line key -> score, dB above the detection threshold)."""
-
+class _Decision(NamedTuple):
     decision: str
     confidence: float
     scores: dict[str, float]
+
+
+class Diagnosis(_Decision):
+    """The fault decision of :func:`diagnose`, a 3-tuple ``(decision, confidence, scores)``:
+    ``decision`` ('none', 'unclear' or a :attr:`FaultKind.decision`), ``confidence`` (0..1) and ``scores`` (line
+    key -> score, dB above the detection threshold). Attributes beside the tuple: ``candidate`` (the best-scoring
+    kind's decision, also when the answer is 'unclear'; 'none' when nothing scored) and ``reasons`` (why the
+    candidate was not named: one short text per failed check, empty otherwise)."""
+
+    candidate: str
+    reasons: tuple[str, ...]
+
+    def __new__(
+        cls,
+        decision: str,
+        confidence: float,
+        scores: dict[str, float],
+        candidate: str = NONE,
+        reasons: tuple[str, ...] = (),
+    ) -> Diagnosis:
+        self = super().__new__(cls, decision, confidence, scores)
+        self.candidate = candidate
+        self.reasons = tuple(reasons)
+        return self
 
 
 @dataclass(frozen=True)
@@ -330,26 +379,27 @@ def diagnose(
     min_score_db: float = 6.0,
     tolerance: float = 0.02,
     n_sidebands: int = 2,
+    band_kurtosis: float | None = None,
+    min_kurtosis: float = 0.5,
 ) -> Diagnosis:
     """Fault decision from :func:`fault_band_metrics` output (the rule in the module docstring).
 
-    Rule
-    ----
-    * A harmonic is *detected* when its false-alarm probability against the local floor is
-      below ``10**-min_evidence``; its *excess* is its SNR minus the SNR at that threshold (dB).
-    * A line is ignored when a shaft-rate harmonic within the tolerance is at least as tall
-      (needs ``ff``, ``f``, ``ses``), or when it is *explained* by a fault already chosen:
-      within tolerance of ``k * f1 + j * spacing`` (``f1`` = measured fundamental of that fault,
-      ``|j| <= n_sidebands``, spacing = shaft rate, FTF for the ball).
-    * A fault's score is the sum of the excesses of its detected, unexplained harmonics, and is
-      0 unless its fundamental (2xBSF for the ball) is detected and unexplained.
-    * Greedy explaining-away: the best-scoring fault is chosen first, its lines are marked as
-      explained, the others are re-scored. Decision = best fault if its score >= ``min_score_db``,
-      else ``'none'``.
-    * Confidence: ``(s1 - s2) / (s1 + min_score_db)`` for a fault (s2 = best re-scored rival),
-      ``1 - s1 / min_score_db`` for ``'none'``; both clipped to 0..1.
+    Parameters
+    ----------
+    metrics : ``{line key: FaultMetrics}`` of :func:`fault_band_metrics` (sidebands measured there are the ones
+        the family-signature check reads).
+    ff, f, ses : fault frequencies and the squared envelope spectrum (Hz, SES units); needed for the shaft-rate
+        masking and the sideband spacings of the explained lines (without them no harmonic is masked).
+    min_evidence : detection threshold, ``-log10`` false-alarm probability.  min_score_db : score (dB) a fault
+        needs over no fault, and the margin (dB) the winner needs over its rival.
+    tolerance : relative half-width used for the shaft-rate masking.  n_sidebands : sideband orders marked as
+        explained by a chosen fault.
+    band_kurtosis : spectral kurtosis of the demodulated band (dimensionless, 0 for Gaussian noise; see
+        :func:`~bearing_sim_ros.analysis.envelope.band_kurtosis`); None skips the impulsive-band check.
+    min_kurtosis : the impulsive-band threshold.
 
-    Returns a :class:`Diagnosis` ``(decision, confidence, scores)``; ``scores`` maps fault name to its score (dB).
+    Returns a :class:`Diagnosis` ``(decision, confidence, scores)`` with ``candidate`` and ``reasons``;
+    ``scores`` maps line key to its score (dB).
     """
     cands = [k.key for k in FAULT_KINDS if k.key in metrics and metrics[k.key].harmonics]
     df = float(f[1] - f[0]) if f is not None and len(f) > 1 else 0.0
@@ -393,9 +443,12 @@ def diagnose(
     remaining = list(cands)
     scores: dict[str, float] = {}
     chosen: list[str] = []
+    counted: list[Harmonic] = []  # the first chosen fault's counted harmonics (for its signature check)
     while remaining:
         cur = {n: score(n) for n in remaining}
         best = max(remaining, key=lambda n: cur[n])
+        if not chosen:
+            counted = [h for h in metrics[best].harmonics if excess(h) > 0.0]
         scores[best] = cur[best]
         remaining.remove(best)
         chosen.append(best)
@@ -413,6 +466,46 @@ def diagnose(
     s1 = scores[chosen[0]] if chosen else 0.0
     s2 = scores[chosen[1]] if len(chosen) > 1 else 0.0
     if s1 < min_score_db:
-        return Diagnosis("none", float(np.clip(1.0 - s1 / min_score_db, 0.0, 1.0)), scores)
+        return Diagnosis(NONE, float(np.clip(1.0 - s1 / min_score_db, 0.0, 1.0)), scores)
     conf = float(np.clip((s1 - s2) / (s1 + min_score_db), 0.0, 1.0))
-    return Diagnosis(_BY_KEY[chosen[0]].decision, conf, scores)
+    kind = _BY_KEY[chosen[0]]
+    reasons: list[str] = []
+    if s1 - s2 < min_score_db:
+        rival = _BY_KEY[chosen[1]]
+        reasons.append(f"{rival.display} close: score {s2:.1f} dB against {s1:.1f} dB (margin < {min_score_db:g} dB)")
+    if band_kurtosis is not None and not band_kurtosis >= min_kurtosis:
+        reasons.append(f"band not impulsive: spectral kurtosis {band_kurtosis:.2f} < {min_kurtosis:g}")
+    if kind.key in ("bpfi", "2bsf"):
+        missing = _signature_missing(kind, counted, metrics, min_evidence)
+        if missing:
+            reasons.append(missing)
+    if reasons:
+        return Diagnosis(UNCLEAR, conf, scores, kind.decision, tuple(reasons))
+    return Diagnosis(kind.decision, conf, scores, kind.decision)
+
+
+def sideband_evidence(h: Harmonic, sb: Sideband) -> float:
+    """Evidence (``-log10`` false-alarm probability) of sideband ``sb`` of harmonic ``h``: its amplitude against
+    the harmonic's local floor, over the harmonic's number of search bins."""
+    if not h.floor > 0:
+        return 0.0
+    return _evidence(sb.amplitude / h.floor, h.n_bins)
+
+
+def _signature_missing(
+    kind: FaultKind, counted: list[Harmonic], metrics: dict[str, FaultMetrics], min_evidence: float
+) -> str:
+    """'' when the inner-race / ball family signature (module docstring, step 5) is there, else the reason. The
+    sidebands are the first-order ones :func:`fault_band_metrics` measured (at +- shaft rate, +- FTF for the ball)."""
+    name = "shaft-speed" if kind.key == "bpfi" else "FTF"
+    for h in counted:
+        first = min((abs(sb.offset_hz) for sb in h.sidebands), default=0.0)
+        for sb in h.sidebands:
+            if abs(sb.offset_hz) <= first * (1 + 1e-9) and sideband_evidence(h, sb) >= min_evidence:
+                return ""
+    if kind.key == "2bsf":
+        bsf = metrics.get("bsf")
+        if bsf is not None and bsf.first is not None and bsf.first.evidence >= min_evidence:
+            return ""
+        return f"no +-{name} sideband of {kind.line_name} and no BSF line"
+    return f"no +-{name} sideband of {kind.line_name}"

@@ -2,8 +2,10 @@
 (:class:`StreamingMonitor`) for the ROS monitor node.
 
 Pipeline: band (given, or fast kurtogram restricted to bands that can hold the fault
-harmonics) -> squared envelope spectrum -> fault-band metrics -> decision -> (if a fault is
-found) damping ratio of the ring-downs from a joint damped-sinusoid fit.
+harmonics) -> squared envelope spectrum and the band's spectral kurtosis -> fault-band metrics ->
+decision (:func:`~bearing_sim_ros.analysis.faults.diagnose`: a named kind, 'none' or 'unclear'; the band's
+kurtosis is its impulsive-band check) -> (if a fault is named) damping ratio of the ring-downs from a joint
+damped-sinusoid fit.
 """
 
 from __future__ import annotations
@@ -13,8 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
-from bearing_sim_ros.analysis.envelope import check_band, squared_envelope_spectrum
-from bearing_sim_ros.analysis.faults import FaultMetrics, diagnose, fault_band_metrics, fault_kind
+from bearing_sim_ros.analysis.envelope import (
+    band_kurtosis,
+    cepstrum_prewhiten,
+    check_band,
+    squared_envelope_spectrum,
+)
+from bearing_sim_ros.analysis.faults import NONE, FaultMetrics, diagnose, fault_band_metrics, fault_kind
 from bearing_sim_ros.analysis.kurtogram import Kurtogram, fast_kurtogram, max_kurtogram_level
 from bearing_sim_ros.model.geometry import BearingGeometry, FaultFrequencies, fault_frequencies
 
@@ -38,7 +45,7 @@ class MonitorResult:
     band_hz: tuple[float, float]
     fault_frequencies: FaultFrequencies
     metrics: dict[str, FaultMetrics]  # per fault line key ('bpfo', 'bpfi', 'bsf', '2bsf', 'ftf')
-    decision: str  # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage') or 'none'
+    decision: str  # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage'), 'none' or 'unclear'
     confidence: float  # 0..1
     damping: DampingEstimate | None
     scores: dict[str, float] | None = None  # per-fault decision scores (dB above detection threshold)
@@ -46,6 +53,9 @@ class MonitorResult:
     rms: float = float("nan")  # of the window, mean removed (m/s^2)
     kurtosis: float = float("nan")  # 4th standardised moment of the window (3 for Gaussian noise)
     crest_factor: float = float("nan")  # max |x - mean| / rms
+    band_kurtosis: float = float("nan")  # spectral kurtosis of the demodulated band (0 for Gaussian noise)
+    candidate: str = NONE  # the best-scoring kind's decision, also when decision is 'unclear'
+    unclear_reasons: tuple[str, ...] = ()  # why the candidate was not named (decision 'unclear')
 
 
 def window_statistics(x: np.ndarray) -> tuple[float, float, float]:
@@ -126,9 +136,12 @@ def analyze_window(
     else:
         band = check_band(band_hz, fs)
     fmax = min(0.5 * fs, max(500.0, (n_harmonics + 2) * max(ff.bpfi, 2 * ff.bsf, ff.bpfo)))
-    f, ses = squared_envelope_spectrum(x, fs, band, prewhiten=prewhiten, fmax=fmax)
+    xe = cepstrum_prewhiten(x) if prewhiten else x
+    f, ses = squared_envelope_spectrum(xe, fs, band, fmax=fmax)
+    sk = band_kurtosis(xe, fs, band)
     metrics = fault_band_metrics(f, ses, ff, n_harmonics=n_harmonics, tolerance=tolerance)
-    decision, conf, scores = diagnose(metrics, ff, f, ses, tolerance=tolerance)
+    diag = diagnose(metrics, ff, f, ses, tolerance=tolerance, band_kurtosis=sk)
+    decision, conf, scores = diag
     damp = None
     kind = fault_kind(decision)
     if damping and kind is not None:
@@ -157,6 +170,9 @@ def analyze_window(
         rms=rms,
         kurtosis=kurt,
         crest_factor=crest,
+        band_kurtosis=sk,
+        candidate=diag.candidate,
+        unclear_reasons=diag.reasons,
     )
 
 

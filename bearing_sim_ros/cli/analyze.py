@@ -1,5 +1,9 @@
 """``bearing-sim analyze FILE``: envelope analysis, fault decision and damping of a recording.
 
+The decision is a fault kind (outer_race, inner_race, ball, cage), ``none`` or ``unclear`` (fault lines that do
+not single out one kind: the best-scoring candidate and the reasons are printed); the rule is
+:func:`bearing_sim_ros.analysis.faults.diagnose`'s (module docstring of :mod:`bearing_sim_ros.analysis.faults`).
+
 The main CLI registers it with ``add_parser(subparsers)``; ``run(args)`` returns the exit code
 (0 ok, 2 bad input: one error line on stderr, no traceback).
 """
@@ -249,7 +253,10 @@ def run(args) -> int:
                 f"  {k.key:5s} line {h1.frequency_hz:8.2f} Hz  SNR {h1.snr_db:5.1f} dB  "
                 f"score {scores.get(k.key, 0):6.1f}"
             )
+    print(f"  band spectral kurtosis {res.band_kurtosis:.2f}")
     print(f"  decision: {res.decision}  (confidence {res.confidence:.2f})")
+    if res.unclear_reasons:
+        print(f"  candidate {res.candidate} not named: {'; '.join(res.unclear_reasons)}")
     for m, d in damping.items():
         if isinstance(d, DampingEstimate):
             print(
@@ -270,6 +277,9 @@ def run(args) -> int:
                 "scores": res.scores,
                 "decision": res.decision,
                 "confidence": res.confidence,
+                "candidate": res.candidate,
+                "unclear_reasons": list(res.unclear_reasons),
+                "band_kurtosis": res.band_kurtosis,
                 "damping": {
                     method: d.to_dict() if isinstance(d, DampingEstimate) else {"error": d}
                     for method, d in damping.items()
