@@ -15,6 +15,17 @@ defect:
   length_mm: 0.0
   depth_mm: 1.0
   angle_deg: 90.0
+  inner:
+    enabled: false
+    width_mm: 0.2
+    depth_mm: 1.0
+    angle_deg: 90.0
+  ball:
+    enabled: false
+    width_mm: 0.2
+    depth_mm: 1.0
+    index: 0
+    angle_deg: 0.0
 structure:
   inner_mass_kg: 0.5
   outer_mass_kg: 1.0

@@ -25,7 +25,7 @@
     clearance_um: 5.0
     # Localised outer-race defect present; fixed while running (restart the node to change)
     defect.enabled: true
-    # Defect width in the rolling direction [mm]; allowed (0, 20] mm; fixed while running (restart the node to change)
+    # Defect width in the rolling direction [mm]; allowed (0, 20] mm
     defect.width_mm: 0.2
     # Defect length across the raceway (axial); 0 = across the whole raceway (the paper's 14 mm slot on the 14 mm wide 6204). The model assumes it spans the contact ellipse [mm]; allowed [0, 50] mm; fixed while running (restart the node to change)
     defect.length_mm: 0.0
@@ -33,6 +33,24 @@
     defect.depth_mm: 1.0
     # Angular position of the defect centre, from +x towards +y (90 = top) [deg]; allowed [0, 360] deg; fixed while running (restart the node to change)
     defect.angle_deg: 90.0
+    # Localised inner-race defect present (turns with the shaft); fixed while running (restart the node to change)
+    defect.inner.enabled: false
+    # Inner-race defect width in the rolling direction [mm]; allowed (0, 20] mm
+    defect.inner.width_mm: 0.2
+    # Inner-race defect depth (a limit on the ball's drop) [mm]; allowed (0, 10] mm; fixed while running (restart the node to change)
+    defect.inner.depth_mm: 1.0
+    # Inner-race defect centre at t = 0 in the shaft frame, from +x towards +y (90 = top, the load zone's centre); it then turns with the shaft [deg]; allowed [0, 360] deg; fixed while running (restart the node to change)
+    defect.inner.angle_deg: 90.0
+    # Localised defect on one ball (strikes both raceways in turn); fixed while running (restart the node to change)
+    defect.ball.enabled: false
+    # Ball defect width along the ball's rolling circumference [mm]; allowed (0, 20] mm
+    defect.ball.width_mm: 0.2
+    # Ball defect depth (a limit on the drop) [mm]; allowed (0, 10] mm; fixed while running (restart the node to change)
+    defect.ball.depth_mm: 1.0
+    # Which ball carries the defect (0 = the first, at angle 0 at t = 0); allowed [0, 63]; fixed while running (restart the node to change)
+    defect.ball.index: 0
+    # Ball defect's spin phase at t = 0: the angle of the defect from the ball's outward radial direction (0 = facing the outer race, 180 = facing the inner race) [deg]; allowed [0, 360] deg; fixed while running (restart the node to change)
+    defect.ball.angle_deg: 0.0
     # Mass of inner ring + shaft share M_in [kg]; allowed (0, 1000] kg; fixed while running (restart the node to change)
     structure.inner_mass_kg: 0.5
     # Mass of outer ring + housing M_out [kg]; allowed (0, 1000] kg; fixed while running (restart the node to change)

@@ -214,7 +214,17 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
         100.0,
     ),
     _p("defect.enabled", bool, True, "Localised outer-race defect present"),
-    _p("defect.width_mm", float, 0.2, "Defect width in the rolling direction", "mm", 0.0, 20.0, min_exclusive=True),
+    _p(
+        "defect.width_mm",
+        float,
+        0.2,
+        "Defect width in the rolling direction",
+        "mm",
+        0.0,
+        20.0,
+        min_exclusive=True,
+        runtime=True,
+    ),
     _p(
         "defect.length_mm",
         float,
@@ -231,6 +241,73 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
         float,
         90.0,
         "Angular position of the defect centre, from +x towards +y (90 = top)",
+        "deg",
+        0.0,
+        360.0,
+    ),
+    # Inner-race defect (issue 13): a slot across the inner raceway, turning with the shaft.
+    _p("defect.inner.enabled", bool, False, "Localised inner-race defect present (turns with the shaft)"),
+    _p(
+        "defect.inner.width_mm",
+        float,
+        0.2,
+        "Inner-race defect width in the rolling direction",
+        "mm",
+        0.0,
+        20.0,
+        min_exclusive=True,
+        runtime=True,
+    ),
+    _p(
+        "defect.inner.depth_mm",
+        float,
+        1.0,
+        "Inner-race defect depth (a limit on the ball's drop)",
+        "mm",
+        0.0,
+        10.0,
+        min_exclusive=True,
+    ),
+    _p(
+        "defect.inner.angle_deg",
+        float,
+        90.0,
+        "Inner-race defect centre at t = 0 in the shaft frame, from +x towards +y (90 = top, the load zone's "
+        "centre); it then turns with the shaft",
+        "deg",
+        0.0,
+        360.0,
+    ),
+    # Ball defect (issue 13): a slot on one ball's surface, turning with the ball's spin.
+    _p("defect.ball.enabled", bool, False, "Localised defect on one ball (strikes both raceways in turn)"),
+    _p(
+        "defect.ball.width_mm",
+        float,
+        0.2,
+        "Ball defect width along the ball's rolling circumference",
+        "mm",
+        0.0,
+        20.0,
+        min_exclusive=True,
+        runtime=True,
+    ),
+    _p(
+        "defect.ball.depth_mm",
+        float,
+        1.0,
+        "Ball defect depth (a limit on the drop)",
+        "mm",
+        0.0,
+        10.0,
+        min_exclusive=True,
+    ),
+    _p("defect.ball.index", int, 0, "Which ball carries the defect (0 = the first, at angle 0 at t = 0)", "", 0, 63),
+    _p(
+        "defect.ball.angle_deg",
+        float,
+        0.0,
+        "Ball defect's spin phase at t = 0: the angle of the defect from the ball's outward radial direction "
+        "(0 = facing the outer race, 180 = facing the inner race)",
         "deg",
         0.0,
         360.0,
@@ -477,6 +554,18 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
         raise ConfigError(
             f"defect.width_mm: {v['defect.width_mm']:g} mm is not narrower than the ball "
             f"({d_mm:.3f} mm); allowed (0, {d_mm:.3f}) mm for bearing {geom.name}"
+        )
+    for kind in ("inner", "ball"):
+        width = v[f"defect.{kind}.width_mm"]
+        if width >= d_mm - 1e-9:  # (the diameter itself, rounded in mm, is refused too)
+            raise ConfigError(
+                f"defect.{kind}.width_mm: {width:g} mm is not narrower than the ball "
+                f"({d_mm:.3f} mm); allowed (0, {d_mm:.3f}) mm for bearing {geom.name}"
+            )
+    if v["defect.ball.index"] >= geom.n_balls:
+        raise ConfigError(
+            f"defect.ball.index: {v['defect.ball.index']} is not a ball of bearing {geom.name} "
+            f"({geom.n_balls} balls); allowed 0 to {geom.n_balls - 1}"
         )
     if v["defect.length_mm"] > geom.width_m * 1e3 + 1e-9:
         raise ConfigError(

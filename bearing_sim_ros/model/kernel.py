@@ -61,6 +61,20 @@ PARAM_SLOTS: tuple[tuple[str, str], ...] = (
     ("slip_std", "slip: std of the ball-position offset (rad); 0 = off"),
     ("slip_angle", "slip: angle where offsets are redrawn (rad)"),
     ("res_on", "1: output is the sprung sensor mass"),
+    # Inner-race and ball defects (issue 13); the outer-race defect is the def_* slots above.
+    ("din_on", "inner-race defect present (0/1)"),
+    ("din_angle", "inner-race defect angle at t = 0 in the shaft frame (rad); inertial angle = this + phi_s"),
+    ("din_half", "inner-race defect half-width along the inner raceway (m)"),
+    ("din_depth", "inner-race defect: depth limit of the drop (m)"),
+    ("din_reach", "angle (rad) beyond which a ball is far from the inner-race defect"),
+    ("bcoef_in", "contact semi-axis b = P_BCOEF_IN * sqrt(delta) at the inner raceway (m / m^0.5)"),
+    ("dball_on", "ball defect present (0/1)"),
+    ("dball_index", "index of the ball carrying the defect"),
+    ("dball_angle", "ball defect spin phase at t = 0 (rad, from the ball's outward radial direction)"),
+    ("dball_half", "ball defect half-width along the ball's circumference (m)"),
+    ("dball_depth", "ball defect: depth limit of the drop (m)"),
+    ("dball_reach", "spin angle (rad) beyond which the ball defect is far from a contact"),
+    ("spin_ratio", "ball spin angle rate (relative to the cage) per unit of (phi_s - phi_c), signed"),
 )
 #: Slot name -> index into the parameter vector.
 SLOT: dict[str, int] = {name: i for i, (name, _) in enumerate(PARAM_SLOTS)}
@@ -97,6 +111,19 @@ P_DEF_COSLIM = SLOT["def_coslim"]
 P_SLIP_STD = SLOT["slip_std"]
 P_SLIP_ANGLE = SLOT["slip_angle"]
 P_RES_ON = SLOT["res_on"]
+P_DIN_ON = SLOT["din_on"]
+P_DIN_ANGLE = SLOT["din_angle"]
+P_DIN_HALF = SLOT["din_half"]
+P_DIN_DEPTH = SLOT["din_depth"]
+P_DIN_REACH = SLOT["din_reach"]
+P_BCOEF_IN = SLOT["bcoef_in"]
+P_DBALL_ON = SLOT["dball_on"]
+P_DBALL_INDEX = SLOT["dball_index"]
+P_DBALL_ANGLE = SLOT["dball_angle"]
+P_DBALL_HALF = SLOT["dball_half"]
+P_DBALL_DEPTH = SLOT["dball_depth"]
+P_DBALL_REACH = SLOT["dball_reach"]
+P_SPIN_RATIO = SLOT["spin_ratio"]
 N_PARAMS = len(PARAM_SLOTS)
 
 # State layout: positions x_i, y_i, x_o, y_o, rho_1..rho_Z, y_s, then their velocities in the same order.
@@ -143,6 +170,61 @@ def _strip_load(u: float) -> float:
     elif u < -1.0:
         u = -1.0
     return 0.75 * (u - u * u * u / 3.0)
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def _slot_contact(arc, rate, half, depth, r_b, r_race, curv, bcoef, d, dd):
+    # One contact passing a slot of half-width ``half`` (m) -- in the raceway (inner-race defect) or in the
+    # ball's surface (ball defect). ``arc`` (m) is the contact's signed distance from the slot centre along the
+    # rolling direction, ``rate`` = d(arc)/dt (m/s); ``d``, ``dd``: the contact's deformation (m) and its rate.
+    # Returns the deformation and rate less the drop, and the share of the Hertz load the contact keeps (eq. 7).
+    #
+    # Over the slot the contact rests on the nearer edge, a distance x = half - |arc| away. The gap there
+    # between the intact ball and the raceway is the ball's sagitta plus or minus the raceway's:
+    #     drop(x) = (r_b - sqrt(r_b^2 - x^2)) + curv (R - sqrt(R^2 - x^2)),
+    # curv = -1 for the concave outer raceway (it curves towards the ball: the gap is the difference, as in
+    # the outer-race pass above) and curv = +1 for the convex inner raceway (it curves away from the ball:
+    # the gap is the sum, so an inner-race slot drops the ball further than an outer-race slot of the same
+    # width). The same holds with the slot in the ball: the edges are then on the ball's surface.
+    abs_arc = abs(arc)
+    if abs_arc < half:
+        x = half - abs_arc
+        root_b = math.sqrt(r_b * r_b - x * x)
+        root_r = math.sqrt(r_race * r_race - x * x)
+        drop = (r_b - root_b) + curv * (r_race - root_r)
+        if drop < depth:
+            # d(drop)/dt = d(drop)/dx * dx/dt, dx/dt = -sign(arc) * rate
+            sign = 1.0 if arc > 0.0 else -1.0
+            dd += (x / root_b + curv * x / root_r) * sign * rate
+        else:
+            drop = depth
+        d -= drop
+        centre = -half if arc < 0.0 else half
+    else:
+        centre = arc
+    # Equation 7: only the part of the contact ellipse (semi-axis b from this contact's Hertz constants) on
+    # intact surface carries pressure.
+    share = 1.0
+    if d > 0.0:
+        b = bcoef * math.sqrt(d)
+        if b > 1e-12:
+            share = 1.0 - (_strip_load((half - centre) / b) - _strip_load((-half - centre) / b))
+        else:
+            share = 1.0 if abs_arc >= half else 0.5
+    return d, dd, share
+
+
+@njit(cache=True, inline="always")
+def _load_share_to_deformation(share):
+    # The inner contact's Hertz force is k_i d^1.5 in pass 3, with no share factor of its own (so that the
+    # defect-free arithmetic stays as it was): a share s of it is k_i (s^(2/3) d)^1.5, so the inner-contact
+    # defects scale the deformation by s^(2/3) instead. (Its viscous term, like the outer contact's, is kept.)
+    if share <= 0.0:
+        return 0.0
+    return share ** (2.0 / 3.0)
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
@@ -248,6 +330,54 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
                     share[j] = 1.0 - (_strip_load((half - centre) / b) - _strip_load((-half - centre) / b))
                 else:
                     share[j] = 1.0 if abs_arc >= half else 0.5
+
+    # Pass 2b: the inner-race defect, turning with the shaft (angle P_DIN_ANGLE + phi_s).
+    if p[P_DIN_ON] > 0.5:
+        half = p[P_DIN_HALF]
+        reach = p[P_DIN_REACH]
+        # Ball j's angle from the defect centre: th_base[j] + phi_c - (P_DIN_ANGLE + phi_s), wrapped into
+        # [-pi, pi) without a trigonometric call; it changes at w_c - w_s (< 0: the defect overtakes the balls).
+        base = phi_c - phi_s - p[P_DIN_ANGLE]
+        rate = r_i * (w_c - p[P_WS])  # d(arc)/dt (m/s)
+        for j in range(nb):
+            rel = th_base[j] + base
+            rel -= _TWO_PI * math.floor(rel / _TWO_PI + 0.5)
+            if abs(rel) >= reach:
+                continue
+            d_in[j], dd_in[j], sh = _slot_contact(
+                r_i * rel, rate, half, p[P_DIN_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
+            )
+            if sh < 1.0:
+                d_in[j] *= _load_share_to_deformation(sh)
+
+    # Pass 2c: the ball defect, on ball P_DBALL_INDEX, turning with the ball's spin.
+    if p[P_DBALL_ON] > 0.5:
+        j = int(p[P_DBALL_INDEX])
+        half = p[P_DBALL_HALF]
+        reach = p[P_DBALL_REACH]
+        # Spin phase psi: the defect's angle from the ball's outward radial direction (which turns with the
+        # cage). Rolling without slip on the inner race, seen from the cage: the inner raceway's surface moves
+        # at +(w_s - w_c) r_i and the ball's innermost point at -w_b r_b, so w_b = -(w_s - w_c) r_i / r_b: the
+        # ball spins against the shaft's sense. P_SPIN_RATIO = -(D_p - d cos a) / d (from the kinematic BSF,
+        # |dpsi/dt| = 2 pi BSF exactly), so psi = psi_0 + P_SPIN_RATIO (phi_s - phi_c): no trigonometry.
+        psi = p[P_DBALL_ANGLE] + p[P_SPIN_RATIO] * (phi_s - phi_c)
+        rate = r_b * p[P_SPIN_RATIO] * (p[P_WS] - w_c)  # d(arc)/dt on the ball's surface (m/s)
+        # Facing outward (psi = 0 mod 2 pi) the defect meets the outer race (concave: curvature sign -1) ...
+        rel = psi - _TWO_PI * math.floor(psi / _TWO_PI + 0.5)
+        if abs(rel) < reach:
+            d_out[j], dd_out[j], sh = _slot_contact(
+                r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_o, -1.0, p[P_BCOEF], d_out[j], dd_out[j]
+            )
+            share[j] *= sh
+        # ... and half a spin later, facing inward (psi = pi mod 2 pi), the inner race (convex: +1).
+        rel = psi - math.pi
+        rel -= _TWO_PI * math.floor(rel / _TWO_PI + 0.5)
+        if abs(rel) < reach:
+            d_in[j], dd_in[j], sh = _slot_contact(
+                r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
+            )
+            if sh < 1.0:
+                d_in[j] *= _load_share_to_deformation(sh)
 
     # Pass 3: Hertz + viscous forces, ball equations, sums on the rings.
     k_i = p[P_KI]

@@ -57,6 +57,7 @@ class DerivedModel:
     defect: OuterRaceDefect
     max_drop: float
     b_coefficient: float
+    b_coefficient_inner: float = 0.0  # as b_coefficient, at the inner raceway (m / m^0.5)
 
 
 @dataclass
@@ -116,6 +117,7 @@ def derive(config: SimConfig) -> DerivedModel:
         max_drop=defect.max_drop(r_b, r_o),
         # b = b_coef * Q^(1/3) and Q = K delta^1.5, so b = b_coef * K^(1/3) * sqrt(delta).
         b_coefficient=outer.b_coefficient * outer.stiffness ** (1.0 / 3.0),
+        b_coefficient_inner=inner.b_coefficient * inner.stiffness ** (1.0 / 3.0),
     )
 
 
@@ -128,6 +130,30 @@ def _defect_coslim(d: DerivedModel) -> float:
     # Balls further than (half-width + a generous contact half-length) from the defect skip its maths.
     reach = 0.5 * d.defect.width_m + 5.0 * d.b_coefficient * math.sqrt(20e-6)
     return math.cos(min(reach / d.outer_race_radius, math.pi))
+
+
+#: Deformation (m) whose contact half-width sets how far from a defect its maths is done (generous).
+_REACH_DEFORMATION_M = 20e-6
+
+
+def _inner_defect_reach(c: SimConfig, d: DerivedModel) -> float:
+    # Angle (rad) beyond which a ball is far from the inner-race defect: half-width + 5 contact half-lengths.
+    reach = 0.5e-3 * c["defect.inner.width_mm"] + 5.0 * d.b_coefficient_inner * math.sqrt(_REACH_DEFORMATION_M)
+    return min(reach / d.inner_race_radius, math.pi)
+
+
+def _ball_defect_reach(c: SimConfig, d: DerivedModel) -> float:
+    # Spin angle (rad) beyond which the ball defect is far from either contact of its ball.
+    b = max(d.b_coefficient, d.b_coefficient_inner) * math.sqrt(_REACH_DEFORMATION_M)
+    return min((0.5e-3 * c["defect.ball.width_mm"] + 5.0 * b) / d.ball_radius, 0.5 * math.pi)
+
+
+def ball_spin_ratio(geometry: BearingGeometry) -> float:
+    """The ball's spin angle rate relative to the cage per unit rate of (shaft angle - cage angle), signed
+    (negative: the ball spins against the shaft's sense): ``-(D_p - d cos a) / d``, taken from the kinematic
+    fault frequencies so that the spin rate is exactly 2 pi BSF."""
+    ff = fault_frequencies(geometry, 1.0)
+    return -ff.bsf / (ff.shaft_hz - ff.ftf)
 
 
 def _on(flag: bool) -> float:
@@ -176,6 +202,19 @@ SLOT_VALUES: dict[str, Callable[[SimConfig, DerivedModel], float]] = {
     ),
     "slip_angle": lambda c, d: d.defect.angle_rad + math.pi,
     "res_on": lambda c, d: _on(c["effects.housing_resonance.enabled"]),
+    "din_on": lambda c, d: _on(c["defect.inner.enabled"]),
+    "din_angle": lambda c, d: math.radians(c["defect.inner.angle_deg"]),
+    "din_half": lambda c, d: 0.5e-3 * c["defect.inner.width_mm"],
+    "din_depth": lambda c, d: 1e-3 * c["defect.inner.depth_mm"],
+    "din_reach": _inner_defect_reach,
+    "bcoef_in": lambda c, d: d.b_coefficient_inner,
+    "dball_on": lambda c, d: _on(c["defect.ball.enabled"]),
+    "dball_index": lambda c, d: float(c["defect.ball.index"]),
+    "dball_angle": lambda c, d: math.radians(c["defect.ball.angle_deg"]),
+    "dball_half": lambda c, d: 0.5e-3 * c["defect.ball.width_mm"],
+    "dball_depth": lambda c, d: 1e-3 * c["defect.ball.depth_mm"],
+    "dball_reach": _ball_defect_reach,
+    "spin_ratio": lambda c, d: ball_spin_ratio(d.geometry),
 }
 if list(SLOT_VALUES) != list(K.SLOT):
     raise ImportError("simulator.SLOT_VALUES does not cover kernel.PARAM_SLOTS in order")
@@ -353,6 +392,8 @@ def static_equilibrium(
     p_static = params.copy()
     p_static[K.P_CB] = damping_ns_per_m
     p_static[K.P_DEF_ON] = 0.0
+    p_static[K.P_DIN_ON] = 0.0
+    p_static[K.P_DBALL_ON] = 0.0
     cth, sth = np.cos(angles), np.sin(angles)
     y = np.zeros(2 * nq)
     dy = np.zeros(2 * nq)

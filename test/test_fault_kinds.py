@@ -1,0 +1,207 @@
+"""Inner-race and ball defects (issue 13) against independent facts: the kinematic fault frequencies and
+their modulation sidebands in the envelope spectrum, the load zone seen in the contact forces, the outer-race
+defect unchanged bit for bit, all kinds at once, and one clear line for a bad value."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
+from bearing_sim_ros.model import kernel as K
+from bearing_sim_ros.model.config import ConfigError, SimConfig
+from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+from bearing_sim_ros.model.simulator import BearingSimulator
+
+BAND = (1000.0, 8000.0)
+SPEEDS = (900.0, 1500.0, 1797.0)
+REFERENCE = Path(__file__).parent / "data" / "outer_defect_reference.npz"
+
+#: Configurations of the stored outer-race-only reference (:func:`reference_runs`).
+REFERENCE_CONFIGS: dict[str, dict[str, object]] = {
+    "rk4": {"solver.settle_s": 0.02},
+    "rk4_slow": {"solver.settle_s": 0.02, "speed_rpm": 900.0, "load_n": 200.0, "defect.angle_deg": 80.0},
+    "krogstad": {"solver.settle_s": 0.02, "solver.scheme": "krogstad_rk4"},
+}
+
+
+def reference_runs() -> dict[str, np.ndarray]:
+    """The outer-race-only runs stored in :data:`REFERENCE`: 1000 samples of acceleration (m/s^2) and every
+    10th sample of the contact forces (N). The file was written by this function with the kernel of commit
+    889ab14, before the inner-race and ball defects existed (fastmath code: the comparison holds on the same
+    machine type and numba version)."""
+    out: dict[str, np.ndarray] = {}
+    for tag, cfg in REFERENCE_CONFIGS.items():
+        sim = BearingSimulator(SimConfig(cfg))
+        acc, tr = sim.advance(1000, trace=True)
+        out[tag + "_acc"] = acc
+        out[tag + "_fin"] = tr.inner_force[::10]
+        out[tag + "_fout"] = tr.outer_force[::10]
+    return out
+
+
+def test_outer_only_output_is_bit_identical_to_before_the_new_defects():
+    stored = np.load(REFERENCE)
+    now = reference_runs()
+    assert set(stored.files) == set(now)
+    for key in now:
+        assert np.array_equal(stored[key], now[key]), f"{key} differs from the stored outer-race-only run"
+
+
+def test_new_defects_are_off_by_default_and_the_outer_defect_parameters_unchanged():
+    cfg = SimConfig()
+    assert cfg["defect.enabled"] is True and cfg["defect.inner.enabled"] is False
+    assert cfg["defect.ball.enabled"] is False
+    p = BearingSimulator(SimConfig({"solver.settle_s": 0.0})).parameter_vector()
+    assert p[K.P_DIN_ON] == 0.0 and p[K.P_DBALL_ON] == 0.0
+    assert p[K.P_DEF_HALF] == pytest.approx(0.1e-3) and p[K.P_DEF_ON] == 1.0
+
+
+def _run(cfg: dict, seconds: float) -> tuple[BearingSimulator, np.ndarray]:
+    sim = BearingSimulator(SimConfig(cfg))
+    return sim, sim.advance(int(seconds * sim.sample_rate_hz))
+
+
+def _line(f: np.ndarray, ses: np.ndarray, centre: float, half_window: float) -> tuple[float, float]:
+    """Frequency (Hz) and height of the tallest SES line within ``centre +/- half_window`` Hz."""
+    m = (f >= centre - half_window) & (f <= centre + half_window)
+    k = int(np.argmax(ses[m]))
+    return float(f[m][k]), float(ses[m][k])
+
+
+def _check_family(accel: np.ndarray, fs: float, carrier: float, spacing: float) -> None:
+    """The carrier and its first sidebands at +/- spacing: each the tallest line of its neighbourhood
+    (+/- spacing / 2), within one bin of the kinematic value, and well above the spectrum's median level."""
+    f, ses = squared_envelope_spectrum(accel, fs, BAND, window=None)
+    df = f[1] - f[0]
+    floor = float(np.median(ses[(f > 5.0) & (f < 500.0)]))
+    for target in (carrier - spacing, carrier, carrier + spacing):
+        peak, height = _line(f, ses, target, 0.5 * spacing)
+        assert abs(peak - target) <= df, f"line at {peak:.2f} Hz, expected {target:.2f} +/- {df:.2f} Hz"
+        assert height > 5.0 * floor, f"line at {target:.2f} Hz only {height / floor:.1f} x the median level"
+
+
+@pytest.mark.parametrize("rpm", SPEEDS)
+def test_inner_race_defect_bpfi_with_shaft_sidebands(rpm):
+    sim, accel = _run({"speed_rpm": rpm, "defect.enabled": False, "defect.inner.enabled": True}, 1.0)
+    ff = fault_frequencies(get_bearing("6204"), rpm / 60.0)
+    assert ff.bpfi == pytest.approx(0.5 * 8 * rpm / 60.0 * (1 + 7.938 / 34.25), rel=1e-12)
+    _check_family(accel, sim.sample_rate_hz, ff.bpfi, ff.shaft_hz)
+
+
+@pytest.mark.parametrize("rpm", SPEEDS)
+def test_ball_defect_twice_bsf_with_cage_sidebands(rpm):
+    sim, accel = _run({"speed_rpm": rpm, "defect.enabled": False, "defect.ball.enabled": True}, 1.0)
+    ff = fault_frequencies(get_bearing("6204"), rpm / 60.0)
+    gamma = 7.938 / 34.25
+    assert ff.bsf == pytest.approx(34.25 / (2 * 7.938) * rpm / 60.0 * (1 - gamma**2), rel=1e-12)
+    _check_family(accel, sim.sample_rate_hz, 2.0 * ff.bsf, ff.ftf)
+
+
+def _strikes(sim: BearingSimulator, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each passage of a ball over the inner-race defect: the defect's angle then (deg, 0..360, 90 = top,
+    the load zone's centre) and the strike, the range of that ball's inner contact force during the passage
+    (N)."""
+    p = sim.parameter_vector()
+    w_c, w_s = p[K.P_WC], p[K.P_WS]
+    cage0 = sim.cage_angle_rad
+    t0 = sim.time_s
+    _, tr = sim.advance(int(seconds * sim.sample_rate_hz), trace=True, trace_stride=1)
+    phi_c = cage0 + w_c * (tr.t - t0)
+    phi_s = phi_c * w_s / w_c  # both angles start at 0 and advance at constant rates
+    defect = p[K.P_DIN_ANGLE] + phi_s
+    near = 3.0 * p[K.P_DIN_HALF] / p[K.P_RI]  # rad: the passage window, three half-widths either side
+    angles, strikes = [], []
+    for j, th in enumerate(sim.ball_angles()):
+        rel = np.angle(np.exp(1j * (th + phi_c - defect)))
+        inside = np.abs(rel) < near
+        edges = np.flatnonzero(np.diff(inside.astype(int)))
+        starts = edges[::2] + 1 if inside[0] == 0 else np.r_[0, edges[1::2] + 1]
+        for s in starts:
+            e = s + int(np.argmin(inside[s:])) if not inside[s:].all() else len(inside)
+            if e - s < 3 or e == len(inside) or s == 0:
+                continue  # a passage cut by the record's ends
+            force = tr.inner_force[s:e, j]
+            strikes.append(float(force.max() - force.min()))
+            angles.append(math.degrees(float(np.angle(np.exp(1j * defect[s + (e - s) // 2])))) % 360.0)
+    return np.array(angles), np.array(strikes)
+
+
+def test_inner_race_strikes_are_largest_at_the_centre_of_the_load_zone():
+    sim = BearingSimulator(SimConfig({"speed_rpm": 1500.0, "defect.enabled": False, "defect.inner.enabled": True}))
+    angles, strikes = _strikes(sim, 0.5)
+    assert len(strikes) > 40  # 0.5 s x BPFI 123 Hz passages
+    off = np.abs(angles - 90.0)  # degrees from the load zone's centre (the load pushes the housing down)
+    assert off[int(np.argmax(strikes))] < 30.0
+    centre = strikes[off < 30.0]
+    flank = strikes[(off >= 30.0) & (off < 60.0)]
+    unloaded = strikes[off > 120.0]
+    assert centre.size and flank.size and unloaded.size
+    assert centre.mean() > flank.mean() > unloaded.mean()
+    # Every strike near the centre is harder than any on the unloaded side (there a ball carries next to no
+    # load, and its force only rings with the rest of the bearing).
+    assert centre.min() > unloaded.max()
+
+
+def test_all_three_defects_together_show_all_families():
+    rpm = 1500.0
+    cfg = {"speed_rpm": rpm, "defect.inner.enabled": True, "defect.ball.enabled": True, "defect.ball.index": 3}
+    sim, accel = _run(cfg, 2.0)
+    assert np.all(np.isfinite(accel))
+    ff = fault_frequencies(get_bearing("6204"), rpm / 60.0)
+    f, ses = squared_envelope_spectrum(accel, sim.sample_rate_hz, BAND, window=None)
+    df = f[1] - f[0]
+    floor = float(np.median(ses[(f > 5.0) & (f < 500.0)]))
+    for name, target, window in (
+        ("BPFO", ff.bpfo, 0.5 * ff.ftf),
+        ("BPFI", ff.bpfi, 0.5 * ff.ftf),
+        ("BPFI + shaft", ff.bpfi + ff.shaft_hz, 0.5 * ff.ftf),
+        ("2 BSF", 2.0 * ff.bsf, 0.5 * ff.ftf),
+        ("2 BSF - FTF", 2.0 * ff.bsf - ff.ftf, 0.5 * ff.ftf),
+    ):
+        peak, height = _line(f, ses, target, window)
+        assert abs(peak - target) <= df, f"{name}: line at {peak:.2f} Hz, expected {target:.2f} Hz"
+        assert height > 5.0 * floor, f"{name}: only {height / floor:.1f} x the median level"
+
+
+def test_a_wider_inner_defect_strikes_harder_and_width_changes_at_run_time():
+    base = {"speed_rpm": 1500.0, "defect.enabled": False, "defect.inner.enabled": True, "solver.settle_s": 0.05}
+    sim = BearingSimulator(SimConfig(base))
+    narrow = np.sqrt(np.mean(sim.advance(4000) ** 2))
+    sim.update({"defect.inner.width_mm": 0.6})
+    sim.advance(400)
+    wide = np.sqrt(np.mean(sim.advance(4000) ** 2))
+    assert sim.parameter_vector()[K.P_DIN_HALF] == pytest.approx(0.3e-3)
+    assert wide > 1.2 * narrow
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"defect.inner.width_mm": 8.0}, "defect.inner.width_mm: 8 mm is not narrower than the ball"),
+        ({"defect.ball.width_mm": 7.938}, "defect.ball.width_mm: 7.938 mm is not narrower than the ball"),
+        ({"defect.ball.index": 8}, "defect.ball.index: 8 is not a ball of bearing 6204 (8 balls)"),
+        ({"defect.ball.index": -1}, "defect.ball.index: -1 is out of range"),
+        ({"defect.inner.depth_mm": 0.0}, "defect.inner.depth_mm: 0.0 is out of range; allowed (0, 10] mm"),
+        ({"defect.ball.angle_deg": 400.0}, "defect.ball.angle_deg: 400.0 is out of range; allowed [0, 360] deg"),
+        ({"defect.inner.enabled": "maybe"}, "defect.inner.enabled: 'maybe' is not a boolean"),
+        ({"defect.inner.widht_mm": 0.1}, "defect.inner.widht_mm: unknown parameter (did you mean"),
+    ],
+)
+def test_bad_values_rejected_with_one_clear_line(values, message):
+    with pytest.raises(ConfigError) as err:
+        SimConfig(values)
+    text = str(err.value)
+    assert "\n" not in text
+    assert text.startswith(message), text
+
+
+def test_bad_value_at_run_time_leaves_the_simulator_unchanged():
+    sim = BearingSimulator(SimConfig({"defect.inner.enabled": True, "solver.settle_s": 0.0}))
+    before = sim.parameter_vector()
+    with pytest.raises(ConfigError, match="defect.inner.width_mm"):
+        sim.update({"defect.inner.width_mm": 9.0})
+    assert np.array_equal(before, sim.parameter_vector())
