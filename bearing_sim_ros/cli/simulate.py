@@ -14,6 +14,7 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -277,18 +278,17 @@ def run_with_scenario(args: argparse.Namespace, config: SimConfig, scenario: Sce
         remove_bag_dir(out)
     cond_t = np.array([c["t_s"] for c in result.conditions])
     if suffix == ".npz":
-        extra = {f"conditions.{name}": np.array([c[name] for c in result.conditions]) for name in names}
+        arrays: dict[str, Any] = {
+            "t": t,
+            "accel": accel,
+            "sample_rate_hz": fs,
+            "metadata": json.dumps(metadata),
+            "index": index,
+            "conditions.t_s": cond_t,
+        }
+        arrays.update({f"conditions.{name}": np.array([c[name] for c in result.conditions]) for name in names})
         with out.open("wb") as fh:
-            np.savez(
-                fh,
-                t=t,
-                accel=accel,
-                sample_rate_hz=fs,
-                metadata=json.dumps(metadata),
-                index=index,
-                **{"conditions.t_s": cond_t},
-                **extra,
-            )
+            np.savez(fh, **arrays)
     elif suffix == ".csv":
         _write_scenario_csv(out, metadata, result, names)
     else:

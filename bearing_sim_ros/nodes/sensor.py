@@ -32,6 +32,10 @@ time runs ``samples_skipped / fs`` ahead of the model time (``model.simulated_ti
 ``samples_per_message`` is bounded so that the stream needs at most 500 messages/s (per-message overhead, not
 the model, would otherwise set the pace). ``realtime:=false`` produces as fast as possible (stamps stay on
 the stream's own time base; no skips).
+
+Scenario: ``scenario_file`` (read-only) makes the stream follow a scenario file in real time (load, speed,
+grease, a growing defect; :mod:`bearing_sim_ros.nodes.scenario_driver`): its current values are in
+``/diagnostics`` (``scenario.*``), the parameters it drives keep their base values and refuse run-time sets.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from ..model.config import ConfigError, SimConfig, param_specs
 from ..model.simulator import BearingSimulator, check_step_stability
 from . import messages as M
 from .params import declare, declare_config, default_hardware_id, node_spec, validator
+from .scenario_driver import SCENARIO_PARAM, ScenarioDriver
 
 #: Most accel/batch messages per second the stream may need (``sample_rate_hz / samples_per_message``).
 MAX_MESSAGES_PER_S = 500.0
@@ -119,6 +124,7 @@ NODE_PARAMS = (
         runtime=False,
     ),
     node_spec("diagnostics_period_s", float, 1.0, "Period of the /diagnostics status", "s", 0.05, 60.0, runtime=False),
+    SCENARIO_PARAM,
 )
 
 
@@ -167,6 +173,7 @@ class SensorNode(Node):
             f"{config['bearing']} at {config['speed_rpm']:g} r/min, grease {config['grease']}"
         )
         self.fs = float(self.sim.sample_rate_hz)
+        self.scenario = ScenarioDriver.create(values["scenario_file"], config, self.fs)  # None without a file
         self.frame_id = values["frame_id"]
         self._values = dict(values)  # node values as the stream thread uses them
         self._plock = threading.Lock()
@@ -212,6 +219,8 @@ class SensorNode(Node):
         :meth:`_commit` (rclpy calls it once the values are stored)."""
         sim_changes = {k: v for k, v in changes.items() if k in param_specs()}
         node_changes = {k: v for k, v in changes.items() if k not in param_specs()}
+        if self.scenario is not None:
+            self.scenario.check_user_changes(sim_changes)  # the parameters it drives are not the user's
         with self._plock:
             target = self._target.replace(sim_changes) if sim_changes else self._target
             values = {**self._target_values, **node_changes}
@@ -295,6 +304,8 @@ class SensorNode(Node):
             n = int(v["samples_per_message"])
             if realtime:
                 n_next = self._skip_if_behind(n_next, n, v["max_lag_s"])
+            if self.scenario is not None:
+                self.scenario.apply(self.sim, n_next)  # the scenario's values at this batch's time
             c0 = time.perf_counter()
             accel = self.sim.advance(n)
             self.compute_s += time.perf_counter() - c0
@@ -382,6 +393,8 @@ class SensorNode(Node):
             "stream_start_ns": self.start_ns,
         }
         values.update({f"model.{k}": v for k, v in model.items()})
+        if self.scenario is not None:
+            values.update(self.scenario.diagnostics())
         if self._fatal:
             level, text = 2, "stream stopped: " + self._fatal
         elif self._skips_in_period:
