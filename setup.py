@@ -37,6 +37,7 @@ setup(
         "console_scripts": [
             "bearing-sim = bearing_sim_ros.cli.main:main",
             "bearing_sensor = bearing_sim_ros.nodes.sensor:main",
+            "bearing_fleet = bearing_sim_ros.nodes.fleet:main",
             "bearing_monitor = bearing_sim_ros.nodes.monitor:main",
             "bearing_recorder = bearing_sim_ros.nodes.recorder:main",
             "bearing_param = bearing_sim_ros.nodes.param_tool:main",

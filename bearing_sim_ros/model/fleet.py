@@ -97,6 +97,7 @@ class FleetSimulator:
         self.sample_rate_hz = rates.pop()
         self._lists: tuple | None = None
         self._n_out = -1
+        self.advance(0)  # compiles (or loads from numba's cache) advance_all now, not in the first chunk
 
     # ------------------------------------------------------------------ kernel arguments
     def _build(self, n_out: int) -> tuple:
@@ -173,15 +174,18 @@ class FleetSimulator:
         return result
 
     # ------------------------------------------------------------------ run-time changes
-    def check(self, name: str, changes: Mapping[str, Any]) -> tuple[SimConfig, DerivedModel]:
+    def check(
+        self, name: str, changes: Mapping[str, Any], base: SimConfig | None = None
+    ) -> tuple[SimConfig, DerivedModel]:
         """Validate run-time ``changes`` of bearing ``name`` as a whole, without touching it: the candidate
-        configuration and its derived model, for :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
+        configuration (``base``, default the bearing's configuration in use, with ``changes``) and its derived
+        model, for :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
         sim = self.sims[name]
         runtime = BearingSimulator.RUNTIME_PARAMS
         fixed = sorted(k for k in changes if k in param_specs() and k not in runtime)
         if fixed:
             raise ConfigError(f"{fixed[0]}: cannot change while running (restart the fleet)")
-        config = sim.config.replace(dict(changes))
+        config = (sim.config if base is None else base).replace(dict(changes))
         derived = derive(config)
         check_step_stability(config, derived)
         return config, derived
