@@ -13,8 +13,10 @@ import pytest
 from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
 from bearing_sim_ros.model import kernel as K
 from bearing_sim_ros.model.config import ConfigError, SimConfig
+from bearing_sim_ros.model.defect import ball_drop
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
-from bearing_sim_ros.model.simulator import BearingSimulator
+from bearing_sim_ros.model.hertz import edge_load_fraction, raceway_contacts
+from bearing_sim_ros.model.simulator import BearingSimulator, ball_spin_ratio
 
 BAND = (1000.0, 8000.0)
 SPEEDS = (900.0, 1500.0, 1797.0)
@@ -58,6 +60,95 @@ def test_new_defects_are_off_by_default_and_the_outer_defect_parameters_unchange
     p = BearingSimulator(SimConfig({"solver.settle_s": 0.0})).parameter_vector()
     assert p[K.P_DIN_ON] == 0.0 and p[K.P_DBALL_ON] == 0.0
     assert p[K.P_DEF_HALF] == pytest.approx(0.1e-3) and p[K.P_DEF_ON] == 1.0
+
+
+def _contacts_at(sim: BearingSimulator, p: np.ndarray, phi_c: float, phi_s: float):
+    """One call of the kernel's rhs() on the simulator's current positions (velocities zero): each ball's
+    inner and outer deformation (m) and Hertz force (N)."""
+    nb = sim.n_balls
+    y = sim.state
+    y[K.n_positions(nb) :] = 0.0
+    th = sim.ball_angles()
+    forces = np.zeros((2, nb))
+    work = np.zeros((12, nb))
+    K.rhs(y, np.zeros_like(y), np.cos(th + phi_c), np.sin(th + phi_c), th, phi_c, phi_s, p, nb, forces, work)
+    return work[2].copy(), work[6].copy(), forces[0].copy(), forces[1].copy()
+
+
+def _loaded_sim() -> tuple[BearingSimulator, np.ndarray, int, float]:
+    """A settled simulator without defects, its parameter vector with no damping (forces = pure Hertz), the
+    ball nearest the top (the centre of the load zone) and the cage angle (rad)."""
+    sim = BearingSimulator(SimConfig({"defect.enabled": False, "load_n": 300.0, "solver.settle_s": 0.01}))
+    p = sim.parameter_vector()
+    p[K.P_CB] = 0.0
+    p[K.P_DEF_ON] = 0.0
+    phi_c = sim.cage_angle_rad
+    return sim, p, int(np.argmax(np.sin(sim.ball_angles(phi_c)))), phi_c
+
+
+def _expected(delta: float, arc: float, half: float, r_b: float, r_race: float, convex: bool, contact):
+    """Independent expectation at one contact: the drop from defect.ball_drop, and the load share of the
+    eq. 7 strip integral (hertz.edge_load_fraction) with the ellipse half-width from the contact's own
+    Hertz constants at the reduced deformation."""
+    drop = ball_drop(half - abs(arc), r_b, r_race, convex=convex) if abs(arc) < half else 0.0
+    reduced = delta - drop
+    load = contact.stiffness * reduced**1.5
+    b = contact.semi_axes(load)[1]
+    centre = math.copysign(half, arc) if abs(arc) < half else arc
+    share = 1.0 - edge_load_fraction((-half - centre) / b, (half - centre) / b)
+    return drop, share * load
+
+
+@pytest.mark.parametrize("arc_um", [-160.0, -60.0, 30.0, 120.0])
+def test_inner_race_defect_drop_and_eq7_share_match_the_independent_formulas(arc_um):
+    sim, p, j, phi_c = _loaded_sim()
+    inner, _ = raceway_contacts(get_bearing("6204"), 208e9, 0.3)
+    r_i, r_b, half = p[K.P_RI], p[K.P_RB], 0.1e-3
+    arc = arc_um * 1e-6
+    p[K.P_DIN_ON], p[K.P_DIN_HALF], p[K.P_DIN_ANGLE] = 1.0, half, 0.25
+    phi_s = sim.ball_angles(phi_c)[j] - 0.25 - arc / r_i  # puts ball j at ``arc`` from the defect centre
+    d_off = _contacts_at(sim, np.where(np.arange(p.size) == K.P_DIN_ON, 0.0, p), phi_c, phi_s)
+    d_on = _contacts_at(sim, p, phi_c, phi_s)
+    drop, force = _expected(d_off[0][j], arc, half, r_b, r_i, True, inner)
+    assert d_off[0][j] > 1e-6  # loaded
+    assert d_on[2][j] == pytest.approx(force, rel=1e-6)
+    assert d_on[2][j] < d_off[2][j]
+    if drop > 0.0:  # convex raceway: the ball drops deeper than into the same slot in the outer race
+        assert drop > ball_drop(half - abs(arc), r_b, p[K.P_RO])
+    others = np.arange(sim.n_balls) != j
+    assert np.array_equal(d_on[2][others], d_off[2][others]) and np.array_equal(d_on[3], d_off[3])
+
+
+@pytest.mark.parametrize(("facing", "arc_um"), [("outer", 40.0), ("outer", -130.0), ("inner", 70.0), ("inner", -20.0)])
+def test_ball_defect_drop_and_eq7_share_on_each_raceway(facing, arc_um):
+    sim, p, j, phi_c = _loaded_sim()
+    inner, outer = raceway_contacts(get_bearing("6204"), 208e9, 0.3)
+    r_b, half = p[K.P_RB], 0.1e-3
+    arc = arc_um * 1e-6
+    p[K.P_DBALL_ON], p[K.P_DBALL_INDEX], p[K.P_DBALL_HALF], p[K.P_DBALL_ANGLE] = 1.0, float(j), half, 0.5
+    ratio = ball_spin_ratio(get_bearing("6204"))
+    target = arc / r_b + (math.pi if facing == "inner" else 0.0)  # the defect's angle from the radial
+    phi_s = phi_c + (target - 0.5) / ratio
+    off = _contacts_at(sim, np.where(np.arange(p.size) == K.P_DBALL_ON, 0.0, p), phi_c, phi_s)
+    on = _contacts_at(sim, p, phi_c, phi_s)
+    k = 0 if facing == "inner" else 1
+    race = (p[K.P_RI], True, inner) if facing == "inner" else (p[K.P_RO], False, outer)
+    drop, force = _expected(off[k][j], arc, half, r_b, race[0], race[1], race[2])
+    assert on[k + 2][j] == pytest.approx(force, rel=1e-6)
+    assert on[k + 2][j] < off[k + 2][j]
+    other = 1 - k  # the contact the defect does not face is untouched
+    assert on[other][j] == off[other][j] and on[other + 2][j] == off[other + 2][j]
+
+
+def test_ball_spin_ratio_gives_the_kinematic_bsf():
+    # Pure rolling seen from the cage: the inner raceway moves at (w_s - w_c) R_i, the ball's surface at
+    # w_b r: |w_b| = (w_s - w_c) (D_p - d) / d, i.e. 2 pi BSF; the ball turns against the shaft (sign < 0).
+    geom = get_bearing("6204")
+    ff = fault_frequencies(geom, 25.0)
+    ratio = ball_spin_ratio(geom)
+    assert ratio < 0.0
+    assert ratio == pytest.approx(-(34.25 - 7.938) / 7.938, rel=1e-12)
+    assert abs(ratio) * (ff.shaft_hz - ff.ftf) == pytest.approx(ff.bsf, rel=1e-12)
 
 
 def _run(cfg: dict, seconds: float) -> tuple[BearingSimulator, np.ndarray]:
