@@ -20,6 +20,7 @@ SUBCOMMANDS = (
     "paper_figures",
     "effects",
     "discrepancy",
+    "dataset",  # bearing_sim_ros.cli.dataset (labelled simulated datasets)
     "bag",  # bearing_sim_ros.cli.bag (inspect / reindex bags)
 )
 
