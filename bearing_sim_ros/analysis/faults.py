@@ -24,7 +24,8 @@ does not single out one kind -- a wrong name is worse than no name).
    probability <= 1e-3 against the local floor), is not *masked* by a shaft-rate harmonic within the
    tolerance that is at least as tall, and is not *explained* by a fault already chosen (within
    ``max(0.5 %, 2 bins)`` of ``k * f1 + j * spacing`` of that fault, ``f1`` its measured fundamental,
-   ``|j| <= n_sidebands``, spacing = shaft rate, FTF for the ball). Its *excess* is its SNR minus the SNR
+   ``k >= 0``, ``|j| <= n_sidebands``, spacing = shaft rate, FTF for the ball: ``k = 0`` is the modulation's own
+   lines, e.g. the FTF line of a ball carried round the load zone by the cage). Its *excess* is its SNR minus the SNR
    at the detection threshold (dB, :func:`detection_threshold_db`).
 2. A fault's score is the sum of the excesses of its counted harmonics, and 0 unless its fundamental
    counts. The candidates are the line keys of :data:`FAULT_KINDS`: BPFO (outer race), BPFI (inner race),
@@ -458,7 +459,7 @@ def diagnose(
                 scores[n] = cur[n]
             break
         fmax_ = float(f[-1]) if f is not None else 10.0 * f1 * len(metrics[best].harmonics)
-        for k in range(1, int(fmax_ / f1) + 1):
+        for k in range(0, int(fmax_ / f1) + 1):  # k = 0: the modulation's own lines (shaft rate, FTF)
             for j in range(-n_sidebands, n_sidebands + 1):
                 c = k * f1 + j * spacing[best]
                 if c > 0:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.faults import FAULT_KINDS
+from ..analysis.faults import FAULT_KINDS, UNCLEAR
 from ..io.wire import (  # noqa: F401  (re-exported: the wire format, for the nodes, tests and bench)
     BATCH_DTYPE,
     BATCH_FIELDS,
@@ -105,7 +105,7 @@ def indicator_names(n_harmonics: int = 3) -> list[str]:
         names += [f"{key}_hz", f"{key}_line_hz"]
         names += [f"{key}_{k}x_amplitude" for k in range(1, int(n_harmonics) + 1)]
         names.append(f"{key}_snr_db")
-    names += [f"decision_{k.decision}" for k in FAULT_KINDS]
+    names += [f"decision_{k.decision}" for k in FAULT_KINDS] + [f"decision_{UNCLEAR}"]
     names += [
         "confidence",
         "health_level",
@@ -116,6 +116,7 @@ def indicator_names(n_harmonics: int = 3) -> list[str]:
         "rms",
         "kurtosis",
         "crest_factor",
+        "band_kurtosis",
         "shaft_hz",
         "band_low_hz",
         "band_high_hz",
@@ -150,6 +151,7 @@ def indicators_from_result(
         out[f"{key}_snr_db"] = float(m.snr_db)
     for k in FAULT_KINDS:
         out[f"decision_{k.decision}"] = 1.0 if result.decision == k.decision else 0.0
+    out[f"decision_{UNCLEAR}"] = 1.0 if result.decision == UNCLEAR else 0.0
     out["confidence"] = float(result.confidence)
     out["health_level"] = float(health_level)
     d = result.damping
@@ -166,6 +168,7 @@ def indicators_from_result(
     out["rms"] = float(getattr(result, "rms", nan))
     out["kurtosis"] = float(getattr(result, "kurtosis", nan))
     out["crest_factor"] = float(getattr(result, "crest_factor", nan))
+    out["band_kurtosis"] = float(getattr(result, "band_kurtosis", nan))
     out["shaft_hz"] = float(shaft_hz)
     if result.band_hz is not None:
         out["band_low_hz"], out["band_high_hz"] = float(result.band_hz[0]), float(result.band_hz[1])

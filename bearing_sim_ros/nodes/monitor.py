@@ -8,9 +8,10 @@ with the time of the analysed window's last sample):
 
 * ``monitor/indicators`` ``sensor_msgs/JointState`` -- named scalar indicators (``name[i]`` -> ``position[i]``):
   per fault line (BPFO, BPFI, BSF, 2xBSF, FTF) its frequency, harmonic amplitudes and SNR; the decided fault as
-  ``decision_<kind>`` = 1; damping ratio and its 1-sigma uncertainty, ringing frequency; RMS, kurtosis and
-  crest factor of the window; health level. ``ros2 topic echo`` shows names and values; PlotJuggler plots them
-  by name.
+  ``decision_<kind>`` = 1 (``decision_unclear`` = 1 when fault lines are there but the kind is unclear, see
+  :mod:`bearing_sim_ros.analysis.faults`; all 0 for no fault); the band's spectral kurtosis; damping ratio and
+  its 1-sigma uncertainty, ringing frequency; RMS, kurtosis and crest factor of the window; health level.
+  ``ros2 topic echo`` shows names and values; PlotJuggler plots them by name.
 * ``monitor/envelope_spectrum`` ``sensor_msgs/PointCloud2`` -- the squared-envelope spectrum as a table with
   fields ``frequency_hz``, ``amplitude`` (one row per bin: the frequency axis travels with the values).
 * ``/diagnostics`` ``diagnostic_msgs/DiagnosticArray`` (1 Hz) -- one status named ``<fully qualified node
@@ -18,8 +19,9 @@ with the time of the analysed window's last sample):
   empty. Level and message from :mod:`bearing_sim_ros.analysis.health`: OK / WARN / ERROR from the decided
   fault's line SNR and amplitude against the thresholds; STALE when the analysed data is older than
   ``max_data_age_s`` or the stream stopped for ``stale_timeout_s``; at least WARN while malformed messages
-  arrive (until 10 s after the last one). Key-values: the indicators, the decision by name, stream counters,
-  ``bad_messages`` and ``last_bad_message``.
+  arrive (until 10 s after the last one). Key-values: the indicators, the decision by name (``decision``: a
+  kind, ``none`` or ``unclear``; ``candidate`` the best-scoring kind, ``unclear_reasons`` why it was not named),
+  stream counters, ``bad_messages`` and ``last_bad_message``.
 
 Input checking: every ``accel/batch`` and ``speed`` message is validated (:class:`~bearing_sim_ros.nodes.
 messages.MessageError`); a malformed one is dropped, counted, logged (throttled) and reported -- it never stops
@@ -369,7 +371,9 @@ class MonitorNode(Node):
             M.table_msg({"frequency_hz": result.frequencies_hz, "amplitude": result.envelope_spectrum}, end_ns, frame)
         )
         self.pub_indicators.publish(M.indicators_msg(indicators, end_ns, frame))
-        values: dict[str, Any] = {"decision": result.decision}
+        values: dict[str, Any] = {"decision": result.decision, "candidate": result.candidate}
+        if result.unclear_reasons:
+            values["unclear_reasons"] = "; ".join(result.unclear_reasons)
         values.update(indicators)
         if result.band_hz is not None:
             values["band_hz"] = f"{result.band_hz[0]:.0f}-{result.band_hz[1]:.0f}"
