@@ -366,7 +366,7 @@ def _parse_growth(
     try:
         law = GrowthLaw.from_mapping(values)
     except (ValueError, TypeError) as exc:
-        text = str(exc)
+        text = str(exc).replace("; allowed: ", "; allowed: location, start_s, ")
         bad = next((k for k in values if f" {k}" in text), None)
         raise _fail(
             where, lines[bad][0] if bad else line, f"defect_growth: {text.removeprefix('growth law: ')}"
