@@ -54,7 +54,7 @@ from ..analysis.streaming import RESONANCE, StreamingMonitor
 from ..model.config import ConfigError
 from ..model.geometry import PRESETS, get_bearing
 from . import messages as M
-from .params import declare, node_spec, validator
+from .params import declare, default_hardware_id, node_spec, validator
 
 NODE_PARAMS = (
     node_spec(
@@ -149,12 +149,6 @@ def check_cross(p: dict[str, Any], sample_rate_hz: float | None = None) -> None:
         )
     if p["error_snr_db"] < p["warn_snr_db"]:
         raise ConfigError(f"error_snr_db ({p['error_snr_db']:g}) must not be below warn_snr_db ({p['warn_snr_db']:g})")
-
-
-def default_hardware_id(namespace: str) -> str:
-    """``bearing_sim`` followed by the namespace (``/line1/b3`` -> ``bearing_sim/line1/b3``; root: ``bearing_sim``)."""
-    ns = namespace.rstrip("/")
-    return "bearing_sim" + ns
 
 
 class MonitorNode(Node):
