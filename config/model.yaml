@@ -69,3 +69,40 @@ effects:
     enabled: false
     gain: 1.0
     noise_stddev: 0.0
+  transfer_path:
+    enabled: false
+    n_modes: 2
+    mode1_hz: 3000.0
+    mode1_zeta: 0.05
+    mode1_gain: 10.0
+    mode2_hz: 5200.0
+    mode2_zeta: 0.04
+    mode2_gain: 5.0
+    mode3_hz: 1500.0
+    mode3_zeta: 0.08
+    mode3_gain: 3.0
+    mode4_hz: 8000.0
+    mode4_zeta: 0.05
+    mode4_gain: 3.0
+  background:
+    enabled: false
+    broadband_rms: 0.5
+    low_hz: 20.0
+    high_hz: 2000.0
+    order: 1
+    shaft_amplitude: 0.05
+    shaft_harmonics: 3
+    shaft_rolloff: 0.5
+    mains_hz: 60.0
+    mains_amplitude: 0.02
+    mains_harmonics: 3
+    mains_rolloff: 0.3
+  acquisition:
+    enabled: false
+    highpass_hz: 2.0
+    highpass_order: 1
+    antialias_fraction: 0.45
+    antialias_order: 4
+  defect_size:
+    enabled: false
+    width_mm: 0.5

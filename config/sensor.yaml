@@ -115,6 +115,72 @@
     effects.transmission.gain: 1.0
     # Transmission-path gain and sensor noise: Added white noise [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
     effects.transmission.noise_stddev: 0.0
+    # Structural transfer path to the sensor: switched on; fixed while running (restart the node to change)
+    effects.transfer_path.enabled: false
+    # Structural transfer path to the sensor: Number of structural modes used (1-4) [modes]; allowed [1, 4] modes; fixed while running (restart the node to change)
+    effects.transfer_path.n_modes: 2
+    # Structural transfer path to the sensor: Mode 1: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
+    effects.transfer_path.mode1_hz: 3000.0
+    # Structural transfer path to the sensor: Mode 1: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
+    effects.transfer_path.mode1_zeta: 0.05
+    # Structural transfer path to the sensor: Mode 1: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
+    effects.transfer_path.mode1_gain: 10.0
+    # Structural transfer path to the sensor: Mode 2: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
+    effects.transfer_path.mode2_hz: 5200.0
+    # Structural transfer path to the sensor: Mode 2: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
+    effects.transfer_path.mode2_zeta: 0.04
+    # Structural transfer path to the sensor: Mode 2: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
+    effects.transfer_path.mode2_gain: 5.0
+    # Structural transfer path to the sensor: Mode 3: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
+    effects.transfer_path.mode3_hz: 1500.0
+    # Structural transfer path to the sensor: Mode 3: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
+    effects.transfer_path.mode3_zeta: 0.08
+    # Structural transfer path to the sensor: Mode 3: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
+    effects.transfer_path.mode3_gain: 3.0
+    # Structural transfer path to the sensor: Mode 4: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
+    effects.transfer_path.mode4_hz: 8000.0
+    # Structural transfer path to the sensor: Mode 4: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
+    effects.transfer_path.mode4_zeta: 0.05
+    # Structural transfer path to the sensor: Mode 4: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
+    effects.transfer_path.mode4_gain: 3.0
+    # Machine background vibration: switched on; fixed while running (restart the node to change)
+    effects.background.enabled: false
+    # Machine background vibration: RMS of the broadband part [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
+    effects.background.broadband_rms: 0.5
+    # Machine background vibration: Broadband part: lower corner [Hz]; allowed [1, 2000] Hz; fixed while running (restart the node to change)
+    effects.background.low_hz: 20.0
+    # Machine background vibration: Broadband part: upper corner [Hz]; allowed [50, 9500] Hz; fixed while running (restart the node to change)
+    effects.background.high_hz: 2000.0
+    # Machine background vibration: Broadband part: Butterworth order of each edge; allowed [1, 4]; fixed while running (restart the node to change)
+    effects.background.order: 1
+    # Machine background vibration: Amplitude of the 1x shaft-speed line [m/s^2]; allowed [0, 20] m/s^2; fixed while running (restart the node to change)
+    effects.background.shaft_amplitude: 0.05
+    # Machine background vibration: Number of shaft-speed harmonics [lines]; allowed [0, 10] lines; fixed while running (restart the node to change)
+    effects.background.shaft_harmonics: 3
+    # Machine background vibration: Amplitude ratio of each next shaft harmonic; allowed [0.05, 1]; fixed while running (restart the node to change)
+    effects.background.shaft_rolloff: 0.5
+    # Machine background vibration: Mains (line) frequency of the drive motor [Hz]; allowed [45, 65] Hz; fixed while running (restart the node to change)
+    effects.background.mains_hz: 60.0
+    # Machine background vibration: Amplitude of the 2x line-frequency line [m/s^2]; allowed [0, 20] m/s^2; fixed while running (restart the node to change)
+    effects.background.mains_amplitude: 0.02
+    # Machine background vibration: Number of line-frequency harmonics [lines]; allowed [0, 6] lines; fixed while running (restart the node to change)
+    effects.background.mains_harmonics: 3
+    # Machine background vibration: Other line harmonics re the 2x line; allowed [0, 1]; fixed while running (restart the node to change)
+    effects.background.mains_rolloff: 0.3
+    # Acquisition high-pass and anti-alias filter: switched on; fixed while running (restart the node to change)
+    effects.acquisition.enabled: false
+    # Acquisition high-pass and anti-alias filter: Sensor high-pass corner [Hz]; allowed [0.1, 100] Hz; fixed while running (restart the node to change)
+    effects.acquisition.highpass_hz: 2.0
+    # Acquisition high-pass and anti-alias filter: Sensor high-pass order; allowed [1, 4]; fixed while running (restart the node to change)
+    effects.acquisition.highpass_order: 1
+    # Acquisition high-pass and anti-alias filter: Anti-alias corner as a fraction of fs [fs]; allowed [0.2, 0.49] fs; fixed while running (restart the node to change)
+    effects.acquisition.antialias_fraction: 0.45
+    # Acquisition high-pass and anti-alias filter: Anti-alias Butterworth order; allowed [1, 10]; fixed while running (restart the node to change)
+    effects.acquisition.antialias_order: 4
+    # Defect size different from nominal: switched on; fixed while running (restart the node to change)
+    effects.defect_size.enabled: false
+    # Defect size different from nominal: Circumferential defect width [mm]; allowed [0.05, 2] mm; fixed while running (restart the node to change)
+    effects.defect_size.width_mm: 0.5
     # Accelerometer samples per accel/batch message (at most 500 messages/s: at least sample_rate_hz / 500); allowed [2, 100000]
     samples_per_message: 1000
     # Frame of the accelerometer (z = measuring axis, up); fixed while running (restart the node to change)
@@ -135,3 +201,5 @@
     wait_timeout_s: 30.0
     # Period of the /diagnostics status [s]; allowed [0.05, 60] s; fixed while running (restart the node to change)
     diagnostics_period_s: 1.0
+    # Scenario file (YAML: load, speed, grease, defect growth over time) the stream follows in real time; empty = none; read-only (README, 'Scenario files'); fixed while running (restart the node to change)
+    scenario_file: ""

@@ -129,6 +129,81 @@ EFFECTS: tuple[Effect, ...] = (
             EffectParam("noise_stddev", "m/s^2", 0.0, 0.0, 100.0, "Added white noise"),
         ),
     ),
+    Effect(
+        "transfer_path",
+        "Structural transfer path to the sensor",
+        "A linear filter on the housing acceleration (measurement-chain model, model/measurement_chain.py): the "
+        "rigid path (gain 1) plus a modal sum over n_modes structural modes, each a 2nd-order band-pass "
+        "g_k 2 zeta_k w_k s / (s^2 + 2 zeta_k w_k s + w_k^2) (unit peak gain at f_k times the modal gain g_k), "
+        "discretised by pole matching (ring-down frequency and damping exact) and run with carried state "
+        "(chunked output = one-shot output). Every f_k must lie below 0.49 fs.",
+        "Broad humps in the PSD at the mode frequencies (-3 dB width 2 zeta_k f_k, height about g_k^2 over the "
+        "rigid path); ring-downs at several frequencies; the kurtogram band follows the strongest mode.",
+        (
+            EffectParam("n_modes", "modes", 2.0, 1.0, 4.0, "Number of structural modes used (1-4)", integer=True),
+            *(
+                p
+                for k, (f0, z0, g0) in enumerate(
+                    ((3000.0, 0.05, 10.0), (5200.0, 0.04, 5.0), (1500.0, 0.08, 3.0), (8000.0, 0.05, 3.0)), start=1
+                )
+                for p in (
+                    EffectParam(f"mode{k}_hz", "Hz", f0, 100.0, 9500.0, f"Mode {k}: natural frequency", log_scale=True),
+                    EffectParam(f"mode{k}_zeta", "", z0, 0.005, 0.3, f"Mode {k}: damping ratio", log_scale=True),
+                    EffectParam(
+                        f"mode{k}_gain", "", g0, 0.1, 100.0, f"Mode {k}: modal gain re the rigid path", log_scale=True
+                    ),
+                )
+            ),
+        ),
+    ),
+    Effect(
+        "background",
+        "Machine background vibration",
+        "The machine's own vibration added to the housing acceleration (before the transfer path): a coloured "
+        "broadband part (white noise through a Butterworth band-pass of the given order between two corners, "
+        "scaled to its RMS) plus discrete lines at 1x..Nx shaft speed (amplitude of 1x, each next harmonic times "
+        "shaft_rolloff) and at the mains frequency and its harmonics (induction motor: the magnetic pull at 2x line "
+        "frequency has mains_amplitude, the other harmonics mains_amplitude x mains_rolloff). Line phases and the "
+        "noise are drawn from the seed (reproducible, independent of the sensor-noise stream).",
+        "A raised, coloured floor (lower envelope-line-to-floor ratio, lower kurtosis, higher spectral flatness); "
+        "lines at shaft harmonics and at 60 / 120 / 180 Hz (50 Hz mains: 50 / 100 / 150).",
+        (
+            EffectParam("broadband_rms", "m/s^2", 0.5, 0.0, 100.0, "RMS of the broadband part"),
+            EffectParam("low_hz", "Hz", 20.0, 1.0, 2000.0, "Broadband part: lower corner", log_scale=True),
+            EffectParam("high_hz", "Hz", 2000.0, 50.0, 9500.0, "Broadband part: upper corner", log_scale=True),
+            EffectParam("order", "", 1.0, 1.0, 4.0, "Broadband part: Butterworth order of each edge", integer=True),
+            EffectParam("shaft_amplitude", "m/s^2", 0.05, 0.0, 20.0, "Amplitude of the 1x shaft-speed line"),
+            EffectParam("shaft_harmonics", "lines", 3.0, 0.0, 10.0, "Number of shaft-speed harmonics", integer=True),
+            EffectParam("shaft_rolloff", "", 0.5, 0.05, 1.0, "Amplitude ratio of each next shaft harmonic"),
+            EffectParam("mains_hz", "Hz", 60.0, 45.0, 65.0, "Mains (line) frequency of the drive motor"),
+            EffectParam("mains_amplitude", "m/s^2", 0.02, 0.0, 20.0, "Amplitude of the 2x line-frequency line"),
+            EffectParam("mains_harmonics", "lines", 3.0, 0.0, 6.0, "Number of line-frequency harmonics", integer=True),
+            EffectParam("mains_rolloff", "", 0.3, 0.0, 1.0, "Other line harmonics re the 2x line"),
+        ),
+    ),
+    Effect(
+        "acquisition",
+        "Acquisition high-pass and anti-alias filter",
+        "The accelerometer / ICP coupling high-pass (Butterworth, order and corner) and the acquisition's "
+        "anti-alias low-pass (Butterworth, order and corner as a fraction of fs, bilinear at the output rate), "
+        "applied last, with carried state.",
+        "The PSD falls below the high-pass corner (-20 dB/decade per order) and rolls off above the anti-alias "
+        "corner; a slow baseline drift disappears.",
+        (
+            EffectParam("highpass_hz", "Hz", 2.0, 0.1, 100.0, "Sensor high-pass corner", log_scale=True),
+            EffectParam("highpass_order", "", 1.0, 1.0, 4.0, "Sensor high-pass order", integer=True),
+            EffectParam("antialias_fraction", "fs", 0.45, 0.2, 0.49, "Anti-alias corner as a fraction of fs"),
+            EffectParam("antialias_order", "", 4.0, 1.0, 10.0, "Anti-alias Butterworth order", integer=True),
+        ),
+    ),
+    Effect(
+        "defect_size",
+        "Defect size different from nominal",
+        "Replaces the nominal defect.width_mm (the circumferential width of the outer-race slot): a recording's "
+        "nominal size (e.g. CWRU's EDM diameter) need not be the width the balls see.",
+        "Impact strength and the entry-to-exit interval of each passage (double impulse); envelope line levels.",
+        (EffectParam("width_mm", "mm", 0.5, 0.05, 2.0, "Circumferential defect width", log_scale=True),),
+    ),
 )
 
 EFFECTS_BY_NAME: dict[str, Effect] = {e.name: e for e in EFFECTS}
