@@ -23,6 +23,7 @@ from scipy.optimize import least_squares
 from scipy.signal import firwin
 
 from . import kernel as K
+from . import measurement_chain
 from .config import ConfigError, SimConfig, param_specs
 from .constants import GRAVITY
 from .defect import OuterRaceDefect
@@ -96,7 +97,8 @@ def derive(config: SimConfig) -> DerivedModel:
     length = config["defect.length_mm"] * 1e-3 or geom.width_m
     defect = OuterRaceDefect(
         math.radians(config["defect.angle_deg"]),
-        config["defect.width_mm"] * 1e-3,
+        (config["effects.defect_size.width_mm"] if config["effects.defect_size.enabled"] else config["defect.width_mm"])
+        * 1e-3,
         length,
         config["defect.depth_mm"] * 1e-3,
     )
@@ -460,6 +462,7 @@ class BearingSimulator:
         self._p = np.zeros(K.N_PARAMS)
         self._fill_params(config, self.derived)
         self._check_step_stability()
+        self._chain = measurement_chain.from_config(config)  # background, transfer path, acquisition (or None)
         n_taps = FIR_TAPS_PER_PHASE * self.steps_per_sample + 1
         fs_internal = self.sample_rate_hz * self.steps_per_sample
         self._fir = firwin(
@@ -573,6 +576,8 @@ class BearingSimulator:
                 raise ValueError(f"trace_stride must divide the {self.steps_per_sample} steps per sample")
         raw, rec = self._run(n_samples, stride)
         accel = raw * self._gain
+        if self._chain is not None:
+            accel = self._chain.process(accel, self.config["speed_rpm"] / 60.0)
         if self._noise > 0.0:
             accel = accel + self._rng.normal(0.0, self._noise, n_samples)
         self.samples_emitted += n_samples
