@@ -190,6 +190,10 @@ def test_ball_defect_twice_bsf_with_cage_sidebands(rpm):
     gamma = 7.938 / 34.25
     assert ff.bsf == pytest.approx(34.25 / (2 * 7.938) * rpm / 60.0 * (1 - gamma**2), rel=1e-12)
     _check_family(accel, sim.sample_rate_hz, 2.0 * ff.bsf, ff.ftf)
+    # Twice per spin period (outer race, then inner race): the 2 BSF line dominates the BSF line, which
+    # would be the fundamental if only one raceway were struck.
+    f, ses = squared_envelope_spectrum(accel, sim.sample_rate_hz, BAND, window=None)
+    assert _line(f, ses, 2.0 * ff.bsf, 0.5 * ff.ftf)[1] > 2.0 * _line(f, ses, ff.bsf, 0.5 * ff.ftf)[1]
 
 
 def _strikes(sim: BearingSimulator, seconds: float) -> tuple[np.ndarray, np.ndarray]:
@@ -296,3 +300,43 @@ def test_bad_value_at_run_time_leaves_the_simulator_unchanged():
     with pytest.raises(ConfigError, match="defect.inner.width_mm"):
         sim.update({"defect.inner.width_mm": 9.0})
     assert np.array_equal(before, sim.parameter_vector())
+
+
+def test_growth_laws_follow_their_documented_formulas():
+    from bearing_sim_ros.model.defect_growth import GrowthLaw, defect_width_mm, defect_width_mm_at_cycles
+
+    exp_law = GrowthLaw.from_mapping({"law": "exponential", "w0_mm": 0.2, "w_max_mm": 1.0, "tau_s": 100.0})
+    assert defect_width_mm(0.0, exp_law) == pytest.approx(0.2)
+    assert defect_width_mm(100.0, exp_law) == pytest.approx(1.0 - 0.8 / math.e)
+    assert defect_width_mm(1e6, exp_law) == pytest.approx(1.0)
+    lin = GrowthLaw("linear", 0.2, 1.0, 100.0)
+    assert defect_width_mm(50.0, lin) == pytest.approx(0.6) and defect_width_mm(200.0, lin) == 1.0
+    paris = GrowthLaw("paris", 0.2, 1.0, 100.0, 3.0)
+    # dw/dt = (w0 / (tau (m - 1))) (w / w0)^m, checked by a central difference at t = 40 s
+    t, h = 40.0, 1e-3
+    rate = (defect_width_mm(t + h, paris) - defect_width_mm(t - h, paris)) / (2 * h)
+    w = defect_width_mm(t, paris)
+    assert rate == pytest.approx(0.2 / (100.0 * 2.0) * (w / 0.2) ** 3, rel=1e-6)
+    widths = [defect_width_mm(t, paris) for t in np.linspace(0.0, 120.0, 50)]
+    assert all(b >= a for a, b in zip(widths, widths[1:], strict=False)) and widths[-1] == 1.0
+    # cycles at the over-rolling frequency: 1000 cycles at 100 Hz = 10 s
+    assert defect_width_mm_at_cycles(1000.0, 100.0, exp_law) == defect_width_mm(10.0, exp_law)
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"law": "cubic"}, "growth law: unknown law 'cubic'"),
+        ({"w0_mm": 0.5, "w_max_mm": 0.3}, "growth law: w_max_mm (0.3 mm) is below w0_mm (0.5 mm)"),
+        ({"tau_s": 0.0}, "growth law: tau_s must be > 0 s"),
+        ({"law": "paris", "exponent": 1.0}, "growth law: the paris exponent must be > 1"),
+        ({"w0": 0.1}, "growth law: unknown key(s) w0"),
+        ({"tau_s": "soon"}, "growth law: tau_s must be a number"),
+    ],
+)
+def test_growth_law_bad_values_one_line(values, message):
+    from bearing_sim_ros.model.defect_growth import GrowthLaw
+
+    with pytest.raises(ValueError) as err:
+        GrowthLaw.from_mapping(values)
+    assert "\n" not in str(err.value) and str(err.value).startswith(message), str(err.value)
