@@ -14,7 +14,8 @@ read only when that effect is on). Units: m, m/s; y is vertical, up.
 Trigonometry is hoisted out of the RK4 stages: the cage angle's cosine and sine are taken once per step
 and rotated to the mid and end points; each ball's angle is the cage angle plus a fixed offset whose
 cosine and sine are precomputed, so a stage costs no trigonometric call unless the defect or waviness
-needs one for a ball near it.
+needs one for a ball near it. The inner-race and ball defects need none: their angles follow from the shaft
+and cage angles by a floor-based wrap.
 """
 
 from __future__ import annotations
@@ -221,7 +222,8 @@ def _slot_contact(arc, rate, half, depth, r_b, r_race, curv, bcoef, d, dd):
 def _load_share_to_deformation(share):
     # The inner contact's Hertz force is k_i d^1.5 in pass 3, with no share factor of its own (so that the
     # defect-free arithmetic stays as it was): a share s of it is k_i (s^(2/3) d)^1.5, so the inner-contact
-    # defects scale the deformation by s^(2/3) instead. (Its viscous term, like the outer contact's, is kept.)
+    # defects scale the deformation by s^(2/3) instead. Its viscous term is kept, as the outer contact's is,
+    # except for s = 0 with damping_mode = contact (d = 0 then gates it off).
     if share <= 0.0:
         return 0.0
     return share ** (2.0 / 3.0)
@@ -233,7 +235,9 @@ def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
 
     ``forces[0, j]`` and ``forces[1, j]`` receive ball j's inner and outer total normal force (N).
     ``work`` is scratch space of shape (12, Z). The per-ball loops are branch-free so that they vectorise;
-    the defect, which concerns at most one or two balls at a time, is handled in a scalar pass between them.
+    the defects, which concern at most one or two balls at a time, are handled in scalar passes between them
+    (pass 2: outer race; 2b: inner race, turning with ``phi_s``; 2c: one ball's surface, its spin phase from
+    ``phi_s - phi_c``).
     """
     nq = RING_DOFS + nb + SENSOR_DOFS
     xi = y[0]
