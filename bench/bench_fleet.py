@@ -1,7 +1,7 @@
 """Benchmark: the largest fleet of bearings at 20 kHz that streams in real time (issue 15 item 3).
 
     python bench/bench_fleet.py [--counts 1,2,4,8] [--duration 60] [--quick] [--fs 20000]
-        [--samples-per-message 1000] [--scheme rk4] [--no-monitors] [--all] [--domain 152]
+        [--samples-per-message 1000] [--scheme rk4] [--parallel] [--no-monitors] [--all] [--domain 152]
 
 For each count N: ``ros2 launch bearing_sim_ros bearing_fleet.launch.py`` (the real launch system, the package
 colcon-built into a scratch workspace, as in bench_ros_pipeline.py) with N bearings ``b0 .. b<N-1>`` (loads
@@ -47,7 +47,7 @@ def _counts(text: str) -> list[int]:
     return counts
 
 
-def fleet_yaml(n: int, fs: float, samples_per_message: int, scheme: str, subscribers: int) -> str:
+def fleet_yaml(n: int, fs: float, samples_per_message: int, scheme: str, subscribers: int, parallel: bool) -> str:
     """A parameters file for ``n`` bearings b0..b<n-1>, loads from 42.6 N to 400 N; the fleet streams once
     every accel/batch has ``subscribers`` subscribers."""
     lines = [
@@ -58,6 +58,7 @@ def fleet_yaml(n: int, fs: float, samples_per_message: int, scheme: str, subscri
         f"    samples_per_message: {samples_per_message}",
         f"    wait_for_subscribers: {subscribers}",
         "    wait_timeout_s: 120.0",
+        f"    parallel: {'true' if parallel else 'false'}",
     ]
     for i in range(n):
         load = 42.6 + (400.0 - 42.6) * i / max(1, n - 1)
@@ -144,7 +145,8 @@ def run_count(ws: Ros2Workspace, n: int, args, domain: int, root: Path) -> dict:
     names = [f"b{i}" for i in range(n)]
     params = root / f"fleet_{n}.yaml"
     # subscribers of each accel/batch: this script's probe, and the bearing's monitor
-    params.write_text(fleet_yaml(n, args.fs, args.samples_per_message, args.scheme, 1 if args.no_monitors else 2))
+    subscribers = 1 if args.no_monitors else 2
+    params.write_text(fleet_yaml(n, args.fs, args.samples_per_message, args.scheme, subscribers, args.parallel))
     cmd = ["ros2", "launch", "bearing_sim_ros", "bearing_fleet.launch.py", f"fleet_params:={params}"]
     if args.no_monitors:
         cmd.append("monitors:=false")
@@ -206,6 +208,7 @@ def main() -> int:
     ap.add_argument("--fs", type=float, default=20000.0)
     ap.add_argument("--samples-per-message", type=int, default=1000)
     ap.add_argument("--scheme", default="rk4", help="solver.scheme of every bearing (rk4, krogstad_rk4, ...)")
+    ap.add_argument("--parallel", action="store_true", help="the fleet's bearings on numba's threads (parallel)")
     ap.add_argument("--no-monitors", action="store_true", help="the fleet alone (no bearing_monitor)")
     ap.add_argument("--all", action="store_true", help="try every count, also after one failed")
     ap.add_argument("--domain", type=int, default=152, help="ROS domain id (localhost only)")
@@ -224,7 +227,8 @@ def main() -> int:
     try:
         who = "no monitors" if args.no_monitors else "a monitor per bearing"
         print(
-            f"bench_fleet: fs {args.fs:g} Hz, {args.samples_per_message} samples/message, scheme {args.scheme}, "
+            f"bench_fleet: fs {args.fs:g} Hz, {args.samples_per_message} samples/message, scheme {args.scheme}"
+            f"{', parallel' if args.parallel else ''}, "
             f"{who}, {args.duration:g} s measured after {args.warmup:g} s warm-up per count"
         )
         print(

@@ -62,3 +62,12 @@ def test_start_up_errors_name_the_bearing() -> None:
         FleetSimulator({"de": {}, "fe": {"sample_rate_hz": 10000.0}})
     with pytest.raises(ConfigError, match="no bearings"):
         FleetSimulator({})
+
+
+def test_parallel_fleet_equals_serial_fleet() -> None:
+    configs = {k: SimConfig(v) for k, v in CONFIGS.items()}
+    serial, parallel = FleetSimulator(configs), FleetSimulator(configs, parallel=True)
+    for _ in range(2):
+        a, b = serial.advance(N), parallel.advance(N)
+        assert all(np.array_equal(a[k], b[k]) for k in CONFIGS)
+    assert not np.array_equal(a["de"], b["fe"])

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.typed import List
 
 from . import kernel as K
@@ -70,14 +70,43 @@ def advance_all(
     return bad
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def advance_all_parallel(
+    n_out, ys, phases, steps, hs, ps, nbs, th_bases, last_revs, firs, fir_bufs, istates, outs, schemes, coefs,
+    rec_q, rec_fs, status,
+):  # fmt: skip
+    """:func:`advance_all` with the bearings spread over numba's threads (``prange``; ``NUMBA_NUM_THREADS``,
+    default one per core). Each bearing is still advanced by one thread on its own arrays: the outputs are the
+    same as :func:`advance_all`'s, bit for bit (the slip effect aside: numba's generator is per thread)."""
+    bad = 0
+    for j in prange(len(ys)):
+        i = np.int64(j)  # prange's index is unsigned; the typed lists take a signed one
+        if schemes[i] == SCHEME_RK4:
+            s = K.integrate(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i],
+            )  # fmt: skip
+        else:
+            s = K.integrate_exp(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i], coefs[i],
+            )  # fmt: skip
+        status[i] = s
+        if s != K.STATUS_OK:
+            bad += 1
+    return bad
+
+
 class FleetSimulator:
     """N bearings, each a :class:`BearingSimulator`, advanced together by :func:`advance_all`.
 
     ``configs``: bearing name -> configuration (:class:`SimConfig` or a mapping of parameter values); the
-    order is kept. Raises :class:`ConfigError` naming the bearing when a configuration is invalid or the
-    sample rates differ."""
+    order is kept. ``parallel``: advance the bearings on numba's threads (:func:`advance_all_parallel`, one
+    per core by default) instead of one after the other in the calling thread; the outputs are the same.
+    Raises :class:`ConfigError` naming the bearing when a configuration is invalid or the sample rates
+    differ."""
 
-    def __init__(self, configs: Mapping[str, SimConfig | Mapping[str, Any]]):
+    def __init__(self, configs: Mapping[str, SimConfig | Mapping[str, Any]], parallel: bool = False):
         if not configs:
             raise ConfigError("fleet: no bearings")
         self.names: list[str] = list(configs)
@@ -97,6 +126,8 @@ class FleetSimulator:
         self.sample_rate_hz = rates.pop()
         self._lists: tuple | None = None
         self._n_out = -1
+        self._advance = advance_all_parallel if parallel else advance_all
+        self.parallel = bool(parallel)
         self.advance(0)  # compiles (or loads from numba's cache) advance_all now, not in the first chunk
 
     # ------------------------------------------------------------------ kernel arguments
@@ -152,7 +183,7 @@ class FleetSimulator:
         status = np.zeros(len(self.names), dtype=np.int64)
         for s in self.sims.values():
             s._istate[K.I_REC_N] = 0
-        advance_all(n, ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs,
+        self._advance(n, ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs,
                     status)  # fmt: skip
         result: dict[str, np.ndarray] = {}
         failure: Exception | None = None

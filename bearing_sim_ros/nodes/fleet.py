@@ -15,7 +15,7 @@ Parameters:
 * shared: ``sample_rate_hz`` (one stream clock for all bearings) and the stream parameters of
   ``bearing_sensor`` (``samples_per_message``, ``realtime``, ``late_tolerance_s``, ``max_lag_s``,
   ``wait_for_subscribers`` -- subscribers of EVERY bearing's accel/batch --, ``wait_timeout_s``,
-  ``diagnostics_period_s``).
+  ``diagnostics_period_s``) and ``parallel`` (the bearings on numba's threads, one per core; fixed).
 
 A change is validated as a whole in the set-parameters callback (each value against its spec, then each
 touched bearing's candidate configuration and its step-stability check, once); a bad value is refused with the
@@ -80,6 +80,14 @@ NODE_PARAMS: tuple[ParamSpec, ...] = (
         param_specs()["sample_rate_hz"], description="Output sample rate of every bearing (one stream clock)"
     ),
     *(_SENSOR[n] for n in _SHARED_STREAM),
+    node_spec(
+        "parallel",
+        bool,
+        False,
+        "Advance the bearings on numba's threads (one per core, NUMBA_NUM_THREADS) instead of one after the "
+        "other in the stream thread; the same output",
+        runtime=False,
+    ),
 )
 BEARING_NODE_PARAMS: tuple[ParamSpec, ...] = (
     node_spec("frame_id", str, "", "Frame of the bearing's accelerometer (empty: <name>_accel)", runtime=False),
@@ -150,7 +158,7 @@ class FleetNode(Node):
                 raise ConfigError(f"{name}.{exc}") from None
             self.local[name] = {k[plen:]: v for k, v in got.items() if k[plen:] in _BEARING_LOCAL}
         t0 = time.perf_counter()
-        self.fleet = FleetSimulator(configs)  # a step-stability ConfigError names the bearing
+        self.fleet = FleetSimulator(configs, parallel=values["parallel"])  # a ConfigError names the bearing
         self.get_logger().info(
             f"fleet of {len(names)} bearings ready in {time.perf_counter() - t0:.1f} s: fs {fs:g} Hz, "
             + ", ".join(
