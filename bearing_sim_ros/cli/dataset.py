@@ -71,17 +71,20 @@ def run(args: argparse.Namespace) -> int:
     except DatasetError as exc:
         raise UserError(str(exc)) from None
     kinds = sorted({r.label for r in spec.records})
+    shards = f"{spec.n_shards} shard{'s' if spec.n_shards != 1 else ''}"
     print(
         f"{spec.source}: {len(spec.records)} records ({spec.kind} design over "
         f"{', '.join(a.name for a in spec.axes) or 'nothing'}), {spec.duration_s:g} s each at "
-        f"{spec.sample_rate_hz:g} Hz ({spec.simulated_s:g} s simulated), {spec.n_shards} shards; "
+        f"{spec.sample_rate_hz:g} Hz ({spec.simulated_s:g} s simulated), {shards}; "
         f"labels: {', '.join(kinds)}"
     )
     if args.check:
         if done:
             print(f"{args.out}: {len(done)} of {spec.n_shards} shards already complete")
         return 0
-    from ..batch.executor import SchedulerError
+    from concurrent.futures import BrokenExecutor
+
+    from ..batch.executor import SchedulerError, TaskError
 
     try:
         build_dataset(
@@ -94,6 +97,10 @@ def run(args: argparse.Namespace) -> int:
         )
     except SchedulerError as exc:
         raise UserError(str(exc)) from None
+    except (TaskError, BrokenExecutor) as exc:
+        raise UserError(
+            f"{type(exc).__name__}: {exc}; the finished shards are kept: run the same command again to resume"
+        ) from None
     except (DatasetError, ConfigError) as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:

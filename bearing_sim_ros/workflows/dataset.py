@@ -200,7 +200,8 @@ class _Where:
         where = f"{self.name}:{line}" if line is not None else self.name
         parts = [str(p) for p in path if not isinstance(p, int)]
         suffixes = [".".join(parts[i:]) for i in range(len(parts))]
-        prefix = "" if not parts or any(message.startswith(s) for s in suffixes) else f"{'.'.join(parts)}: "
+        named = any(message.startswith(s) for s in suffixes) or any(message.startswith(p + ":") for p in parts)
+        prefix = "" if not parts or named else f"{'.'.join(parts)}: "
         return DatasetSpecError(f"{where}: {prefix}{clip(message, 400)}")
 
 
@@ -439,6 +440,8 @@ def _flat(w: _Where, data: Mapping, path: tuple, kinds: Mapping[str, str]) -> di
             n = f"{prefix}{key}"
             here = p + (str(key),)
             if isinstance(value, Mapping) and not set(map(str, value)) & set(DISTRIBUTIONS):
+                if not value:
+                    raise w.error(here, f"{clip(n, 80)}: an empty mapping; expected a value, a list or a distribution")
                 walk(value, n + ".", here)  # a group of nested names (no model parameter takes a mapping)
             elif _known(n, kinds):
                 if n in RESERVED:

@@ -19,8 +19,8 @@ design:
   kind: grid                    # grid (cartesian product) | random | lhs (Latin hypercube)
   repeats: 1                    # grid: each point this many times, each with its own seed
   parameters:
-    fault: [none, outer_race]
-    fault.width_mm: [0.1, 0.3]
+    fault: [none, outer_race]     # add inner_race, ball: any kind `bearing-sim params` shows as defect.<kind>.enabled
+    fault.width_mm: [0.1, 0.3]    # the chosen kind's width (for none: the same healthy point twice, two seeds)
     load_n: [23.0, 42.6]
     speed_rpm: [1200, 1800]
     grease: [LGHP2, LGEV2]
