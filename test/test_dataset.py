@@ -3,8 +3,10 @@ after a SIGKILL, and the spec's one-line errors (tiny records: 0.05 s each)."""
 
 from __future__ import annotations
 
+import fcntl
 import itertools
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,6 +21,7 @@ import pytest
 from bearing_sim_ros.batch.executor import make_executor
 from bearing_sim_ros.model.config import ConfigError, param_specs
 from bearing_sim_ros.workflows.dataset import (
+    DatasetError,
     DatasetSpecError,
     build_dataset,
     defect_kinds,
@@ -201,6 +204,50 @@ def test_complete_directory_is_left_alone_and_other_spec_refused(serial_dataset,
     (tmp_path / "junk" / "notes.txt").write_text("x")
     r = cli(str(other), "--out", str(tmp_path / "junk"), "--quiet")
     assert r.returncode == 2 and "not a dataset directory" in r.stderr
+
+
+def test_missing_shard_recomputed_stale_part_removed(serial_dataset, tmp_path):
+    spec, out, _ = serial_dataset
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    (copy / shard_name(1)).unlink()
+    (copy / "manifest.csv").unlink()
+    stale = copy / "shards" / ".shard-00001.h5.part"
+    stale.write_bytes(b"half a shard")
+    messages: list[str] = []
+    with make_executor(1) as ex:
+        result = build_dataset(spec, copy, executor=ex, progress=True, log=messages.append)
+    assert (result.shards_kept, result.shards_written, result.records_simulated) == (2, 1, 3)
+    assert any("2 of 3 shards already complete" in m for m in messages)
+    assert not stale.exists()
+    assert (copy / "manifest.csv").read_text() == (out / "manifest.csv").read_text()
+    a, b = shard_contents(out), shard_contents(copy)
+    for name in a["shard-00001.h5"]:
+        np.testing.assert_array_equal(a["shard-00001.h5"][name], b["shard-00001.h5"][name], err_msg=name)
+
+
+def test_progress_bar_counts_records(serial_dataset, tmp_path, capsys):
+    spec, _, _ = serial_dataset
+    with make_executor(1) as ex:
+        build_dataset(spec, tmp_path / "p", executor=ex, progress=True, log=None)
+    err = capsys.readouterr().err
+    assert "dataset" in err and "8/8" in err
+
+
+def test_one_writer_per_directory(serial_dataset, tmp_path):
+    spec, _, _ = serial_dataset
+    (tmp_path / "locked").mkdir()
+    with open(tmp_path / "locked" / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with make_executor(1) as ex, pytest.raises(DatasetError, match="another bearing-sim dataset is writing"):
+            build_dataset(spec, tmp_path / "locked", executor=ex, progress=False, log=None)
+    assert not list((tmp_path / "locked" / "shards").glob("*.h5"))
+
+
+@pytest.mark.parametrize("name", ["example.yaml", "random.yaml"])
+def test_shipped_specs_are_valid(name):
+    spec = load_spec(ROOT / "config" / "datasets" / name)
+    assert len(spec.records) == 64 and {"none", "outer_race"} <= {r.label for r in spec.records}
 
 
 # ------------------------------------------------------------------------------------------ resume after SIGKILL
