@@ -251,3 +251,11 @@ def test_the_example_scenarios_are_valid():
         assert s.duration_s > 0 and s.controlled, path
     with pytest.raises(ScenarioError, match="defect.inner.enabled"):
         scenario_of("duration_s: 1\ndefect_growth: {location: inner}")
+    with pytest.raises(ScenarioError, match="s.yaml:2: defect_growth.location: outer: effects.defect_size.enabled"):
+        scenario_of("duration_s: 1\ndefect_growth: {location: outer}", SimConfig({"effects.defect_size.enabled": True}))
+    inner = scenario_of(
+        "duration_s: 1\ndefect_growth: {location: inner, w0_mm: 0.1}", SimConfig({"defect.inner.enabled": True})
+    )
+    assert inner.controlled == ("defect.inner.width_mm",) and inner.values_at(0)[
+        "defect.inner.width_mm"
+    ] == pytest.approx(0.1)

@@ -360,6 +360,14 @@ def _parse_growth(
             f"defect_growth.location: {location}: {enabled} is false in the configuration; enable that defect "
             f"(e.g. --set {enabled}=true)",
         )
+    override = "effects.defect_size.enabled"  # that effect's width replaces defect.width_mm in the model
+    if parameter == "defect.width_mm" and override in specs and base[override]:
+        raise _fail(
+            where,
+            loc_line,
+            f"defect_growth.location: outer: {override} is true in the configuration, so its fixed width replaces "
+            "defect.width_mm and the growth would change nothing; switch that effect off",
+        )
     start_s = 0.0
     if "start_s" in values:
         start_s = _number(values.pop("start_s"), where, lines["start_s"][0], "defect_growth.start_s", 0.0, 1e12)
