@@ -45,12 +45,27 @@ def reference_runs() -> dict[str, np.ndarray]:
     return out
 
 
+def _same_compiled_code(stored) -> bool:
+    """Whether this machine compiles the kernel as the one that wrote the reference did: fastmath lets LLVM
+    reassociate the per-ball sums, so another CPU type (vector width) or numba version may differ in the last
+    bits while the arithmetic is the same."""
+    import llvmlite.binding as llvm
+    import numba
+
+    return str(stored["host_cpu"]) == llvm.get_host_cpu_name() and str(stored["numba_version"]) == numba.__version__
+
+
 def test_outer_only_output_is_bit_identical_to_before_the_new_defects():
     stored = np.load(REFERENCE)
     now = reference_runs()
-    assert set(stored.files) == set(now)
+    assert set(stored.files) - {"host_cpu", "numba_version"} == set(now)
+    exact = _same_compiled_code(stored)
     for key in now:
-        assert np.array_equal(stored[key], now[key]), f"{key} differs from the stored outer-race-only run"
+        if exact:
+            assert np.array_equal(stored[key], now[key]), f"{key} differs from the stored outer-race-only run"
+        else:  # rounding-level differences only (a changed model differs by far more: the defect moves forces)
+            scale = np.abs(stored[key]).max()
+            assert np.allclose(stored[key], now[key], rtol=1e-7, atol=1e-7 * scale), key
 
 
 def test_new_defects_are_off_by_default_and_the_outer_defect_parameters_unchanged():
