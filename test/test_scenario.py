@@ -96,6 +96,9 @@ def test_schedule_applies_steps_at_their_sample_and_ramps_per_chunk():
     for i in (250, 500, 750):
         assert events[i]["load_n"] == pytest.approx(100 + 400 * (i - 100) / 800)
     assert events[900] == {"load_n": 500.0}
+    grow = scenario_of("duration_s: 1\ndefect_growth: {law: linear, w0_mm: 0.1, w_max_mm: 0.5, tau_s: 4}")
+    late = dict(grow.schedule(fs, 3000))  # run past duration_s: the width holds at its value at 1 s
+    assert max(late) < 1100 and late[1000]["defect.width_mm"] == pytest.approx(0.2)
 
 
 def test_a_scenario_that_changes_nothing_reproduces_simulate_bit_for_bit():

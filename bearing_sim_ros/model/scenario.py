@@ -188,8 +188,9 @@ class Scenario:
         """``(sample index, changes)`` in index order for samples ``[0, stop)``: the changes to apply before
         that sample (only values that differ from those in force; the first entry, at 0, may be empty)."""
         current = {name: self.base[name] for name in self.controlled}
+        end = int(round(self.duration_s * sample_rate_hz))  # the values hold after duration_s
         for index in self.boundaries(sample_rate_hz, stop):
-            values = self.values_at_sample(index, sample_rate_hz)
+            values = self.values_at_sample(min(index, end), sample_rate_hz)
             changes = {k: v for k, v in values.items() if v != current[k]}
             current.update(changes)
             if changes or index == 0:
