@@ -32,8 +32,11 @@ does not single out one kind -- a wrong name is worse than no name).
    2xBSF (ball -- a ball strikes both races, so at twice the ball spin) and FTF (cage); the BSF line is
    measured, and serves as evidence of the ball (step 5), but is not a candidate of its own.
 3. Greedy explaining-away: the best-scoring fault is chosen, its harmonics and sidebands are marked as
-   explained, the others are re-scored, and so on. ``s1`` is the first chosen fault's score, ``s2`` the best
-   re-scored rival's.
+   explained, the others are re-scored, and so on. One precedence: when the cage (FTF) scores best but the ball
+   (2xBSF) also scores at least ``min_score_db`` and has its signature (step 5), the ball is chosen first (needs
+   ``ff``: the ball then explains the FTF lines) -- a ball defect carried round the load zone by the cage shows
+   the FTF lines too, a cage fault does not show the 2xBSF family. ``s1`` is the first chosen fault's score,
+   ``s2`` the best re-scored rival's.
 4. ``s1 < min_score_db`` (default 6 dB): ``'none'``, confidence ``1 - s1 / min_score_db``.
 5. Otherwise the first chosen fault is *named* only when all its checks pass, else the answer is ``'unclear'``
    (the failed checks in :attr:`Diagnosis.reasons`, the would-be kind in :attr:`Diagnosis.candidate`):
@@ -112,6 +115,9 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
     FaultKind("ball", "2bsf", "2xBSF", "ball"),
     FaultKind("cage", "ftf", "FTF", "cage"),
 )
+#: A fault whose modulation lines are another candidate's family: the ball, carried round the load zone by the
+#: cage, shows the FTF lines of a cage fault besides its own 2xBSF +- FTF family.
+_MODULATION_OF = {"2bsf": "ftf"}
 _BY_DECISION = {k.decision: k for k in FAULT_KINDS}
 _BY_KEY = {k.key: k for k in FAULT_KINDS}
 
@@ -448,6 +454,11 @@ def diagnose(
     while remaining:
         cur = {n: score(n) for n in remaining}
         best = max(remaining, key=lambda n: cur[n])
+        for fault, modulation in _MODULATION_OF.items():  # the ball's FTF lines are its own, not a cage fault
+            if best == modulation and ff is not None and fault in remaining and cur[fault] >= min_score_db:
+                own = [h for h in metrics[fault].harmonics if excess(h) > 0.0]
+                if not _signature_missing(_BY_KEY[fault], own, metrics, min_evidence):
+                    best = fault
         if not chosen:
             counted = [h for h in metrics[best].harmonics if excess(h) > 0.0]
         scores[best] = cur[best]
