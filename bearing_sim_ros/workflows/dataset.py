@@ -937,10 +937,10 @@ def build_dataset(
 
     say = log or (lambda _msg: None)
     out = Path(out)
-    check_out_dir(spec, out)  # refuse a wrong directory before starting any worker
+    _, missing = check_out_dir(spec, out)  # refuse a wrong directory before starting any worker
     wall0, cpu0 = time.perf_counter(), time.process_time()
     own = executor is None
-    if executor is None:
+    if executor is None and missing:
         from ..batch.executor import make_executor
 
         schemes = tuple(sorted({str(r.params["solver.scheme"]) for r in spec.records}))
@@ -969,6 +969,8 @@ def build_dataset(
         pending: dict[int, dict[int, tuple[np.ndarray, float]]] = {}
         written = 0
         if tasks:
+            if executor is None:  # shards went missing since the first look (removed by hand)
+                raise DatasetError(f"--out {clip(str(out), 160)}: changed while starting; run again")
             with tqdm(
                 total=len(spec.records),
                 initial=len(spec.records) - len(records),
