@@ -1,0 +1,163 @@
+"""Fault kinds against CWRU's real inner-race (105) and ball (118) records, and the 'unclear' rule (issue 13).
+
+The simulation is the 6205 (config/bearings.yaml) at the recording's speed and sampling rate with one 0.178 mm
+(0.007 in) defect, the model's defaults otherwise (workflows/fault_kinds.py). Reduced: 3 s of each record, 2 s
+simulated. The synthetic tests of the decision rule use Rayleigh-distributed SES amplitudes, the noise model of
+the detection statistic (analysis/faults.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.analysis import faults
+from bearing_sim_ros.analysis.envelope import band_kurtosis
+from bearing_sim_ros.io.recordings import read_recording
+from bearing_sim_ros.workflows.fault_kinds import envelope_lines, first_sidebands_db, simulate_like
+
+SECONDS_MEASURED = 3.0
+SECONDS_SIMULATED = 2.0
+FACTOR_2_DB = 20.0 * math.log10(2.0)
+
+
+def _measured(shared_data, name: str):
+    rec = read_recording(shared_data / "cwru" / name)
+    x = rec.signal[: int(SECONDS_MEASURED * rec.sample_rate_hz)]
+    return rec, envelope_lines(x, rec.sample_rate_hz, rec.rpm)
+
+
+@pytest.fixture(scope="module")
+def inner(shared_data):
+    rec, meas = _measured(shared_data, "12k_Drive_End_IR007_0_105.mat")
+    sim = envelope_lines(simulate_like("inner", rec.rpm, SECONDS_SIMULATED), rec.sample_rate_hz, rec.rpm)
+    return meas, sim
+
+
+@pytest.fixture(scope="module")
+def ball(shared_data):
+    rec, meas = _measured(shared_data, "12k_Drive_End_B007_0_118.mat")
+    sim = envelope_lines(simulate_like("ball", rec.rpm, SECONDS_SIMULATED), rec.sample_rate_hz, rec.rpm)
+    return meas, sim
+
+
+def test_inner_race_record_and_simulation_share_the_bpfi_family(inner):
+    for res in inner:  # measured, simulated
+        assert res.decision == "inner_race", (res.scores, res.unclear_reasons)
+        bpfi, df = res.fault_frequencies.bpfi, res.frequencies_hz[1]
+        h = res.metrics["bpfi"].harmonics
+        assert len(h) == 3 and all(hk.evidence >= 3.0 for hk in h)  # BPFI and two harmonics detected
+        assert all(abs(hk.frequency_hz - hk.order * bpfi) <= 0.01 * hk.order * bpfi + df for hk in h)
+        sb = first_sidebands_db(res, "bpfi")
+        assert [s.order for s in sb] == [1, 2, 3]
+        # the +- shaft-speed sidebands of the fundamental stand out of the floor, below their carrier
+        assert sb[0].lower_evidence >= 3.0 and sb[0].upper_evidence >= 3.0, sb[0]
+        assert sb[0].lower_db < 1.0 and sb[0].upper_db < 1.0, sb[0]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="model discrepancy (reported): at the model's default load (42.6 N) and clearance (5 um) the simulated "
+    "inner-race strikes are modulated much more deeply at shaft speed than CWRU 105's: first sidebands about -1 dB "
+    "re BPFI against -17 to -19 dB measured. Light loads (about 2 N at zero clearance) reach -15 dB, but that is a "
+    "fit, not the recording's conditions",
+)
+def test_inner_race_first_sidebands_relative_to_carrier_agree_within_factor_2(inner):
+    meas, sim = inner
+    m, s = first_sidebands_db(meas, "bpfi")[0], first_sidebands_db(sim, "bpfi")[0]
+    assert abs(s.lower_db - m.lower_db) <= FACTOR_2_DB and abs(s.upper_db - m.upper_db) <= FACTOR_2_DB, (m, s)
+
+
+def test_ball_record_118_is_unclear_and_the_simulated_ball_is_named(ball):
+    meas, sim = ball
+    # the simulated ball: the 2xBSF family with its +- FTF sidebands, named 'ball'
+    assert sim.decision == "ball", (sim.scores, sim.unclear_reasons)
+    h2 = sim.metrics["2bsf"].harmonics
+    assert all(h.evidence >= 3.0 for h in h2) and abs(h2[0].frequency_hz / (2 * sim.fault_frequencies.bsf) - 1) < 0.01
+    s1 = first_sidebands_db(sim, "2bsf")[0]
+    assert s1.lower_evidence >= 3.0 and s1.upper_evidence >= 3.0
+    # the measured record: its tallest family is the BPFO look-alike, in a band that is not impulsive, and no
+    # 2xBSF +- FTF family -- the analysis says 'unclear' instead of a wrong name
+    assert meas.decision == faults.UNCLEAR and meas.candidate == "outer_race", (meas.scores, meas.unclear_reasons)
+    assert any("not impulsive" in r for r in meas.unclear_reasons)
+    assert meas.band_kurtosis < 0.5 <= sim.band_kurtosis
+    m1 = first_sidebands_db(meas, "2bsf")[0]
+    m_h1 = meas.metrics["2bsf"].harmonics[0]
+    assert not (m_h1.evidence >= 3.0 and m1.lower_evidence >= 3.0 and m1.upper_evidence >= 3.0)
+
+
+# ----------------------------------------------------------------------------- the decision rule, synthetic
+FF = faults.FaultFrequencies(shaft_hz=29.95, ftf=11.9, bpfo=107.3, bpfi=162.1, bsf=70.5)
+F = np.arange(0.0, 600.0, 0.1)
+
+
+def _ses(lines: dict[float, float], seed: int = 0) -> np.ndarray:
+    """Rayleigh floor (median about 1) with lines ``{frequency Hz: amplitude}`` added at their bins."""
+    s = np.random.default_rng(seed).rayleigh(1.0 / math.sqrt(2 * math.log(2)), F.size)
+    for f0, a in lines.items():
+        s[int(round(f0 / 0.1))] = a
+    return s
+
+
+def _family(f0: float, amp: float, spacing: float = 0.0, sb_amp: float = 0.0) -> dict[float, float]:
+    out = {}
+    for k in (1, 2, 3):
+        out[k * f0] = amp
+        if spacing:
+            out[k * f0 - spacing] = out[k * f0 + spacing] = sb_amp
+    return out
+
+
+def _diagnose(lines: dict[float, float], **kw) -> faults.Diagnosis:
+    s = _ses(lines)
+    return faults.diagnose(faults.fault_band_metrics(F, s, FF), FF, F, s, **kw)
+
+
+def test_inner_race_needs_its_shaft_sidebands():
+    d = _diagnose(_family(FF.bpfi, 30.0))
+    assert d.decision == faults.UNCLEAR and d.candidate == "inner_race"
+    assert any("shaft-speed sideband" in r for r in d.reasons), d.reasons
+    d = _diagnose(_family(FF.bpfi, 30.0, FF.shaft_hz, 8.0))
+    assert d.decision == "inner_race" and d.reasons == ()
+
+
+def test_ball_needs_ftf_sidebands_or_a_bsf_line():
+    d = _diagnose(_family(2 * FF.bsf, 30.0))
+    assert d.decision == faults.UNCLEAR and d.candidate == "ball", d.reasons
+    assert _diagnose(_family(2 * FF.bsf, 30.0, FF.ftf, 8.0)).decision == "ball"
+    assert _diagnose({**_family(2 * FF.bsf, 30.0), FF.bsf: 10.0}).decision == "ball"
+
+
+def test_two_kinds_close_are_unclear_one_clearly_ahead_is_named():
+    ball = _family(2 * FF.bsf, 30.0, FF.ftf, 8.0)
+    close = {**ball, **_family(FF.bpfi, 30.0, FF.shaft_hz, 8.0)}
+    d = _diagnose(close)
+    assert d.decision == faults.UNCLEAR and any("close" in r for r in d.reasons), d
+    ahead = {**ball, **_family(FF.bpfi, 6.0, FF.shaft_hz, 3.0)}
+    assert _diagnose(ahead).decision == "ball"
+
+
+def test_a_non_impulsive_band_is_unclear():
+    lines = _family(FF.bpfo, 30.0)
+    assert _diagnose(lines, band_kurtosis=2.0).decision == "outer_race"
+    d = _diagnose(lines, band_kurtosis=0.2)
+    assert d.decision == faults.UNCLEAR and d.candidate == "outer_race" and "not impulsive" in d.reasons[0]
+    assert _diagnose({}, band_kurtosis=0.2).decision == "none"  # no line: 'none', not 'unclear'
+    decision, confidence, scores = d  # still the 3-tuple of before
+    assert decision == faults.UNCLEAR and 0.0 <= confidence <= 1.0 and scores["bpfo"] > 6.0
+
+
+def test_band_kurtosis_of_noise_and_of_a_strike_train():
+    fs, n = 20000.0, 40000
+    rng = np.random.default_rng(1)
+    noise = rng.standard_normal(n)
+    assert abs(band_kurtosis(noise, fs, (2000.0, 6000.0))) < 0.2  # Gaussian: 0
+    t = np.arange(n) / fs
+    strikes = np.zeros(n)
+    for t0 in np.arange(0.0, 2.0, 0.01):  # 100 strikes/s ringing at 4 kHz, time constant 0.5 ms
+        m = t >= t0
+        strikes[m] += np.exp(-(t[m] - t0) / 5e-4) * np.sin(2 * np.pi * 4000.0 * (t[m] - t0))
+    assert band_kurtosis(strikes + 0.02 * noise, fs, (2000.0, 6000.0)) > 3.0  # impulsive
+    assert band_kurtosis(np.sin(2 * np.pi * 4000.0 * t), fs, (2000.0, 6000.0)) == pytest.approx(-1.0, abs=0.05)
