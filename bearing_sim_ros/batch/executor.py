@@ -82,7 +82,7 @@ def _start_method() -> str:
 
 
 def _progress_bar(total: int, desc: str | None, enabled: bool):
-    from tqdm.auto import tqdm  # type: ignore[import-untyped]
+    from tqdm.auto import tqdm
 
     return tqdm(total=total, desc=desc, disable=not enabled, unit="task", dynamic_ncols=True, leave=True)
 

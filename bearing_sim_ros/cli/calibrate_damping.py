@@ -26,6 +26,7 @@ from .common import (
     read_input_recording,
 )
 from .errors import UserError
+from .executor_args import add_executor_args, executor_from_args
 
 
 def add_parser(subparsers) -> None:
@@ -79,6 +80,7 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
     add_config_args(parser)
+    add_executor_args(parser)
     add_force_arg(parser)
     parser.set_defaults(func=run)
 
@@ -132,8 +134,22 @@ def run(args) -> int:
         check_output_file(args.json, "--json", args.force, (".json",))
     if args.band and not args.band[0] < args.band[1]:
         raise UserError(f"--band {args.band[0]:g} {args.band[1]:g}: LO must be below HI")
+    with executor_from_args(args) as executor:
+        out = _run(args, config, executor, calibrate_damping, figure9_table)
+    if args.json:
+        try:
+            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+            with open(args.json, "w") as fh:
+                json.dump(out, fh, indent=2, default=float)
+        except OSError as exc:
+            raise UserError(f"--json {args.json}: {exc.strerror}") from None
+    return 0
+
+
+def _run(args, config, executor, calibrate_damping, figure9_table) -> dict:
+    """The table or the calibration, its simulations on ``executor``; returns what ``--json`` writes."""
     if args.table:
-        table = figure9_table(config, method=args.method)
+        table = figure9_table(config, method=args.method, executor=executor)
         print(f"{'grease':7s} {'load N':>7s} {'r/min':>6s} {'c_b N s/m':>10s} {'zeta':>7s}  estimator")
         for r in table["rows"]:
             print(
@@ -160,7 +176,9 @@ def run(args) -> int:
             if not (math.isfinite(target) and 0 < target < 1):
                 raise UserError(f"--target-zeta {target:g}: expected a damping ratio in (0, 1)")
         try:
-            res = calibrate_damping(target, config, method=args.method, duration_s=args.duration, rtol=args.rtol)
+            res = calibrate_damping(
+                target, config, method=args.method, duration_s=args.duration, rtol=args.rtol, executor=executor
+            )
         except ValueError as exc:
             raise UserError(str(exc)) from None
         print(
@@ -172,11 +190,4 @@ def run(args) -> int:
         out = res.to_dict()
         if measured:
             out["measured"] = measured
-    if args.json:
-        try:
-            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-            with open(args.json, "w") as fh:
-                json.dump(out, fh, indent=2, default=float)
-        except OSError as exc:
-            raise UserError(f"--json {args.json}: {exc.strerror}") from None
-    return 0
+    return out

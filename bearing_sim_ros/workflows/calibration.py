@@ -18,12 +18,18 @@ calibrating against damping ratios measured on its rig. We have no such measurem
 paper's trends. The table therefore shows those trends by construction; what it adds is a check of each
 entry: the model is simulated with that ``c_b`` and the damping ratio estimated from the signal, so the
 table also reports the damping ratio each grease gives at each working point.
+
+Parallel (``executor``, a :mod:`bearing_sim_ros.batch` executor; ``None``: serial): the figure-9 rows are
+independent (one task each). The calibration loop is a sequential root search; with more than one worker the
+geometric bracketing evaluates its next ``n_workers`` points at once (speculatively: the points beyond the sign
+change are dropped unused, so the history, the iterations and the result are those of the serial loop); Brent's
+iterations stay sequential.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -162,6 +168,15 @@ def model_damping(
     )
 
 
+def _model_damping_task(task: tuple) -> ModelDamping | ValueError:
+    """Worker side of the speculative bracketing: :func:`model_damping` on ``(config, c_b, duration_s,
+    method, band_hz)``; an estimator failure is returned (raised only if the loop reaches that point)."""
+    try:
+        return model_damping(*task)
+    except ValueError as exc:
+        return exc
+
+
 def calibrate_damping(
     target_zeta: float,
     config: SimConfig | Mapping[str, Any] | None = None,
@@ -172,12 +187,15 @@ def calibrate_damping(
     rtol: float = 0.01,
     max_iter: int = 30,
     band_hz: tuple[float, float] | None = None,
+    executor: Any = None,
 ) -> CalibrationResult:
     """Find ``c_b`` (N s/m) whose simulated, estimated damping ratio equals ``target_zeta``.
 
     Bracketing by factors of 2 from ``start_ns_per_m`` (default: the grease model's value for
     ``config``), then Brent's method on ``ln c_b`` until the ratio is within ``rtol`` (relative) of the
-    target. Raises ``ValueError`` if the target is outside what ``bounds_ns_per_m`` can reach."""
+    target. Raises ``ValueError`` if the target is outside what ``bounds_ns_per_m`` can reach.
+    ``executor``: a :mod:`bearing_sim_ros.batch` executor for the bracketing (module docstring); the
+    result does not depend on it."""
     if not (isinstance(target_zeta, (int, float)) and math.isfinite(target_zeta) and 0.0 < target_zeta < 1.0):
         raise ValueError(f"target zeta {target_zeta!r}: expected a damping ratio in (0, 1)")
     cfg = config if isinstance(config, SimConfig) else SimConfig(dict(config or {}))
@@ -189,13 +207,22 @@ def calibrate_damping(
     if band_hz is None:  # one band for the whole loop: the same estimator at every evaluation
         band_hz = model_ring_band(cfg)
 
+    ahead: dict[float, ModelDamping | ValueError] = {}  # speculative evaluations, not yet in the history
+
     def evaluate(u: float) -> float:
         c = float(math.exp(u))
         if c not in cache:
-            cache[c] = model_damping(cfg, c, duration_s, method, band_hz)
+            got = ahead.pop(c, None)
+            if isinstance(got, ValueError):
+                raise got
+            cache[c] = got if got is not None else model_damping(cfg, c, duration_s, method, band_hz)
             history.append((c, cache[c].zeta))
         return cache[c].zeta - target_zeta
 
+    def clamp(u: float) -> float:
+        return min(max(u, math.log(lo_b)), math.log(hi_b))
+
+    n_ahead = int(getattr(executor, "n_workers", 1)) if executor is not None else 1
     u0 = math.log(c0)
     g0 = evaluate(u0)
     # Expand geometrically towards the root until the sign changes.
@@ -204,7 +231,18 @@ def calibrate_damping(
     u_b, g_b = u0, g0
     while g_a * g_b > 0.0:
         u_next = u_b + step
-        u_next = min(max(u_next, math.log(lo_b)), math.log(hi_b))
+        u_next = clamp(u_next)
+        if n_ahead > 1 and float(math.exp(u_next)) not in ahead:
+            _speculate(
+                executor,
+                ahead,
+                cache,
+                _path(u_b, step, n_ahead, clamp),
+                cfg,
+                duration_s,
+                method,
+                band_hz,
+            )
         if u_next == u_b or len(history) >= max_iter:
             lo_z = min(z for _, z in history)
             hi_z = max(z for _, z in history)
@@ -254,6 +292,50 @@ def calibrate_damping(
     )
 
 
+def _path(u: float, step: float, n: int, clamp: Callable[[float], float]) -> list[float]:
+    """The bracketing's next ``n`` points from ``u``, computed as the loop computes them (step by step)."""
+    out = []
+    for _ in range(n):
+        u = clamp(u + step)
+        out.append(u)
+    return out
+
+
+def _speculate(
+    executor: Any,
+    ahead: dict,
+    cache: dict,
+    us: list[float],
+    cfg: SimConfig,
+    duration_s: float,
+    method: str,
+    band_hz: tuple[float, float] | None,
+) -> None:
+    """Evaluate the points ``us`` (ln c_b) not known yet as one batch into ``ahead``."""
+    cs = list(dict.fromkeys(float(math.exp(u)) for u in us))
+    cs = [c for c in cs if c not in cache and c not in ahead]
+    if cs:
+        tasks = [(cfg, c, duration_s, method, band_hz) for c in cs]
+        ahead.update(zip(cs, executor.map(_model_damping_task, tasks), strict=True))
+
+
+def _figure9_row(task: tuple) -> dict[str, Any]:
+    """One row of :func:`figure9_table`: ``(config, grease, load N, speed r/min, verify, duration_s, method)``."""
+    base, grease, load, speed, verify, duration_s, method = task
+    cfg = base.replace({"grease": grease, "load_n": load, "speed_rpm": speed})
+    c_b = derive(cfg).ball_damping
+    row: dict[str, Any] = {"grease": grease, "load_n": load, "speed_rpm": speed, "damping_ns_per_m": c_b}
+    if verify:
+        try:
+            md, used = model_damping(cfg, c_b, duration_s, method), method
+        except ValueError:
+            # The joint fit needs ring-downs that stay above the noise floor for a few cycles; at
+            # zeta above about 0.1 (20 kHz) it finds none: fall back to the paper's log decrement.
+            md, used = model_damping(cfg, c_b, duration_s, "log_decrement"), "log_decrement"
+        row.update(zeta=md.zeta, zeta_std=md.zeta_std, ringing_hz=md.ringing_hz, estimator=used)
+    return row
+
+
 def measured_damping(
     signal: np.ndarray,
     fs: float,
@@ -278,28 +360,18 @@ def figure9_table(
     verify: bool = True,
     duration_s: float = 0.3,
     method: str = "fit",
+    executor: Any = None,
 ) -> dict[str, Any]:
     """The table behind the paper's figure 9, from the grease model, each entry verified by simulation.
 
     Returns ``{"source", "rows": [{grease, load_n, speed_rpm, damping_ns_per_m, zeta, zeta_std,
-    ringing_hz}], "trends": {...}}``; the trends are checked on ``c_b`` (and reported on ``zeta``)."""
+    ringing_hz}], "trends": {...}}``; the trends are checked on ``c_b`` (and reported on ``zeta``).
+    ``executor``: a :mod:`bearing_sim_ros.batch` executor, one row per task (``None``: serial)."""
     base = config if isinstance(config, SimConfig) else SimConfig(dict(config or {}))
     base = base.replace({"damping_ns_per_m": 0.0})
-    rows = []
-    for grease in greases:
-        for load, speed in working_points:
-            cfg = base.replace({"grease": grease, "load_n": load, "speed_rpm": speed})
-            c_b = derive(cfg).ball_damping
-            row: dict[str, Any] = {"grease": grease, "load_n": load, "speed_rpm": speed, "damping_ns_per_m": c_b}
-            if verify:
-                try:
-                    md, used = model_damping(cfg, c_b, duration_s, method), method
-                except ValueError:
-                    # The joint fit needs ring-downs that stay above the noise floor for a few cycles; at
-                    # zeta above about 0.1 (20 kHz) it finds none: fall back to the paper's log decrement.
-                    md, used = model_damping(cfg, c_b, duration_s, "log_decrement"), "log_decrement"
-                row.update(zeta=md.zeta, zeta_std=md.zeta_std, ringing_hz=md.ringing_hz, estimator=used)
-            rows.append(row)
+    tasks = [(base, g, load, speed, verify, duration_s, method) for g in greases for load, speed in working_points]
+    run: Callable[..., list] = executor.map if executor is not None else (lambda fn, ts: [fn(t) for t in ts])
+    rows = run(_figure9_row, tasks)
     return {
         "source": (
             "grease model (bearing_sim_ros.model.grease), not calibration against measurements: the "
