@@ -445,127 +445,256 @@ def seed_kernel_rng(seed):
     np.random.seed(seed)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def integrate(
-    y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate, out, rec_stride, rec_q, rec_f
-):
-    """Advance by ``n_out`` output samples (``n_out * steps_per_out`` RK4 steps of ``h`` seconds).
+def _make_integrator(exp: bool, fastmath):
+    """The ONE step loop of both integrators, compiled once per scheme family: classical RK4 (``exp`` False)
+    or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``).
+    ``exp`` is a closure constant, so each compiled loop holds only its own branches (no per-step test) and
+    its own floating-point flags (``fastmath``): RK4's loop stays bit-for-bit the reference kernel."""
 
-    ``phase = [phi_c, phi_s]`` (cage and shaft angles, rad) is advanced in place. The housing's vertical
-    acceleration at each step feeds the anti-alias FIR ``fir`` (ring buffer ``fir_buf`` of twice its
-    length); every ``steps_per_out`` steps one filtered sample goes to ``out``. With ``rec_stride > 0``
-    the ring centres and ball forces are written every ``rec_stride`` steps to ``rec_q`` / ``rec_f``.
-    ``th_base`` holds each ball's angle offset (changed in place by the slip effect). Returns a status.
-    """
-    n = y.shape[0]
-    nq = RING_DOFS + nb + SENSOR_DOFS
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
-    c0 = np.empty(nb)
-    s0 = np.empty(nb)
-    cm = np.empty(nb)
-    sm = np.empty(nb)
-    c1 = np.empty(nb)
-    s1 = np.empty(nb)
-    cb = np.empty(nb)
-    sb = np.empty(nb)
-    forces = np.zeros((2, nb))
-    work = np.zeros((12, nb))
-    for j in range(nb):
-        cb[j] = math.cos(th_base[j])
-        sb[j] = math.sin(th_base[j])
-    n_fir = fir.shape[0]
-    w_c = p[P_WC]
-    w_s = p[P_WS]
-    ch = math.cos(0.5 * h * w_c)
-    sh = math.sin(0.5 * h * w_c)
-    res_on = p[P_RES_ON] > 0.5
-    acc_index = nq + BALL_DOF0 + nb if res_on else nq + 3
-    slip_std = p[P_SLIP_STD]
-    two_pi = 2.0 * math.pi
-    total_steps = n_out * steps_per_out
-    out_i = 0
-    for _ in range(total_steps):
-        phi_c = phase[0]
-        phi_s = phase[1]
-        cp = math.cos(phi_c)
-        sp = math.sin(phi_c)
-        cpm = cp * ch - sp * sh
-        spm = sp * ch + cp * sh
-        cp1 = cpm * ch - spm * sh
-        sp1 = spm * ch + cpm * sh
+    @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy")
+    def run(
+        y,
+        phase,
+        n_out,
+        steps_per_out,
+        h,
+        p,
+        nb,
+        th_base,
+        last_rev,
+        fir,
+        fir_buf,
+        istate,
+        out,
+        rec_stride,
+        rec_q,
+        rec_f,
+        coef,
+    ):
+        n = y.shape[0]
+        nq = RING_DOFS + nb + SENSOR_DOFS
+        k1 = np.empty(n)
+        k2 = np.empty(n)
+        k3 = np.empty(n)
+        k4 = np.empty(n)
+        tmp = np.empty(n)
+        c0 = np.empty(nb)
+        s0 = np.empty(nb)
+        cm = np.empty(nb)
+        sm = np.empty(nb)
+        c1 = np.empty(nb)
+        s1 = np.empty(nb)
+        cb = np.empty(nb)
+        sb = np.empty(nb)
+        forces = np.zeros((2, nb))
+        work = np.zeros((12, nb))
+        ld = np.empty(nb)  # exp: n_j c_b / m_b of the step (1/s)
+        lvl = np.zeros(nb, dtype=np.int64)  # exp: the damping level n_j of the step
+        rate = p[P_CB] / p[P_MB]
+        r0 = BALL_DOF0
+        v0 = nq + BALL_DOF0
         for j in range(nb):
-            c0[j] = cp * cb[j] - sp * sb[j]
-            s0[j] = sp * cb[j] + cp * sb[j]
-            cm[j] = cpm * cb[j] - spm * sb[j]
-            sm[j] = spm * cb[j] + cpm * sb[j]
-            c1[j] = cp1 * cb[j] - sp1 * sb[j]
-            s1[j] = sp1 * cb[j] + cp1 * sb[j]
-        half_c = phi_c + 0.5 * h * w_c
-        half_s = phi_s + 0.5 * h * w_s
-        rhs(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
-
-        # The acceleration at the step's start feeds the anti-alias filter.
-        pos = istate[I_FIR_POS]
-        acc = k1[acc_index]
-        fir_buf[pos] = acc
-        fir_buf[pos + n_fir] = acc
-        pos += 1
-        if pos == n_fir:
-            pos = 0
-        istate[I_FIR_POS] = pos
-        if rec_stride > 0 and istate[I_STEP_MOD] % rec_stride == 0:
-            r = istate[I_REC_N]
-            if r < rec_q.shape[0]:
-                rec_q[r, 0] = y[0]
-                rec_q[r, 1] = y[1]
-                rec_q[r, 2] = y[2]
-                rec_q[r, 3] = y[3]
-                for j in range(nb):
-                    rec_f[r, j] = forces[0, j]
-                    rec_f[r, nb + j] = forces[1, j]
-                istate[I_REC_N] = r + 1
-
-        for i in range(n):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        rhs(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
-        for i in range(n):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        rhs(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
-        for i in range(n):
-            tmp[i] = y[i] + h * k3[i]
-        rhs(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
-        for i in range(n):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        phase[0] = phi_c + h * w_c
-        phase[1] = phi_s + h * w_s
-
-        if slip_std > 0.0:
-            # Redraw a ball's position offset each time it passes the (unloaded) redraw angle.
+            cb[j] = math.cos(th_base[j])
+            sb[j] = math.sin(th_base[j])
+        n_fir = fir.shape[0]
+        w_c = p[P_WC]
+        w_s = p[P_WS]
+        ch = math.cos(0.5 * h * w_c)
+        sh = math.sin(0.5 * h * w_c)
+        res_on = p[P_RES_ON] > 0.5
+        acc_index = nq + BALL_DOF0 + nb if res_on else nq + 3
+        slip_std = p[P_SLIP_STD]
+        two_pi = 2.0 * math.pi
+        half_h = 0.5 * h
+        sixth_h = h / 6.0
+        total_steps = n_out * steps_per_out
+        out_i = 0
+        for _ in range(total_steps):
+            phi_c = phase[0]
+            phi_s = phase[1]
+            # Ball angles' cos/sin at the start, middle and end: the cage angle rotated by half a step's turn.
+            cp = math.cos(phi_c)
+            sp = math.sin(phi_c)
+            cpm = cp * ch - sp * sh
+            spm = sp * ch + cp * sh
+            cp1 = cpm * ch - spm * sh
+            sp1 = spm * ch + cpm * sh
             for j in range(nb):
-                rev = math.floor((phase[0] + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
-                if rev != last_rev[j]:
-                    last_rev[j] = rev
-                    nominal = two_pi * j / nb
-                    th_base[j] = nominal + slip_std * np.random.standard_normal()
-                    cb[j] = math.cos(th_base[j])
-                    sb[j] = math.sin(th_base[j])
+                c0[j] = cp * cb[j] - sp * sb[j]
+                s0[j] = sp * cb[j] + cp * sb[j]
+                cm[j] = cpm * cb[j] - spm * sb[j]
+                sm[j] = spm * cb[j] + cpm * sb[j]
+                c1[j] = cp1 * cb[j] - sp1 * sb[j]
+                s1[j] = sp1 * cb[j] + cp1 * sb[j]
+            half_c = phi_c + 0.5 * h * w_c
+            half_s = phi_s + 0.5 * h * w_s
+            rhs(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
 
-        step_mod = istate[I_STEP_MOD] + 1
-        if step_mod >= steps_per_out:
-            step_mod = 0
-            acc_out = 0.0
-            for k in range(n_fir):
-                acc_out += fir[k] * fir_buf[pos + k]
-            if not math.isfinite(acc_out) or not math.isfinite(y[3]):
-                return STATUS_DIVERGED
-            out[out_i] = acc_out
-            out_i += 1
-        istate[I_STEP_MOD] = step_mod
-    return STATUS_OK
+            # The acceleration at the step's start feeds the anti-alias filter (exp: the rings have no L, so
+            # there k1 = G1 = f).
+            pos = istate[I_FIR_POS]
+            acc = k1[acc_index]
+            fir_buf[pos] = acc
+            fir_buf[pos + n_fir] = acc
+            pos += 1
+            if pos == n_fir:
+                pos = 0
+            istate[I_FIR_POS] = pos
+            if rec_stride > 0 and istate[I_STEP_MOD] % rec_stride == 0:
+                r = istate[I_REC_N]
+                if r < rec_q.shape[0]:
+                    rec_q[r, 0] = y[0]
+                    rec_q[r, 1] = y[1]
+                    rec_q[r, 2] = y[2]
+                    rec_q[r, 3] = y[3]
+                    for j in range(nb):
+                        rec_f[r, j] = forces[0, j]
+                        rec_f[r, nb + j] = forces[1, j]
+                    istate[I_REC_N] = r + 1
+
+            if exp:
+                # L of this step, per ball, from its contact forces at the step's start.
+                for j in range(nb):
+                    nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
+                    ld[j] = nd * rate
+                    lvl[j] = nd
+            # Stage 2: U2 = y + h/2 k1 (exp, balls: y + A G1)
+            for i in range(n):
+                tmp[i] = y[i] + half_h * k1[i]
+            if exp:
+                for j in range(nb):
+                    gr = k1[r0 + j]
+                    gv = k1[v0 + j]
+                    tmp[r0 + j] = y[r0 + j] + coef[lvl[j], C_A, E_RR] * gr + coef[lvl[j], C_A, E_RV] * gv
+                    tmp[v0 + j] = y[v0 + j] + coef[lvl[j], C_A, E_VR] * gr + coef[lvl[j], C_A, E_VV] * gv
+            rhs(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+            if exp:
+                for j in range(nb):  # G = f(U) - L (U - y)
+                    dv = tmp[v0 + j] - y[v0 + j]
+                    k2[r0 + j] -= dv
+                    k2[v0 + j] += ld[j] * dv
+            # Stage 3: U3 = y + h/2 k2 (exp, balls: y + B1 G1 + B G2)
+            for i in range(n):
+                tmp[i] = y[i] + half_h * k2[i]
+            if exp:
+                for j in range(nb):
+                    ar = k1[r0 + j]
+                    av = k1[v0 + j]
+                    gr = k2[r0 + j]
+                    gv = k2[v0 + j]
+                    tmp[r0 + j] = (
+                        y[r0 + j]
+                        + coef[lvl[j], C_B1, E_RR] * ar
+                        + coef[lvl[j], C_B1, E_RV] * av
+                        + coef[lvl[j], C_B, E_RR] * gr
+                        + coef[lvl[j], C_B, E_RV] * gv
+                    )
+                    tmp[v0 + j] = (
+                        y[v0 + j]
+                        + coef[lvl[j], C_B1, E_VR] * ar
+                        + coef[lvl[j], C_B1, E_VV] * av
+                        + coef[lvl[j], C_B, E_VR] * gr
+                        + coef[lvl[j], C_B, E_VV] * gv
+                    )
+            rhs(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+            if exp:
+                for j in range(nb):
+                    dv = tmp[v0 + j] - y[v0 + j]
+                    k3[r0 + j] -= dv
+                    k3[v0 + j] += ld[j] * dv
+            # Stage 4: U4 = y + h k3 (exp, balls: y + C1 G1 + C3 G3)
+            for i in range(n):
+                tmp[i] = y[i] + h * k3[i]
+            if exp:
+                for j in range(nb):
+                    ar = k1[r0 + j]
+                    av = k1[v0 + j]
+                    cr = k3[r0 + j]
+                    cv = k3[v0 + j]
+                    tmp[r0 + j] = (
+                        y[r0 + j]
+                        + coef[lvl[j], C_C1, E_RR] * ar
+                        + coef[lvl[j], C_C1, E_RV] * av
+                        + coef[lvl[j], C_C3, E_RR] * cr
+                        + coef[lvl[j], C_C3, E_RV] * cv
+                    )
+                    tmp[v0 + j] = (
+                        y[v0 + j]
+                        + coef[lvl[j], C_C1, E_VR] * ar
+                        + coef[lvl[j], C_C1, E_VV] * av
+                        + coef[lvl[j], C_C3, E_VR] * cr
+                        + coef[lvl[j], C_C3, E_VV] * cv
+                    )
+            rhs(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
+            if exp:
+                for j in range(nb):
+                    dv = tmp[v0 + j] - y[v0 + j]
+                    k4[r0 + j] -= dv
+                    k4[v0 + j] += ld[j] * dv
+                # y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4 for the balls, into tmp first
+                for j in range(nb):
+                    q1r = k1[r0 + j]
+                    q1v = k1[v0 + j]
+                    q2r = k2[r0 + j]
+                    q2v = k2[v0 + j]
+                    q3r = k3[r0 + j]
+                    q3v = k3[v0 + j]
+                    q4r = k4[r0 + j]
+                    q4v = k4[v0 + j]
+                    tmp[r0 + j] = y[r0 + j] + (
+                        coef[lvl[j], C_W1, E_RR] * q1r
+                        + coef[lvl[j], C_W1, E_RV] * q1v
+                        + coef[lvl[j], C_W2, E_RR] * q2r
+                        + coef[lvl[j], C_W2, E_RV] * q2v
+                        + coef[lvl[j], C_W3, E_RR] * q3r
+                        + coef[lvl[j], C_W3, E_RV] * q3v
+                        + coef[lvl[j], C_W4, E_RR] * q4r
+                        + coef[lvl[j], C_W4, E_RV] * q4v
+                    )
+                    tmp[v0 + j] = y[v0 + j] + (
+                        coef[lvl[j], C_W1, E_VR] * q1r
+                        + coef[lvl[j], C_W1, E_VV] * q1v
+                        + coef[lvl[j], C_W2, E_VR] * q2r
+                        + coef[lvl[j], C_W2, E_VV] * q2v
+                        + coef[lvl[j], C_W3, E_VR] * q3r
+                        + coef[lvl[j], C_W3, E_VV] * q3v
+                        + coef[lvl[j], C_W4, E_VR] * q4r
+                        + coef[lvl[j], C_W4, E_VV] * q4v
+                    )
+            for i in range(n):
+                y[i] += sixth_h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if exp:
+                for j in range(nb):
+                    y[r0 + j] = tmp[r0 + j]
+                    y[v0 + j] = tmp[v0 + j]
+            phase[0] = phi_c + h * w_c
+            phase[1] = phi_s + h * w_s
+
+            if slip_std > 0.0:
+                # Redraw a ball's position offset each time it passes the (unloaded) redraw angle.
+                for j in range(nb):
+                    rev = math.floor((phase[0] + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
+                    if rev != last_rev[j]:
+                        last_rev[j] = rev
+                        nominal = two_pi * j / nb
+                        th_base[j] = nominal + slip_std * np.random.standard_normal()
+                        cb[j] = math.cos(th_base[j])
+                        sb[j] = math.sin(th_base[j])
+
+            step_mod = istate[I_STEP_MOD] + 1
+            if step_mod >= steps_per_out:
+                step_mod = 0
+                acc_out = 0.0
+                for k in range(n_fir):
+                    acc_out += fir[k] * fir_buf[pos + k]
+                if not math.isfinite(acc_out) or not math.isfinite(y[3]):
+                    return STATUS_DIVERGED
+                out[out_i] = acc_out
+                out_i += 1
+            istate[I_STEP_MOD] = step_mod
+        return STATUS_OK
+
+    return run
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -782,7 +911,45 @@ def exp_stability_limit(
     return limit
 
 
-@njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}, error_model="numpy")
+_rk4_loop = _make_integrator(False, False)
+_exp_loop = _make_integrator(True, {"nsz", "arcp", "contract", "afn", "reassoc"})
+_NO_COEF = np.zeros((3, N_COEF, 4))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def integrate(
+    y, phase, n_out, steps_per_out, h, p, nb, th_base, last_rev, fir, fir_buf, istate, out, rec_stride, rec_q, rec_f
+):
+    """Advance by ``n_out`` output samples (``n_out * steps_per_out`` RK4 steps of ``h`` seconds).
+
+    ``phase = [phi_c, phi_s]`` (cage and shaft angles, rad) is advanced in place. The housing's vertical
+    acceleration at each step feeds the anti-alias FIR ``fir`` (ring buffer ``fir_buf`` of twice its
+    length); every ``steps_per_out`` steps one filtered sample goes to ``out``. With ``rec_stride > 0``
+    the ring centres and ball forces are written every ``rec_stride`` steps to ``rec_q`` / ``rec_f``.
+    ``th_base`` holds each ball's angle offset (changed in place by the slip effect). Returns a status.
+    """
+    return _rk4_loop(
+        y,
+        phase,
+        n_out,
+        steps_per_out,
+        h,
+        p,
+        nb,
+        th_base,
+        last_rev,
+        fir,
+        fir_buf,
+        istate,
+        out,
+        rec_stride,
+        rec_q,
+        rec_f,
+        _NO_COEF,
+    )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def integrate_exp(
     y,
     phase,
@@ -807,214 +974,22 @@ def integrate_exp(
     ``coef`` (:func:`exp_coefficients`) holds the step coefficients of the damping levels n = 0, 1, 2. Each
     step, each ball takes the level n of its contacts carrying force at the step's start. The rings and the
     sensor mass take the classical RK4 arithmetic. Returns a status."""
-    n = y.shape[0]
-    nq = RING_DOFS + nb + SENSOR_DOFS
-    g1 = np.empty(n)
-    g2 = np.empty(n)
-    g3 = np.empty(n)
-    g4 = np.empty(n)
-    tmp = np.empty(n)
-    c0 = np.empty(nb)
-    s0 = np.empty(nb)
-    cm = np.empty(nb)
-    sm = np.empty(nb)
-    c1 = np.empty(nb)
-    s1 = np.empty(nb)
-    cb = np.empty(nb)
-    sb = np.empty(nb)
-    forces = np.zeros((2, nb))
-    work = np.zeros((12, nb))
-    ld = np.empty(nb)  # n_j c_b / m_b of the step (1/s)
-    lvl = np.zeros(nb, dtype=np.int64)
-    rate = p[P_CB] / p[P_MB]
-    r0 = BALL_DOF0
-    v0 = nq + BALL_DOF0
-    for j in range(nb):
-        cb[j] = math.cos(th_base[j])
-        sb[j] = math.sin(th_base[j])
-    n_fir = fir.shape[0]
-    w_c = p[P_WC]
-    w_s = p[P_WS]
-    ch = math.cos(0.5 * h * w_c)
-    sh = math.sin(0.5 * h * w_c)
-    res_on = p[P_RES_ON] > 0.5
-    acc_index = nq + BALL_DOF0 + nb if res_on else nq + 3
-    slip_std = p[P_SLIP_STD]
-    two_pi = 2.0 * math.pi
-    half_h = 0.5 * h
-    sixth_h = h / 6.0
-    total_steps = n_out * steps_per_out
-    out_i = 0
-    for _ in range(total_steps):
-        phi_c = phase[0]
-        phi_s = phase[1]
-        cp = math.cos(phi_c)
-        sp = math.sin(phi_c)
-        cpm = cp * ch - sp * sh
-        spm = sp * ch + cp * sh
-        cp1 = cpm * ch - spm * sh
-        sp1 = spm * ch + cpm * sh
-        for j in range(nb):
-            c0[j] = cp * cb[j] - sp * sb[j]
-            s0[j] = sp * cb[j] + cp * sb[j]
-            cm[j] = cpm * cb[j] - spm * sb[j]
-            sm[j] = spm * cb[j] + cpm * sb[j]
-            c1[j] = cp1 * cb[j] - sp1 * sb[j]
-            s1[j] = sp1 * cb[j] + cp1 * sb[j]
-        half_c = phi_c + 0.5 * h * w_c
-        half_s = phi_s + 0.5 * h * w_s
-        rhs(y, g1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
-
-        # The acceleration at the step's start feeds the anti-alias filter (rings: no L, g1 = f).
-        pos = istate[I_FIR_POS]
-        acc = g1[acc_index]
-        fir_buf[pos] = acc
-        fir_buf[pos + n_fir] = acc
-        pos += 1
-        if pos == n_fir:
-            pos = 0
-        istate[I_FIR_POS] = pos
-        if rec_stride > 0 and istate[I_STEP_MOD] % rec_stride == 0:
-            r = istate[I_REC_N]
-            if r < rec_q.shape[0]:
-                rec_q[r, 0] = y[0]
-                rec_q[r, 1] = y[1]
-                rec_q[r, 2] = y[2]
-                rec_q[r, 3] = y[3]
-                for j in range(nb):
-                    rec_f[r, j] = forces[0, j]
-                    rec_f[r, nb + j] = forces[1, j]
-                istate[I_REC_N] = r + 1
-
-        # L of this step, per ball, from its contact forces; G1 = f(y) (U1 - y = 0).
-        for j in range(nb):
-            nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
-            ld[j] = nd * rate
-            lvl[j] = nd
-        # Stage 2: U2 = y + A G1
-        for i in range(n):
-            tmp[i] = y[i] + half_h * g1[i]
-        for j in range(nb):
-            gr = g1[r0 + j]
-            gv = g1[v0 + j]
-            tmp[r0 + j] = y[r0 + j] + coef[lvl[j], C_A, E_RR] * gr + coef[lvl[j], C_A, E_RV] * gv
-            tmp[v0 + j] = y[v0 + j] + coef[lvl[j], C_A, E_VR] * gr + coef[lvl[j], C_A, E_VV] * gv
-        rhs(tmp, g2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
-        for j in range(nb):  # G = f(U) - L (U - y)
-            dv = tmp[v0 + j] - y[v0 + j]
-            g2[r0 + j] -= dv
-            g2[v0 + j] += ld[j] * dv
-        # Stage 3: U3 = y + B1 G1 + B G2
-        for i in range(n):
-            tmp[i] = y[i] + half_h * g2[i]
-        for j in range(nb):
-            ar = g1[r0 + j]
-            av = g1[v0 + j]
-            gr = g2[r0 + j]
-            gv = g2[v0 + j]
-            tmp[r0 + j] = (
-                y[r0 + j]
-                + coef[lvl[j], C_B1, E_RR] * ar
-                + coef[lvl[j], C_B1, E_RV] * av
-                + coef[lvl[j], C_B, E_RR] * gr
-                + coef[lvl[j], C_B, E_RV] * gv
-            )
-            tmp[v0 + j] = (
-                y[v0 + j]
-                + coef[lvl[j], C_B1, E_VR] * ar
-                + coef[lvl[j], C_B1, E_VV] * av
-                + coef[lvl[j], C_B, E_VR] * gr
-                + coef[lvl[j], C_B, E_VV] * gv
-            )
-        rhs(tmp, g3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
-        for j in range(nb):
-            dv = tmp[v0 + j] - y[v0 + j]
-            g3[r0 + j] -= dv
-            g3[v0 + j] += ld[j] * dv
-        # Stage 4: U4 = y + C1 G1 + C3 G3
-        for i in range(n):
-            tmp[i] = y[i] + h * g3[i]
-        for j in range(nb):
-            ar = g1[r0 + j]
-            av = g1[v0 + j]
-            cr = g3[r0 + j]
-            cv = g3[v0 + j]
-            tmp[r0 + j] = (
-                y[r0 + j]
-                + coef[lvl[j], C_C1, E_RR] * ar
-                + coef[lvl[j], C_C1, E_RV] * av
-                + coef[lvl[j], C_C3, E_RR] * cr
-                + coef[lvl[j], C_C3, E_RV] * cv
-            )
-            tmp[v0 + j] = (
-                y[v0 + j]
-                + coef[lvl[j], C_C1, E_VR] * ar
-                + coef[lvl[j], C_C1, E_VV] * av
-                + coef[lvl[j], C_C3, E_VR] * cr
-                + coef[lvl[j], C_C3, E_VV] * cv
-            )
-        rhs(tmp, g4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
-        for j in range(nb):
-            dv = tmp[v0 + j] - y[v0 + j]
-            g4[r0 + j] -= dv
-            g4[v0 + j] += ld[j] * dv
-        # Update: y+ = y + W1 G1 + W2 G2 + W3 G3 + W4 G4 (balls into tmp first, then the RK4 rest)
-        for j in range(nb):
-            q1r = g1[r0 + j]
-            q1v = g1[v0 + j]
-            q2r = g2[r0 + j]
-            q2v = g2[v0 + j]
-            q3r = g3[r0 + j]
-            q3v = g3[v0 + j]
-            q4r = g4[r0 + j]
-            q4v = g4[v0 + j]
-            tmp[r0 + j] = y[r0 + j] + (
-                coef[lvl[j], C_W1, E_RR] * q1r
-                + coef[lvl[j], C_W1, E_RV] * q1v
-                + coef[lvl[j], C_W2, E_RR] * q2r
-                + coef[lvl[j], C_W2, E_RV] * q2v
-                + coef[lvl[j], C_W3, E_RR] * q3r
-                + coef[lvl[j], C_W3, E_RV] * q3v
-                + coef[lvl[j], C_W4, E_RR] * q4r
-                + coef[lvl[j], C_W4, E_RV] * q4v
-            )
-            tmp[v0 + j] = y[v0 + j] + (
-                coef[lvl[j], C_W1, E_VR] * q1r
-                + coef[lvl[j], C_W1, E_VV] * q1v
-                + coef[lvl[j], C_W2, E_VR] * q2r
-                + coef[lvl[j], C_W2, E_VV] * q2v
-                + coef[lvl[j], C_W3, E_VR] * q3r
-                + coef[lvl[j], C_W3, E_VV] * q3v
-                + coef[lvl[j], C_W4, E_VR] * q4r
-                + coef[lvl[j], C_W4, E_VV] * q4v
-            )
-        for i in range(n):
-            y[i] += sixth_h * (g1[i] + 2.0 * g2[i] + 2.0 * g3[i] + g4[i])
-        for j in range(nb):
-            y[r0 + j] = tmp[r0 + j]
-            y[v0 + j] = tmp[v0 + j]
-        phase[0] = phi_c + h * w_c
-        phase[1] = phi_s + h * w_s
-
-        if slip_std > 0.0:
-            for j in range(nb):
-                rev = math.floor((phase[0] + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
-                if rev != last_rev[j]:
-                    last_rev[j] = rev
-                    nominal = two_pi * j / nb
-                    th_base[j] = nominal + slip_std * np.random.standard_normal()
-                    cb[j] = math.cos(th_base[j])
-                    sb[j] = math.sin(th_base[j])
-
-        step_mod = istate[I_STEP_MOD] + 1
-        if step_mod >= steps_per_out:
-            step_mod = 0
-            acc_out = 0.0
-            for k in range(n_fir):
-                acc_out += fir[k] * fir_buf[pos + k]
-            if not math.isfinite(acc_out) or not math.isfinite(y[3]):
-                return STATUS_DIVERGED
-            out[out_i] = acc_out
-            out_i += 1
-        istate[I_STEP_MOD] = step_mod
-    return STATUS_OK
+    return _exp_loop(
+        y,
+        phase,
+        n_out,
+        steps_per_out,
+        h,
+        p,
+        nb,
+        th_base,
+        last_rev,
+        fir,
+        fir_buf,
+        istate,
+        out,
+        rec_stride,
+        rec_q,
+        rec_f,
+        coef,
+    )
