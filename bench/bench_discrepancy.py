@@ -1,7 +1,11 @@
 """Hidden-effect benchmark of the discrepancy workflow: confusion matrix, parameter errors, gap, timing.
 
-    python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --jobs 2 \\
+    python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --workers 2 \\
         --json docs/bench_discrepancy.json
+
+The cases run on the batch executor (bearing_sim_ros.batch): ``--workers N`` local worker processes (default: all
+cores), ``--scheduler tcp://host:8786`` a Dask cluster; one case per task, each case's search serial inside its
+worker (the cases are the coarsest independent unit: no communication, no idle worker until the last cases).
 
 Each case: the generator (bearing_sim_ros.discrepancy.generator, kept apart from the workflow) simulates a
 record with hidden effects at random parameters inside the catalogue bounds, random sensor noise and a random
@@ -11,11 +15,10 @@ transmission gain; the workflow sees only the signal and the operating condition
 from __future__ import annotations
 
 import argparse
-import contextlib
 import itertools
 import json
+import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -110,7 +113,11 @@ def main():
     ap.add_argument("--none", type=int, default=6)
     ap.add_argument("--pairs", type=int, default=10)
     ap.add_argument("--duration", type=float, default=1.0)
-    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: all cores; 1: serial, here)"
+    )
+    ap.add_argument("--jobs", type=int, dest="workers", help="the former name of --workers")
+    ap.add_argument("--scheduler", help="a Dask scheduler (tcp://host:8786) or 'local' (a LocalCluster)")
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--json")
@@ -158,18 +165,28 @@ def main():
     kinds = {"none": 0, "single": 1, "pair": 2}
     keep = {kinds[k] for k in a.kinds.split(",") if k}
     cases = [c for c in cases if len(c[0]) in keep]
+    from bearing_sim_ros.batch import SchedulerError, make_executor
+
     t0 = time.perf_counter()
     results = []
-    with ProcessPoolExecutor(a.jobs) if a.jobs > 1 else contextlib.nullcontext() as ex:
-        # results arrive in case order; each is printed (and kept in the JSON) as soon as it is there
-        for r in ex.map(run_case, cases) if ex else map(run_case, cases):
+    try:
+        executor = make_executor(a.workers, a.scheduler)
+    except (SchedulerError, ValueError) as exc:
+        sys.exit(f"bench_discrepancy: {exc}")
+    with executor as ex:
+        a.workers = ex.n_workers
+        print(f"{len(cases)} cases on {ex.kind}, {ex.n_workers} worker(s)", flush=True)
+        # each case is printed (and kept in the JSON) as soon as it is done; the JSON keeps case order
+        done: dict = {}
+        for i, r in ex.as_completed(run_case, cases, desc="cases"):
+            done[i] = r
+            results = [done[j] for j in sorted(done)]
             print(
                 f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
                 f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
                 + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
                 flush=True,
             )
-            results.append(r)
             if a.json:  # keep what is done if a later case fails
                 with open(a.json, "w") as fh:
                     json.dump({"results": results, "partial": True, "args": vars(a)}, fh, indent=2, default=float)
@@ -233,7 +250,8 @@ def main():
     el = [r["elapsed_s"] for r in results]
     print(
         f"timing: {len(results)} cases, wall {wall:.0f} s, per case median {np.median(el):.0f} s, max "
-        f"{np.max(el):.0f} s ({a.duration:g} s records, {a.jobs} job(s))"
+        f"{np.max(el):.0f} s ({a.duration:g} s records, {a.workers} worker(s)"
+        + (f", scheduler {a.scheduler})" if a.scheduler else ")")
     )
     timing = old.get("timing_full_workflow") if a.merge else None
     if a.timing_duration > 0:

@@ -93,3 +93,70 @@ def test_unreachable_scheduler_fails_in_one_line(monkeypatch):
 def test_workers_must_be_positive():
     with pytest.raises(ValueError, match="workers must be >= 1"):
         make_executor(0)
+
+
+# ------------------------------------------------------------------ the workflows on the executor
+@pytest.fixture(scope="module")
+def two_workers():
+    with make_executor(2) as ex:
+        yield ex
+
+
+def _screening(executor) -> tuple:
+    """One screening of two candidates (coarse grids in one batch, the two refines side by side)."""
+    from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
+    from bearing_sim_ros.discrepancy.search import Path, Problem, screen_candidates
+    from bearing_sim_ros.model.config import SimConfig
+
+    x, _ = generate(["unbalance"], np.random.default_rng(3), duration_s=0.5)
+    problem = Problem.build(x, SimConfig(cwru_like_base()), n_segments=4, executor=executor)
+    base = problem.evaluate({})
+    path = Path({}, [], 0, base)
+    table = screen_candidates(problem, path, ("unbalance", "clearance"), 2, 3, False, lambda s: None)
+    return {e: (t["parameters"], t["delta_bic"], t["gap_after"], t["n_evals"]) for e, t in table.items()}, problem
+
+
+@pytest.mark.slow
+def test_discrepancy_screening_is_the_same_on_two_workers(two_workers):
+    serial, p1 = _screening(None)
+    parallel, p2 = _screening(two_workers)
+    assert set(serial) == {"unbalance", "clearance"}
+    assert parallel == serial  # fitted values, evidence and gaps: exactly equal
+    assert p2.n_evals == p1.n_evals and set(p2._cache) == set(p1._cache)  # the same simulations, none twice
+
+
+def test_calibration_is_the_same_on_two_workers(two_workers):
+    from bearing_sim_ros.model.config import SimConfig
+    from bearing_sim_ros.workflows.calibration import calibrate_damping
+
+    cfg = SimConfig({"sample_rate_hz": 12000.0})
+    serial = calibrate_damping(0.06, cfg, duration_s=0.15, rtol=0.05)
+    parallel = calibrate_damping(0.06, cfg, duration_s=0.15, rtol=0.05, executor=two_workers)
+    assert len(serial.history) >= 3  # the bracketing took steps: the speculative path was used
+    assert parallel.history == serial.history
+    assert parallel.damping_ns_per_m == serial.damping_ns_per_m and parallel.zeta_reached == serial.zeta_reached
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["discrepancy", "--measured", "m.npz", "--out", "out", "--scheduler", "localhost:8786"],
+        ["calibrate-damping", "--target-zeta", "0.03", "--scheduler", "tcp://:8786"],
+    ],
+)
+def test_cli_bad_scheduler_is_one_line_exit_2(argv, tmp_path, monkeypatch, capsys):
+    from bearing_sim_ros.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--scheduler: bad scheduler address" in err
+    assert not (tmp_path / "out" / "report.json").exists()
+
+
+def test_cli_workers_must_be_positive(capsys):
+    from bearing_sim_ros.cli.main import main
+
+    assert main(["calibrate-damping", "--target-zeta", "0.03", "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--workers: 0 is out of range" in err

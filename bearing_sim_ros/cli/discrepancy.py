@@ -11,6 +11,7 @@ from ..model.config import ConfigError
 from ..model.effects import EFFECTS
 from .common import add_force_arg, check_output_dir, float_range, int_range, positive_float, read_input_recording
 from .errors import UserError
+from .executor_args import add_executor_args, executor_from_args
 
 #: Files ``write_outputs`` writes into ``--out`` (and the figures again with a ``holdout<i>_`` prefix per
 #: held-out record).
@@ -75,6 +76,7 @@ def add_parser(subparsers) -> None:
         help="output directory: report.json, report.md, model.yaml, spectra.png, feature_gap.png; "
         "existing ones are kept unless --force",
     )
+    add_executor_args(p)
     add_force_arg(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
@@ -116,42 +118,50 @@ def run(args: argparse.Namespace) -> int:
     log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
     names = list(OUTPUT_FILES) + [f"holdout{i + 1}_{f}" for i in range(len(args.holdout)) for f in FIGURES]
     check_output_dir(args.out, "--out", args.force, names)
-    try:
-        cond = _conditions(args)
-        rec, x = _read(args.measured, args.channel, cond, args.duration)
-        cond.setdefault("sample_rate_hz", rec.sample_rate_hz)
-        if "speed_rpm" not in cond:
-            if rec.rpm is None:
-                raise UserError("the shaft speed is unknown: give --rpm or speed_rpm in --conditions")
-            cond["speed_rpm"] = rec.rpm
-        if "bearing" not in cond and rec.bearing_hint:
-            cond["bearing"] = rec.bearing_hint
-        fit_load = "load_n" not in cond
-        base = baseline_config(args.baseline_config, cond)
-        # every held-out record is read and checked before the fit, not after it
-        holdouts = []
-        for path in args.holdout:
-            hrec, hx = _read(
-                path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"}, args.duration, holdout=True
+    with executor_from_args(args) as executor:
+        try:
+            cond = _conditions(args)
+            rec, x = _read(args.measured, args.channel, cond, args.duration)
+            cond.setdefault("sample_rate_hz", rec.sample_rate_hz)
+            if "speed_rpm" not in cond:
+                if rec.rpm is None:
+                    raise UserError("the shaft speed is unknown: give --rpm or speed_rpm in --conditions")
+                cond["speed_rpm"] = rec.rpm
+            if "bearing" not in cond and rec.bearing_hint:
+                cond["bearing"] = rec.bearing_hint
+            fit_load = "load_n" not in cond
+            base = baseline_config(args.baseline_config, cond)
+            # every held-out record is read and checked before the fit, not after it
+            holdouts = []
+            for path in args.holdout:
+                hrec, hx = _read(
+                    path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"}, args.duration, holdout=True
+                )
+                hcond = dict(cond)
+                if hrec.rpm is not None:
+                    hcond["speed_rpm"] = hrec.rpm
+                holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
+            log(
+                f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
+                "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N")
             )
-            hcond = dict(cond)
-            if hrec.rpm is not None:
-                hcond["speed_rpm"] = hrec.rpm
-            holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
-        log(
-            f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
-            "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N")
-        )
-        result = run_discrepancy(
-            x, base, fit_load_nuisance=fit_load, max_effects=args.max_effects, progress=not args.quiet, log=log
-        )
-        for path, hx, hbase in holdouts:
-            h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load)
-            log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
-            result.holdouts.append(h)
-        rep = write_outputs(result, args.out, source=str(args.measured))
-    except (InputError, RecordingError, ConfigError) as exc:
-        raise UserError(str(exc)) from None
+            log(f"simulations: {executor.kind}, {executor.n_workers} worker(s)")
+            result = run_discrepancy(
+                x,
+                base,
+                fit_load_nuisance=fit_load,
+                max_effects=args.max_effects,
+                progress=not args.quiet,
+                log=log,
+                executor=executor,
+            )
+            for path, hx, hbase in holdouts:
+                h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load, executor=executor)
+                log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
+                result.holdouts.append(h)
+            rep = write_outputs(result, args.out, source=str(args.measured))
+        except (InputError, RecordingError, ConfigError) as exc:
+            raise UserError(str(exc)) from None
     print(
         f"conclusion: {rep['conclusion'] if rep['conclusion'] == 'none' else ', '.join(rep['conclusion'])}; "
         f"gap {rep['gap_before']:.2f} -> {rep['gap_after']:.2f}; report in {args.out}/report.md"

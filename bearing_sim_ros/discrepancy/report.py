@@ -79,8 +79,12 @@ def run_discrepancy(
     min_delta_bic: float = 10.0,
     progress: bool = True,
     log=None,
+    executor=None,
 ) -> DiscrepancyResult:
-    """Steps 1-5 on one measured record ``x`` (m/s^2) at the conditions in ``base``."""
+    """Steps 1-5 on one measured record ``x`` (m/s^2) at the conditions in ``base``.
+
+    ``executor``: a :mod:`bearing_sim_ros.batch` executor whose workers run the simulations known in advance
+    (``search`` module docstring); ``None``: serial. The result does not depend on it."""
     from tqdm import tqdm
 
     t0 = time.perf_counter()
@@ -90,7 +94,7 @@ def run_discrepancy(
     w2, line = check_fault_line(x, base)
     warnings += w2
     bar = tqdm(desc="discrepancy: simulations", unit="sim", disable=not progress, leave=False)
-    problem = Problem.build(x, base, n_segments=n_segments, progress=lambda: bar.update(1))
+    problem = Problem.build(x, base, n_segments=n_segments, progress=lambda: bar.update(1), executor=executor)
     fixed: dict = {}
     if fit_load_nuisance:
         load, ev = fit_load(problem)
@@ -100,6 +104,7 @@ def run_discrepancy(
         problem, fixed, max_effects=max_effects, min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance
     )
     bar.close()
+    problem.executor = None  # the caller's: later evaluations (figures, reports) run here
     load_baseline = fixed.get("load_n")
     if fit_load_nuisance and steps and "load_n" in steps[-1].fit.evaluation.params:
         fixed["load_n"] = float(steps[-1].fit.evaluation.params["load_n"])
@@ -125,24 +130,30 @@ def run_discrepancy(
 
 
 def evaluate_holdout(
-    result: DiscrepancyResult, x: np.ndarray, base: SimConfig, name: str, fit_load_nuisance: bool = False
+    result: DiscrepancyResult,
+    x: np.ndarray,
+    base: SimConfig,
+    name: str,
+    fit_load_nuisance: bool = False,
+    executor=None,
 ) -> dict:
     """Gap of the baseline and of the extended model on a held-out record at its own conditions: the effect
-    parameters are kept, only the operating conditions (and the nuisances) change."""
+    parameters are kept, only the operating conditions (and the nuisances) change (``executor``: as in
+    :func:`run_discrepancy`)."""
     warnings = check_signal(x, float(base["sample_rate_hz"]), result.problem.spec.n_segments)
     w2, _ = check_fault_line(x, base)
-    p = Problem.build(x, base, n_segments=result.problem.spec.n_segments)
+    p = Problem.build(x, base, n_segments=result.problem.spec.n_segments, executor=executor)
     fixed_b: dict = {}
     fixed_a: dict = dict(result.effect_params)
     if fit_load_nuisance:
         fixed_b["load_n"], _ = fit_load(p)
         nf_b = p.noise_fraction
-        p_load = Problem.build(x, base.replace(result.effect_params), n_segments=p.spec.n_segments)
+        p_load = Problem.build(x, base.replace(result.effect_params), n_segments=p.spec.n_segments, executor=executor)
         fixed_a["load_n"], _ = fit_load(p_load)
         fixed_b["_noise_fraction"] = nf_b
         fixed_a["_noise_fraction"] = p_load.noise_fraction
-    before = p.evaluate(fixed_b, keep_signal=True)
-    after = p.evaluate(fixed_a, keep_signal=True)
+    before, after = p.evaluate_many([fixed_b, fixed_a], keep_signal=True)
+    p.executor = None
     return {
         "name": name,
         "problem": p,

@@ -21,14 +21,24 @@ quasi-likelihood ``QBIC = chi2 / c + k ln n`` and passes only when it lowers it 
 (10: "very strong" evidence on the Kass-Raftery scale). The first step keeps a beam of up to two passing
 candidates, each branch adds a second effect greedily, a pair is refitted jointly, and the branch with the
 lowest QBIC (one common dispersion) wins (``select_effects``).
+
+Parallel evaluation (``Problem.executor``, a :mod:`bearing_sim_ros.batch` executor; ``None``: serial): every
+simulation is a pure function of the problem and the parameters (seeds fixed: ``CRN_SEED``, the fixed noise
+draw), so points known in advance are evaluated as one batch on the workers and the sequential code then
+finds them in the cache; the results are those of the serial run, evaluation for evaluation. Batched: the
+load/noise grid (``fit_load``), the coarse grids of all candidates of a screening at once, the refine grids of
+the best candidates, every Nelder-Mead's initial simplex; the refines of the ``refine_top`` candidates run
+side by side, one per worker. Sequential: each Nelder-Mead's iterations, the waviness amplitude search, the
+joint refit's iterations.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
@@ -127,6 +137,7 @@ class Problem:
     sim_time_s: float = 0.0
     _noise: np.ndarray = field(default=None, repr=False)
     _cache: dict = field(default=None, repr=False)
+    executor: Any = field(default=None, repr=False)  # a bearing_sim_ros.batch Executor; None: serial
 
     @classmethod
     def build(
@@ -136,6 +147,7 @@ class Problem:
         n_segments: int = 8,
         reference: Problem | None = None,
         progress: Callable | None = None,
+        executor: Any = None,
     ) -> Problem:
         fs = float(base["sample_rate_hz"])
         ff = fault_frequencies(get_bearing(base["bearing"]), base["speed_rpm"] / 60.0)
@@ -163,6 +175,7 @@ class Problem:
             progress=progress,
             _noise=noise,
             noise_observable=min(cutoff + 0.05, 0.485) >= cutoff + 0.03,
+            executor=executor,
         )
 
     def set_noise_fraction(self, nf: float) -> None:
@@ -195,8 +208,13 @@ class Problem:
     def n_features(self) -> int:
         return int(np.isfinite(self.meas.values).sum())
 
+    @staticmethod
+    def cache_key(params: dict) -> tuple:
+        """The evaluation cache's key of ``params`` (floats rounded to 10 digits)."""
+        return tuple(sorted((k, round(v, 10) if isinstance(v, float) else v) for k, v in params.items()))
+
     def evaluate(self, params: dict, keep_signal: bool = False) -> Evaluation:
-        key = tuple(sorted((k, round(v, 10) if isinstance(v, float) else v) for k, v in params.items()))
+        key = self.cache_key(params)
         if self._cache is None:
             self._cache = {}
         hit = self._cache.get(key)
@@ -205,6 +223,50 @@ class Problem:
         ev = self._evaluate(params, keep_signal)
         self._cache[key] = ev
         return ev
+
+    @property
+    def parallel(self) -> bool:
+        """True when an executor with more than one worker is attached."""
+        return self.executor is not None and int(getattr(self.executor, "n_workers", 1)) > 1
+
+    def worker_copy(self, cache: dict | None = None) -> Problem:
+        """A copy to send to a worker: serial (no executor), no progress callback, counters at zero and the
+        evaluation cache ``cache`` (signals dropped; default empty)."""
+        light = {k: replace(v, signal=None) if v.signal is not None else v for k, v in (cache or {}).items()}
+        return replace(self, progress=None, executor=None, _cache=light, n_evals=0, sim_time_s=0.0)
+
+    def merge(self, entries: dict, n_evals: int, sim_time_s: float) -> None:
+        """Take a worker's new cache ``entries`` and counters (:meth:`worker_copy`, ``_fit_task``)."""
+        if self._cache is None:
+            self._cache = {}
+        for k, ev in entries.items():
+            self._cache.setdefault(k, ev)
+        self.n_evals += int(n_evals)
+        self.sim_time_s += float(sim_time_s)
+        if self.progress is not None:
+            for _ in range(int(n_evals)):
+                self.progress()
+
+    def evaluate_many(self, params_list: Sequence[dict], keep_signal: bool = False) -> list[Evaluation]:
+        """:meth:`evaluate` on every parameter set; the ones not cached yet run as one batch on the executor
+        (serially, in order, without one). The results are those of the serial calls."""
+        params_list = list(params_list)
+        if self._cache is None:
+            self._cache = {}
+        if self.parallel:
+            todo: dict = {}
+            for p in params_list:
+                key = self.cache_key(p)
+                hit = self._cache.get(key)
+                if (hit is None or (keep_signal and hit.signal is None)) and key not in todo:
+                    todo[key] = p
+            if len(todo) > 1:
+                light = self.worker_copy()
+                tasks = [(light, p, keep_signal) for p in todo.values()]
+                for key, (ev, n, dt) in zip(todo, self.executor.map(_evaluate_task, tasks), strict=True):
+                    self._cache[key] = ev
+                    self.merge({}, n, dt)
+        return [self.evaluate(p, keep_signal) for p in params_list]
 
     def _evaluate(self, params: dict, keep_signal: bool = False) -> Evaluation:
         t0 = time.perf_counter()
@@ -230,6 +292,14 @@ class Problem:
         return Evaluation(
             dict(params), chi2, math.sqrt(chi2 / max(self.n_features, 1)), r, feats, gain, y if keep_signal else None
         )
+
+
+def _evaluate_task(task: tuple) -> tuple[Evaluation, int, float]:
+    """Worker side of :meth:`Problem.evaluate_many`: ``(problem copy, params, keep_signal)`` ->
+    ``(evaluation, simulations run, simulation seconds)``."""
+    problem, params, keep_signal = task
+    ev = problem._evaluate(params, keep_signal)
+    return ev, problem.n_evals, problem.sim_time_s
 
 
 # -------------------------------------------------------------------- fitting one candidate
@@ -292,27 +362,15 @@ def fit_candidate(
     fs, cutoff = problem.spec.fs, problem.spec.cutoff
     if effect == "waviness":
         return fit_waviness(problem, fixed, refine_evals)
-    names = [p.name for p in EFFECTS_BY_NAME[effect].params]
-    free_load = free_load and "load_n" in fixed
+    names, prior, free_load, params, grid = _candidate_space(
+        problem, effect, fixed, refine_evals, free_load, free_prior
+    )
     nd = len(names)
-    prior = [(e, q) for e, q in free_prior if f"effects.{e}.{q}" in fixed] if refine_evals > 0 else []
     npr = len(prior)
-
-    def params(u):
-        out = _params_of(effect, u[:nd], names, fs, fixed, cutoff)
-        for (e, q), ui in zip(prior, u[nd : nd + npr], strict=False):
-            out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
-        if free_load and len(u) > nd + npr:
-            out["load_n"] = _load_from_unit(u[nd + npr])
-        return out
 
     f, cache = _unit_objective(problem, params)
 
-    grid = grid_for(effect)
-    tail = tuple(to_unit(e, q, float(fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in prior)
-    if free_load:
-        tail += (_load_to_unit(float(fixed["load_n"])),)
-    grid = [tuple(g) + tail for g in grid]
+    problem.evaluate_many([params(_unit_point(g)) for g in grid])
     vals = [f(np.array(g)) for g in grid]
     u0 = np.array(grid[int(np.argmin(vals))], float)
     step = 0.5 / (len(np.unique([g[0] for g in grid])) - 1)
@@ -326,6 +384,7 @@ def fit_candidate(
     ]
     extra = (12 if free_load else 0) + 12 * npr
     if refine_evals > 0:
+        _prefetch_simplex(problem, params, simplex, refine_evals * nd + extra)
         minimize(
             f,
             u0,
@@ -346,6 +405,7 @@ def fit_candidate(
             np.clip(u1 + np.where(u1 > 0.5, -0.25, 0.25) * st * e, 0, 1)
             for st, e in zip(steps, np.eye(len(u1)), strict=False)
         ]
+        _prefetch_simplex(problem, params, simplex, refine_evals // 2 * nd + extra // 2)
         minimize(
             f,
             u1,
@@ -376,6 +436,71 @@ def fit_candidate(
         prior_values,
         {k: unc[k] for k in prior_values},
     )
+
+
+def _candidate_space(
+    problem: Problem, effect: str, fixed: dict, refine_evals: int, free_load: bool, free_prior: tuple
+) -> tuple[list, list, bool, Callable[[np.ndarray], dict], list]:
+    """The unit-box search space of :func:`fit_candidate` (not waviness): ``(names, prior, free_load,
+    params_of(u), coarse grid)``; the grid points carry the current prior effects' and load's coordinates."""
+    fs, cutoff = problem.spec.fs, problem.spec.cutoff
+    names = [p.name for p in EFFECTS_BY_NAME[effect].params]
+    free_load = free_load and "load_n" in fixed
+    nd = len(names)
+    prior = [(e, q) for e, q in free_prior if f"effects.{e}.{q}" in fixed] if refine_evals > 0 else []
+    npr = len(prior)
+
+    def params(u):
+        out = _params_of(effect, u[:nd], names, fs, fixed, cutoff)
+        for (e, q), ui in zip(prior, u[nd : nd + npr], strict=False):
+            out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
+        if free_load and len(u) > nd + npr:
+            out["load_n"] = _load_from_unit(u[nd + npr])
+        return out
+
+    tail = tuple(to_unit(e, q, float(fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in prior)
+    if free_load:
+        tail += (_load_to_unit(float(fixed["load_n"])),)
+    grid = [tuple(g) + tail for g in grid_for(effect)]
+    return names, prior, free_load, params, grid
+
+
+def _unit_point(u) -> np.ndarray:
+    """A point of the unit box as :func:`_unit_objective` sees it (clipped)."""
+    return np.clip(np.asarray(u, float), 0.0, 1.0)
+
+
+def _prefetch_simplex(problem: Problem, params_of: Callable[[np.ndarray], dict], simplex, maxfev: int) -> None:
+    """Evaluate a Nelder-Mead's initial simplex as one batch (its first ``maxfev`` vertices: those the
+    optimizer evaluates first, in any case, before it moves)."""
+    if problem.parallel:
+        problem.evaluate_many([params_of(_unit_point(v)) for v in list(simplex)[: max(int(maxfev), 0)]])
+
+
+def screening_points(problem: Problem, effect: str, fixed: dict) -> list:
+    """The parameter sets a screening of ``effect`` (``fit_candidate(refine_evals=0)``) evaluates first, all
+    known in advance: the coarse grid (waviness: every order at the two screening amplitudes)."""
+    if effect == "waviness":
+        orders = _waviness_orders()
+        return [_waviness_params(fixed, o, ua, problem.spec.fs) for o in orders for ua in WAVINESS_SCREEN_U]
+    _, _, _, params, grid = _candidate_space(problem, effect, fixed, 0, False, ())
+    return [params(_unit_point(g)) for g in grid]
+
+
+def _fit_task(task: tuple) -> tuple[Fit, dict, int, float]:
+    """Worker side of the parallel refines: ``(problem copy, effect, fixed, keyword arguments)`` ->
+    ``(fit, new cache entries, simulations run, simulation seconds)``."""
+    problem, effect, fixed, kwargs = task
+    before = set(problem._cache)
+    fit = fit_candidate(problem, effect, fixed, **kwargs)
+    new = {k: v for k, v in problem._cache.items() if k not in before}
+    return fit, new, problem.n_evals, problem.sim_time_s
+
+
+def _cache_of(problem: Problem, effect: str) -> dict:
+    """The cached evaluations with ``effect``'s parameters set (those a refine of ``effect`` can reuse)."""
+    tag = f"effects.{effect}."
+    return {k: v for k, v in (problem._cache or {}).items() if any(str(n).startswith(tag) for n, _ in k)}
 
 
 def _unit_objective(problem: Problem, params_of: Callable[[np.ndarray], dict]):
@@ -411,6 +536,23 @@ def _uncertainty(
     return out
 
 
+WAVINESS_SCREEN_U = (0.25, 0.75)  # the two unit amplitudes every waviness order is screened at
+
+
+def _waviness_orders() -> list:
+    order_p = next(p for p in EFFECTS_BY_NAME["waviness"].params if p.name == "order")
+    return list(range(int(order_p.low), int(order_p.high) + 1))
+
+
+def _waviness_params(fixed: dict, order: int, ua: float, fs: float) -> dict:
+    """``fixed`` plus waviness of ``order`` at unit amplitude ``ua`` (rounded to 4 digits, clipped)."""
+    params = dict(fixed)
+    params["effects.waviness.order"] = order
+    u = round(float(np.clip(ua, 0, 1)), 4)
+    params["effects.waviness.amplitude_um"] = from_unit("waviness", "amplitude_um", u, fs)
+    return params
+
+
 def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
     """Fit the waviness order (integer) and amplitude.
 
@@ -424,19 +566,14 @@ def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
     (bounded Brent) before the whole chi2 decides. The best orders by the whole chi2 at the screening
     amplitudes stay candidates too (a weak waviness whose lines are near the floor)."""
     fs = problem.spec.fs
-    pl = [p for p in EFFECTS_BY_NAME["waviness"].params]
-    order_p = next(p for p in pl if p.name == "order")
-    orders = list(range(int(order_p.low), int(order_p.high) + 1))
+    orders = _waviness_orders()
     cache: dict = {}
     lines = _line_indices(problem)
 
     def evaluation(order, ua):
         key = (order, round(float(np.clip(ua, 0, 1)), 4))
         if key not in cache:
-            params = dict(fixed)
-            params["effects.waviness.order"] = order
-            params["effects.waviness.amplitude_um"] = from_unit("waviness", "amplitude_um", key[1], fs)
-            cache[key] = problem.evaluate(params)
+            cache[key] = problem.evaluate(_waviness_params(fixed, order, ua, fs))
         return cache[key]
 
     def ev(order, ua):
@@ -447,9 +584,11 @@ def fit_waviness(problem: Problem, fixed: dict, refine_evals: int) -> Fit:
 
     # every order at a weak and a strong amplitude: at one amplitude only, a weak waviness of order n can
     # lose to a lower order whose overshooting lines happen to sit closer (order 3 for 6)
-    u_lo, u_hi = 0.25, 0.75
+    u_lo, u_hi = WAVINESS_SCREEN_U
+    problem.evaluate_many([_waviness_params(fixed, o, ua, fs) for o in orders for ua in (u_lo, u_hi)])
     scores = {o: min(ev(o, u_lo), ev(o, u_hi)) for o in orders}
     best_orders = sorted(scores, key=scores.get)[:2]
+    problem.evaluate_many([_waviness_params(fixed, o, ua, fs) for o in best_orders for ua in (0.05, 0.5, 0.95)])
     for o in best_orders:
         for ua in (0.05, 0.5, 0.95):
             ev(o, ua)
@@ -587,23 +726,36 @@ def screen_candidates(
     pen = math.log(n)
     table: dict = {}
     screened = {}
+    todo = []
     for eff in candidates:
         if eff in path.effects:
             continue
         if eff == "waviness" and not waviness_plausible(problem, path.current):
             table[eff] = {"skipped": "no unexplained tonal line in the measurement"}
             continue
+        todo.append(eff)
+    # every candidate's coarse grid in one batch (parallel with an executor), then the screenings find them
+    problem.evaluate_many([p for eff in todo for p in screening_points(problem, eff, path.fixed)])
+    for eff in todo:
         screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=0)
     top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
-    for eff in top:
-        screened[eff] = fit_candidate(
-            problem,
-            eff,
-            path.fixed,
-            refine_evals=refine_evals,
-            free_load=free_load,
-            free_prior=continuous_params(path.effects),
-        )
+    kwargs = {"refine_evals": refine_evals, "free_load": free_load, "free_prior": continuous_params(path.effects)}
+    if problem.parallel and len(top) > 1:
+        # the refine grids (the coarse grid at the prior effects' and the load's current values) in one
+        # batch, then one refine per worker, each with the evaluations of its effect found so far
+        grids = []
+        for eff in top:
+            if eff != "waviness":
+                _, _, _, params, grid = _candidate_space(problem, eff, path.fixed, **kwargs)
+                grids += [params(_unit_point(g)) for g in grid]
+        problem.evaluate_many(grids)
+        tasks = [(problem.worker_copy(_cache_of(problem, eff)), eff, path.fixed, kwargs) for eff in top]
+        for eff, (fit, new, n_ev, dt) in zip(top, problem.executor.map(_fit_task, tasks), strict=True):
+            problem.merge(new, n_ev, dt)
+            screened[eff] = fit
+    else:
+        for eff in top:
+            screened[eff] = fit_candidate(problem, eff, path.fixed, **kwargs)
     for eff, fit in screened.items():
         k_new = path.k + fit.k
         c_hat = max(1.0, fit.evaluation.chi2 / max(n - k_new, 1))
@@ -648,6 +800,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     f(u0)
     # a small simplex: the greedy solution is close; steps towards the interior of the unit box
     simplex = [u0] + [np.clip(u0 + np.where(u0 > 0.5, -0.06, 0.06) * e, 0, 1) for e in np.eye(len(u0))]
+    _prefetch_simplex(problem, params, simplex, max_evals)
     minimize(
         f,
         u0,
@@ -800,6 +953,7 @@ def fit_load(
     in ``problem`` (``problem.noise_fraction``) for the rest of the run."""
     fixed = dict(fixed or {})
     if not problem.noise_observable:
+        problem.evaluate_many([{**fixed, "load_n": L, "_noise_fraction": nf} for L in loads for nf in NOISE_GRID])
         evs = {
             (L, nf): problem.evaluate({**fixed, "load_n": L, "_noise_fraction": nf}) for L in loads for nf in NOISE_GRID
         }
@@ -816,6 +970,7 @@ def fit_load(
                 if problem.evaluate({**fixed, "load_n": L_b, "_noise_fraction": cand}).chi2 < evs[(L_b, nf_best)].chi2:
                     nf_best = cand
         problem.set_noise_fraction(nf_best)
+    problem.evaluate_many([{**fixed, "load_n": L} for L in loads])
     evs = {L: problem.evaluate({**fixed, "load_n": L}) for L in loads}
     best = min(evs, key=lambda L: evs[L].chi2)
     i = list(loads).index(best)
