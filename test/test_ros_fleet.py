@@ -154,3 +154,11 @@ def test_bad_start_up_value_is_one_line(ros2_ws, args, message):
     lines = [ln for ln in got.stderr.splitlines() + got.stdout.splitlines() if ln.strip() and "[ros2run]" not in ln]
     assert got.returncode != 0
     assert len(lines) == 1 and lines[0].startswith(message), lines
+
+
+def test_help_lists_shared_and_per_bearing_parameters(ros2_ws):
+    got = ros2_ws.run(["ros2", "run", "bearing_sim_ros", "bearing_fleet", "--help"], DOM + 1, timeout=120)
+    assert got.returncode == 0, got.stderr
+    names = {line.split()[0] for line in got.stdout.splitlines() if line.startswith("  ") and line.split()}
+    assert {"bearings", "sample_rate_hz", "parallel", "<name>.load_n", "<name>.hardware_id"} <= names, got.stdout
+    assert "<name>.sample_rate_hz" not in names
