@@ -108,9 +108,11 @@ def test_kernel_converges_at_high_order_on_the_bearing() -> None:
     def final(scheme: str, m: int) -> np.ndarray:
         key = "solver.step_s" if scheme == "rk4" else "solver.exp_step_s"
         sim = BearingSimulator(SimConfig({**over, "solver.scheme": scheme, key: 1.0 / (FS * m)}))
-        sim._y[5 + sim.n_balls + 1] += 1e-4  # a small kick of the inner ring's vertical velocity (m/s)
+        y = sim.state
+        y[K.n_positions(sim.n_balls) + 1] += 1e-4  # a small kick of the inner ring's vertical velocity (m/s)
+        sim.set_state(y)
         sim.advance(10)
-        return sim._y[:4].copy()
+        return sim.state[:4]
 
     ref = final("krogstad_rk4", 256)
     errs = [np.max(np.abs(final("krogstad_rk4", m) - ref)) for m in (4, 8, 16)]
@@ -159,12 +161,11 @@ def test_exponential_scheme_lifts_the_rk4_damping_bound() -> None:
         BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0e-5}))
     sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "krogstad_rk4"}))
     assert np.all(np.isfinite(sim.advance(200)))
-    before = sim._coef.copy()
+    before = sim.step_coefficients()
     sim.update({"damping_ns_per_m": 900.0})
-    np.testing.assert_array_equal(
-        sim._coef, K.exp_coefficients(900.0, sim.derived.ball_mass, sim.step_s, "krogstad_rk4")
-    )
-    assert not np.array_equal(before, sim._coef)
+    after = sim.step_coefficients()
+    np.testing.assert_array_equal(after, K.exp_coefficients(900.0, sim.derived.ball_mass, sim.step_s, "krogstad_rk4"))
+    assert not np.array_equal(before, after)
     assert np.all(np.isfinite(sim.advance(200)))
 
 
@@ -208,7 +209,9 @@ def test_divergence_is_detected_by_the_exponential_kernel() -> None:
     from bearing_sim_ros.model.simulator import SimulationDiverged
 
     sim = BearingSimulator(SimConfig({"solver.scheme": "krogstad_rk4"}))
-    sim._y[5 + sim.n_balls + 4] = np.nan  # ball 1's radial velocity
+    y = sim.state
+    y[K.n_positions(sim.n_balls) + K.BALL_DOF0] = np.nan  # ball 1's radial velocity
+    sim.set_state(y)
     with pytest.raises(SimulationDiverged, match="solver.exp_step_s"):
         sim.advance(10)
 
@@ -248,3 +251,22 @@ def test_cli_scheme_errors_are_one_line(tmp_path) -> None:
     assert res.returncode == 0, res.stderr
     data = np.load(tmp_path / "x.npz", allow_pickle=True)
     assert data["accel"].shape == (1000,) and np.all(np.isfinite(data["accel"]))
+
+
+def test_state_and_coefficient_accessors() -> None:
+    """set_state replaces the state (a copy is taken; a wrong length is refused), step_coefficients is a copy
+    of the exponential scheme's table and None for the RK4 reference."""
+    sim = BearingSimulator(SimConfig({"solver.scheme": "krogstad_rk4", "solver.settle_s": 0.0}))
+    y = sim.state
+    kicked = y[0] + 1e-7
+    y[0] = kicked
+    sim.set_state(y)
+    y[0] = 1.0  # the simulator holds its own copy
+    assert sim.state[0] == kicked
+    with pytest.raises(ValueError, match="set_state"):
+        sim.set_state(y[:-1])
+    coef = sim.step_coefficients()
+    assert coef is not None and coef.shape == (3, K.N_COEF, 4)
+    coef[:] = 0.0
+    assert np.any(sim.step_coefficients() != 0.0)
+    assert BearingSimulator(SimConfig({"solver.settle_s": 0.0})).step_coefficients() is None

@@ -636,6 +636,20 @@ class BearingSimulator:
         """A copy of the current state (m, m/s; layout :func:`kernel.n_positions`, :func:`kernel.ball_slice`)."""
         return self._y.copy()
 
+    def set_state(self, y: np.ndarray) -> None:
+        """Replace the current state (m, m/s; the layout of :attr:`state`), e.g. to start from a perturbed or
+        saved state. The values are taken as given (not checked for finiteness: the next :meth:`advance`
+        detects a diverged state); a wrong length raises ValueError."""
+        y = np.asarray(y, dtype=float)
+        if y.shape != self._y.shape:
+            raise ValueError(f"set_state: the state has {self._y.size} entries, got shape {y.shape}")
+        self._y[:] = y
+
+    def step_coefficients(self) -> np.ndarray | None:
+        """A copy of the exponential scheme's step-coefficient table in use (:func:`kernel.exp_coefficients`,
+        shape (3, N_COEF, 4), s), or None with ``solver.scheme = rk4``."""
+        return None if self.config["solver.scheme"] == "rk4" else self._coef.copy()
+
     @property
     def cage_angle_rad(self) -> float:
         """The cage's current angle (rad): ball ``j`` is at ``2 pi j / Z`` plus this."""
