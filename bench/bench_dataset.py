@@ -1,7 +1,7 @@
 """Benchmark of ``bearing-sim dataset``: throughput in simulated seconds per wall second.
 
 On one fixed small spec (a 32-record grid: fault none / outer race x 2 loads x 2 speeds x 2 greases x
-slip off / on, ``--duration`` s per record, default 1 s, ``--scheme`` default krogstad_rk4, 8 records per
+slip off / on, ``--duration`` s per record, default 2 s, ``--scheme`` default krogstad_rk4, 8 records per
 shard) the whole dataset is built (:func:`bearing_sim_ros.workflows.dataset.build_dataset`: simulation, HDF5 shards,
 manifest) three times into fresh directories:
 
@@ -12,13 +12,13 @@ manifest) three times into fresh directories:
 For each it prints the executor's start-up time, the build's wall time, the throughput (simulated s per
 wall s, of the build alone and with the start-up), the CPU time of this process and of its worker
 processes (sampled every 0.2 s with psutil: a worker's last < 0.2 s may be missed; worker start-up, imports
-and the kernels' warm-up included), simulated s per CPU s, and the speed-up over 1 worker (the local
-pool starts its workers at the first task, so their start-up falls in its build time); then checks that
+and the kernels' warm-up included), simulated s per CPU s, and the speed-up over 1 worker (start-up:
+making the executor and running 2 tiny tasks per worker, which starts the workers and their warm-up); then checks that
 the three datasets hold identical signals. The load average is printed before and after: on a shared
 machine the wall figures are inflated, the CPU figures much less so.
 
-Run: ``python bench/bench_dataset.py [--duration 1] [--scheme krogstad_rk4] [--no-dask]`` (about a
-minute alone on 2 cores; well under 5 minutes).
+Run: ``python bench/bench_dataset.py [--duration 2] [--scheme krogstad_rk4] [--no-dask]`` (about a
+minute alone on 2 cores, 3-4 minutes on a heavily shared one).
 """
 
 from __future__ import annotations
@@ -101,6 +101,8 @@ def run_one(label: str, spec, out: Path, workers: int, scheduler: str | None) ->
     with ChildCpu() as children:
         t0 = time.perf_counter()
         ex = make_executor(workers, scheduler=scheduler, warm_schemes=(spec.records[0].params["solver.scheme"],))
+        if ex.n_workers > 1:  # start the workers (and their kernel warm-up) before the clock of the build starts
+            ex.map(time.sleep, [0.05] * (2 * ex.n_workers))
         t1 = time.perf_counter()
         try:
             result = build_dataset(spec, out, executor=ex, progress=False, log=None)
@@ -141,7 +143,7 @@ def signals(out: Path) -> list[np.ndarray]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=1.0, help="seconds per record (default 1)")
+    parser.add_argument("--duration", type=float, default=2.0, help="seconds per record (default 2)")
     parser.add_argument("--scheme", default="krogstad_rk4", help="solver.scheme of every record (default krogstad_rk4)")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster run")
     args = parser.parse_args()
