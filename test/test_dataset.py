@@ -359,3 +359,13 @@ def test_cli_spec_error_is_one_line_exit_2(tmp_path):
     r = cli(str(write(tmp_path, GOOD, "good.yaml")), "--out", str(tmp_path / "out"), "--scheduler", "nonsense")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad scheduler address" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_help_documents_the_options(capsys):
+    from bearing_sim_ros.cli.main import main
+
+    assert main(["dataset", "--help"]) == 0
+    text = capsys.readouterr().out
+    for needle in ("SPEC.yaml", "--out DIR", "--workers N", "--scheduler ADDR", "--check", "manifest.csv"):
+        assert needle in text
+    assert 'f["signals"][i]' in text and "finished shards are kept" in text
