@@ -61,6 +61,33 @@ def run_case(case):
     }
 
 
+STORED = "docs/bench_discrepancy.json"
+
+
+def compare_to_stored(r: dict, stored: dict | None) -> str:
+    """``"identical"`` when case ``r`` has the stored case's named effects, fitted parameters, gaps and number of
+    simulations (floats to the stored digits: JSON keeps every digit, so equal means equal), else what differs;
+    ``"not stored"`` when there is no stored case with this seed."""
+    if stored is None:
+        return "not stored"
+    if stored["hidden"] != r["hidden"]:
+        return f"stored case {stored['seed']} hides {stored['hidden']}, not {r['hidden']}"
+    diffs = []
+    if stored["found"] != r["found"]:
+        diffs.append(f"found {r['found']} (stored {stored['found']})")
+    for k in ("gap_before", "gap_after", "n_sims"):
+        if float(stored[k]) != float(r[k]):
+            diffs.append(f"{k} {r[k]:.17g} (stored {stored[k]:.17g})")
+    fits = {k: v["fit"] for k, v in r["param_errors"].items()}
+    old = {k: v["fit"] for k, v in stored["param_errors"].items()}
+    if fits.keys() != old.keys():
+        diffs.append(f"fitted {sorted(fits)} (stored {sorted(old)})")
+    for k in fits.keys() & old.keys():
+        if float(fits[k]) != float(old[k]):
+            diffs.append(f"{k.split('.')[-1]} {fits[k]:.17g} (stored {old[k]:.17g})")
+    return "identical" if not diffs else "differs: " + "; ".join(diffs)
+
+
 def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_resonance", "slip")) -> dict:
     """The whole workflow through the CLI (read a .csv, two selection rounds, report, figures, model.yaml) on
     a ``duration`` s record with two hidden effects (the most expensive path: two accepted steps)."""
@@ -120,7 +147,14 @@ def main():
     ap.add_argument("--scheduler", help="a Dask scheduler (tcp://host:8786) or 'local' (a LocalCluster)")
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
-    ap.add_argument("--json")
+    ap.add_argument("--json", help="write the results here (never the stored file unless --overwrite-stored)")
+    ap.add_argument(
+        "--compare",
+        default=STORED,
+        metavar="JSON",
+        help=f"stored results to compare each case with (same seed; default {STORED}; '' to skip)",
+    )
+    ap.add_argument("--overwrite-stored", action="store_true", help="allow --json to be the --compare file")
     ap.add_argument(
         "--only",
         default="",
@@ -142,6 +176,14 @@ def main():
         "--timing-duration", type=float, default=2.0, help="time the whole CLI workflow on a record this long (0: skip)"
     )
     a = ap.parse_args()
+    import os
+
+    stored_by_seed: dict = {}
+    if a.compare and os.path.isfile(a.compare):
+        if a.json and os.path.realpath(a.json) == os.path.realpath(a.compare) and not a.overwrite_stored:
+            sys.exit(f"bench_discrepancy: --json {a.json} is the stored file compared with (--overwrite-stored)")
+        with open(a.compare) as fh:
+            stored_by_seed = {r["seed"]: r for r in json.load(fh)["results"]}
     effs = [e for e in a.effects.split(",") if e]
     cases = []
     s = a.seed
@@ -179,12 +221,15 @@ def main():
         # each case is printed (and kept in the JSON) as soon as it is done; the JSON keeps case order
         done: dict = {}
         for i, r in ex.as_completed(run_case, cases, desc="cases"):
+            if stored_by_seed:
+                r["vs_stored"] = compare_to_stored(r, stored_by_seed.get(r["seed"]))
             done[i] = r
             results = [done[j] for j in sorted(done)]
             print(
                 f"hidden={'+'.join(r['hidden']) or 'none':30s} found={'+'.join(r['found']) or 'none':30s} "
                 f"gap {r['gap_before']:7.2f} -> {r['gap_after']:6.2f}  {r['elapsed_s']:5.0f} s  "
-                + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items()),
+                + " ".join(f"{k.split('.')[-1]}={v['fit']:.3g}/{v['truth']:.3g}" for k, v in r["param_errors"].items())
+                + (f"  [seed {r['seed']} vs stored: {r['vs_stored']}]" if "vs_stored" in r else ""),
                 flush=True,
             )
             if a.json:  # keep what is done if a later case fails
@@ -239,6 +284,10 @@ def main():
                 float(np.median([p["rel_err"] for p in perr])), float(np.max([p["rel_err"] for p in perr]))
             )
         )
+    if stored_by_seed:
+        compared = [r for r in results if r.get("vs_stored", "not stored") != "not stored"]
+        same = sum(r["vs_stored"] == "identical" for r in compared)
+        print(f"{same}/{len(compared)} cases identical to the stored results ({a.compare})")
     print(f"nothing hidden: concluded none {sum(not r['found'] for r in none)}/{len(none)}")
     print(
         f"two hidden: found both {both}/{len(two)}; gap shrinks by >= half "

@@ -108,11 +108,11 @@ class CalibrationResult:
         return d
 
 
-def model_ring_band(config: SimConfig) -> tuple[float, float]:
-    """Estimation band for the model's signal: 0.55 to 1.65 times the damped frequency of its housing mode
+def model_ring_band(config: SimConfig) -> tuple[float, float] | None:
+    """Estimation band (Hz) for the model's signal: 0.55 to 1.65 times the damped frequency of its housing mode
     (from the linearised model at a small c_b, where the equilibrium solver is safe; the frequency hardly
-    depends on c_b), clipped below Nyquist. Falls back to the PSD peak (:func:`ring_band`) if the
-    linearisation fails."""
+    depends on c_b), clipped below Nyquist. ``None`` if the linearisation fails (the callers then fall back
+    to the PSD peak, :func:`ring_band`)."""
     from bearing_sim_ros.model.linearize import linearize
 
     fs = config["sample_rate_hz"]
@@ -130,10 +130,6 @@ def stable_config(config: SimConfig, c_b: float) -> SimConfig:
     step beyond the limit, so the active scheme's step parameter is reduced here to 0.9 times the limit
     (:func:`bearing_sim_ros.model.simulator.stable_step_config`: the simulator's own formula)."""
     return stable_step_config(config.replace({"damping_ns_per_m": float(c_b)}))
-
-
-#: The former private name (the paper study used it).
-_stable_config = stable_config
 
 
 def model_damping(
