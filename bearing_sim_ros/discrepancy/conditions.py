@@ -1,4 +1,11 @@
-"""Operating conditions and input checks for the discrepancy workflow."""
+"""Operating conditions and input checks for the discrepancy workflow.
+
+The fault kind of the measured record: ``fault: outer | inner | ball`` in the conditions file (or ``fault`` among
+the conditions, e.g. ``--set fault=inner``) selects the model's defect (:data:`FAULT_DEFECTS`: the outer-race
+defect ``defect.*``, the inner-race ``defect.inner.*`` or the ball ``defect.ball.*``, the others off) and so the
+fault line the workflow checks and compares (:func:`fault_of`: BPFO, BPFI, 2xBSF). Default: the outer race (the
+model's default defect). Explicit ``defect.*`` conditions given beside ``fault`` win over it.
+"""
 
 from __future__ import annotations
 
@@ -22,7 +29,30 @@ from bearing_sim_ros.model.config import (
 )
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 
-__all__ = ["InputError", "read_conditions", "baseline_config", "check_signal", "check_fault_line"]
+__all__ = [
+    "InputError",
+    "FAULT_DEFECTS",
+    "FAULT_LINES",
+    "read_conditions",
+    "fault_conditions",
+    "fault_of",
+    "baseline_config",
+    "check_signal",
+    "check_fault_line",
+]
+
+#: The model's defect switches of each fault kind (``fault:`` in the conditions).
+FAULT_DEFECTS: dict[str, dict[str, bool]] = {
+    "outer": {"defect.enabled": True, "defect.inner.enabled": False, "defect.ball.enabled": False},
+    "inner": {"defect.enabled": False, "defect.inner.enabled": True, "defect.ball.enabled": False},
+    "ball": {"defect.enabled": False, "defect.inner.enabled": False, "defect.ball.enabled": True},
+}
+#: Each fault kind's line: (fault-frequency key of analysis.faults, display name).
+FAULT_LINES: dict[str, tuple[str, str]] = {
+    "outer": ("bpfo", "outer-race line (BPFO)"),
+    "inner": ("bpfi", "inner-race line (BPFI)"),
+    "ball": ("2bsf", "ball line (2xBSF)"),
+}
 
 MIN_SECONDS = 0.5
 MIN_SEGMENT = 1024
@@ -48,6 +78,7 @@ def read_conditions(path: str | None) -> dict:
                 f"(speed_rpm, load_n, sample_rate_hz, bearing, ...), found {describe_yaml(data)}"
             )
         flat = flatten(data)
+        fault = flat.pop("fault", None)
         unknown = [k for k in flat if k not in param_specs()]
         if unknown:
             raise InputError(
@@ -55,13 +86,39 @@ def read_conditions(path: str | None) -> dict:
                 "model's names: speed_rpm, load_n, sample_rate_hz, bearing, ...)"
             )
         checked = check_values({k: v for k, v in flat.items() if v is not None}, clip(path, 120))
-        return {k: checked.get(k) for k in flat}
+        out = {k: checked.get(k) for k in flat}
+        if fault is not None:
+            out = {**fault_conditions(fault, clip(path, 120)), **out}
+        return out
     except ConfigError as exc:
         raise InputError(str(exc)) from None
 
 
+def fault_conditions(fault: object, where: str = "fault") -> dict[str, bool]:
+    """The defect switches (:data:`FAULT_DEFECTS`) of a fault kind ``'outer'``, ``'inner'`` or ``'ball'``
+    (case-insensitive); anything else raises :class:`InputError` with one line ``WHERE: fault: ...``."""
+    kind = str(fault).strip().lower() if isinstance(fault, str) else None
+    if kind not in FAULT_DEFECTS:
+        raise InputError(f"{where}: fault: expected one of {', '.join(FAULT_DEFECTS)}, got {clip(repr(fault), 60)}")
+    return dict(FAULT_DEFECTS[kind])
+
+
+def fault_of(config: SimConfig) -> str:
+    """The fault kind whose line the workflow compares: ``'outer'``, ``'inner'`` or ``'ball'`` -- the one defect
+    switched on in ``config``; with several on, the first of outer, inner, ball; with none, ``'outer'``."""
+    for kind, switches in FAULT_DEFECTS.items():
+        on = next(k for k, v in switches.items() if v)
+        if bool(config[on]):
+            return kind
+    return "outer"
+
+
 def baseline_config(baseline_yaml: str | None, conditions: dict) -> SimConfig:
-    """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions."""
+    """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions (a ``fault``
+    entry is replaced by its defect switches, :func:`fault_conditions`)."""
+    conditions = dict(conditions)
+    if "fault" in conditions:  # e.g. --set fault=inner; explicit defect.* conditions win
+        conditions = {**fault_conditions(conditions.pop("fault")), **conditions}
     try:
         base = load_config(baseline_yaml, option="--baseline-config")
         return base.replace({k: v for k, v in conditions.items() if v is not None})
@@ -97,14 +154,20 @@ def check_signal(x: np.ndarray, fs: float, n_segments: int = 8) -> list:
 
 
 def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
-    """Compare the data's own outer-race line with the line the conditions predict.
+    """Compare the data's own fault line with the line the conditions predict: BPFO, BPFI or 2xBSF for the fault
+    kind of ``config`` (:func:`fault_of`).
 
-    Raises :class:`InputError` when the data show a clear line 3-30 % away from the predicted BPFO and none
-    at it (wrong speed, wrong sampling rate, or wrong bearing); returns warnings and what was found."""
+    Raises :class:`InputError` when the data show a clear line 3-30 % away from the predicted one and none
+    at it (wrong speed, wrong sampling rate, or wrong bearing); returns warnings and what was found
+    (``fault``, ``line``, ``expected_hz``, ``line_hz``, ``evidence``, ``ses_band_hz``; for the outer race also
+    the former names ``expected_bpfo_hz``)."""
     fs = float(config["sample_rate_hz"])
+    kind = fault_of(config)
+    key, name = FAULT_LINES[kind]
     ff = fault_frequencies(get_bearing(config["bearing"]), config["speed_rpm"] / 60.0)
-    if ff.bpfo * 6 > 0.5 * fs:
-        raise InputError(f"sampling rate {fs:g} Hz is too low for the fault line ({ff.bpfo:.1f} Hz)")
+    f0 = {"bpfo": ff.bpfo, "bpfi": ff.bpfi, "2bsf": 2.0 * ff.bsf}[key]
+    if max(ff.bpfo, f0) * 6 > 0.5 * fs:
+        raise InputError(f"sampling rate {fs:g} Hz is too low for the fault line ({f0:.1f} Hz)")
     try:
         kg = fast_kurtogram(
             x,
@@ -117,27 +180,36 @@ def check_fault_line(x: np.ndarray, config: SimConfig) -> tuple[list, dict]:
         band = kg.band_hz
     except ValueError:
         band = (0.1 * fs, 0.4 * fs)
-    f, s = squared_envelope_spectrum(x, fs, band, fmax=3.0 * ff.bpfo)
-    m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)["bpfo"].harmonics[0]
-    info = {"expected_bpfo_hz": ff.bpfo, "line_hz": m.frequency_hz, "evidence": m.evidence, "ses_band_hz": list(band)}
+    f, s = squared_envelope_spectrum(x, fs, band, fmax=3.0 * max(f0, ff.bpfo))
+    m = fault_band_metrics(f, s, ff, n_harmonics=1, tolerance=0.02)[key].harmonics[0]
+    info = {
+        "fault": kind,
+        "line": key,
+        "expected_hz": f0,
+        "line_hz": m.frequency_hz,
+        "evidence": m.evidence,
+        "ses_band_hz": list(band),
+    }
+    if kind == "outer":
+        info["expected_bpfo_hz"] = ff.bpfo
     warnings: list = []
     if m.evidence >= 3.0:
         return warnings, info
-    sel = (f > 0.7 * ff.bpfo) & (f < 1.3 * ff.bpfo)
+    sel = (f > 0.7 * f0) & (f < 1.3 * f0)
     j = np.flatnonzero(sel)[int(np.argmax(s[sel]))]
     med = float(np.median(s[sel]))
     ratio = float(s[j]) / med if med > 0 else 0.0
     info["strongest_line_hz"] = float(f[j])
-    if ratio > 6.0 and abs(f[j] / ff.bpfo - 1.0) > 0.03:
-        implied = config["speed_rpm"] * f[j] / ff.bpfo
+    if ratio > 6.0 and abs(f[j] / f0 - 1.0) > 0.03:
+        implied = config["speed_rpm"] * f[j] / f0
         raise InputError(
             f"the conditions contradict the data: speed {config['speed_rpm']:g} r/min and bearing "
-            f"{config['bearing']} at fs {fs:g} Hz predict the outer-race line at {ff.bpfo:.1f} Hz, but the "
+            f"{config['bearing']} at fs {fs:g} Hz predict the {name} at {f0:.1f} Hz, but the "
             f"data's envelope spectrum shows its line at {f[j]:.1f} Hz (that would be {implied:.0f} r/min, "
-            f"or a sampling rate of {fs * ff.bpfo / f[j]:.0f} Hz)"
+            f"or a sampling rate of {fs * f0 / f[j]:.0f} Hz)"
         )
     warnings.append(
-        f"no clear outer-race line at the predicted {ff.bpfo:.1f} Hz (evidence {m['evidence']:.1f}); "
+        f"no clear {name} at the predicted {f0:.1f} Hz (evidence {m.evidence:.1f}); "
         "the fault features carry little information"
     )
     return warnings, info

@@ -14,11 +14,13 @@ Feature groups (names in brackets):
   ``line@F`` at the most prominent low-frequency lines of the *reference* (measured) record;
 * time domain: ``log_kurtosis`` (log10 of the kurtosis) and ``crest_db``;
 * impulse location: ``kurtogram_khz`` (centre of the fast-kurtogram band);
-* envelope (squared envelope spectrum in the kurtogram band, BPFO family): ``ses_snr_db`` (fundamental over
-  its local floor), ``ses_h2_db`` .. ``ses_h4_db`` (roll-off re the fundamental), ``ses_sb_db`` (shaft-rate
-  sidebands re the fundamental), ``ses_depth_db`` (fundamental re the mean squared envelope), ``ses_width``
-  (line-width: share of the search-band power outside the peak +-1 bin);
-* ring-down: ``ring_khz`` and ``log_zeta`` from the joint damped-sinusoid fit (``analysis.damping``).
+* envelope (squared envelope spectrum in the kurtogram band, the fault kind's line family: BPFO for the outer
+  race, BPFI for the inner race, 2xBSF for the ball, :attr:`FeatureSpec.fault`): ``ses_snr_db`` (fundamental
+  over its local floor), ``ses_h2_db`` .. ``ses_h4_db`` (roll-off re the fundamental), ``ses_sb_db`` (first
+  sidebands re the fundamental: shaft rate, FTF for the ball), ``ses_depth_db`` (fundamental re the mean squared
+  envelope), ``ses_width`` (line-width: share of the search-band power outside the peak +-1 bin);
+* ring-down: ``ring_khz`` and ``log_zeta`` from the joint damped-sinusoid fit (``analysis.damping``), the impacts
+  spaced by the fault line's period.
 """
 
 from __future__ import annotations
@@ -44,9 +46,12 @@ __all__ = [
     "default_band_edges",
     "floor_of",
     "FLOORS",
+    "FAULT_LINE_KEYS",
 ]
 
 EPS = 1e-30
+#: The fault kinds of the workflow and the fault-frequency key of each one's line.
+FAULT_LINE_KEYS = {"outer": "bpfo", "inner": "bpfi", "ball": "2bsf"}
 
 
 @dataclass
@@ -62,6 +67,21 @@ class FeatureSpec:
     ring: bool = True
     cutoff: float = 0.4  # the acquisition's anti-alias cut-off, fraction of fs (solver.antialias_cutoff)
     line_floors: tuple | None = None  # coherent noise floor at each line re RMS (None: from the record itself)
+    fault: str = "outer"  # whose line family the envelope features follow: 'outer', 'inner' or 'ball'
+
+    @property
+    def fault_key(self) -> str:
+        """The fault-frequency key of :attr:`fault`'s line ('bpfo', 'bpfi', '2bsf')."""
+        try:
+            return FAULT_LINE_KEYS[self.fault]
+        except KeyError:
+            raise ValueError(f"fault: expected one of {', '.join(FAULT_LINE_KEYS)}, got {self.fault!r}") from None
+
+    @property
+    def fault_hz(self) -> float:
+        """The nominal fundamental of :attr:`fault`'s line (Hz)."""
+        ff = self.ff
+        return {"bpfo": ff.bpfo, "bpfi": ff.bpfi, "2bsf": 2.0 * ff.bsf}[self.fault_key]
 
     @property
     def line_freqs(self) -> list:
@@ -207,8 +227,9 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     vals.append(0.5 * (band[0] + band[1]) / 1e3)
     ses_band = spec.ses_band_hz or band
     info["ses_band"] = ses_band
-    fe, ses = squared_envelope_spectrum(x, fs, ses_band, fmax=min(6.0 * ff.bpfo, 0.5 * fs))
-    m = fault_band_metrics(fe, ses, ff, n_harmonics=4, tolerance=0.02, n_sidebands=1)["bpfo"]
+    f_line = spec.fault_hz
+    fe, ses = squared_envelope_spectrum(x, fs, ses_band, fmax=min(6.0 * max(ff.bpfo, f_line), 0.5 * fs))
+    m = fault_band_metrics(fe, ses, ff, n_harmonics=4, tolerance=0.02, n_sidebands=1)[spec.fault_key]
     hs = m.harmonics
     a1 = max(hs[0].amplitude, EPS)
     names.append("ses_snr_db")
@@ -223,7 +244,7 @@ def _segment_features(x: np.ndarray, spec: FeatureSpec) -> tuple[list, list, dic
     env = squared_envelope(x, fs, ses_band)
     names.append("ses_depth_db")
     vals.append(20 * math.log10(a1 / max(float(env.mean()), EPS)))
-    c, tol = ff.bpfo, max(0.02 * ff.bpfo, 2 * (fe[1] - fe[0]))
+    c, tol = f_line, max(0.02 * f_line, 2 * (fe[1] - fe[0]))
     sel = (fe >= c - tol) & (fe <= c + tol)
     js = np.flatnonzero(sel)
     jpk = js[int(np.argmax(ses[js]))]
@@ -369,7 +390,7 @@ def compute_features(x: np.ndarray, spec: FeatureSpec, n_boot: int = 200, seed: 
         fp = float(np.median([r[names.index("peak_khz")] for r in rows])) * 1e3
         rb = (max(300.0, fp * 0.6), min(min(spec.cutoff + 0.05, 0.49) * spec.fs, fp * 1.4))
         try:
-            est = estimate_damping(x - x.mean(), spec.fs, rb, period_s=1.0 / spec.ff.bpfo, method="fit")
+            est = estimate_damping(x - x.mean(), spec.fs, rb, period_s=1.0 / spec.fault_hz, method="fit")
             zeta, zstd, rhz = est.zeta, est.zeta_std, est.ringing_hz
         except (ValueError, np.linalg.LinAlgError, RuntimeError):
             zeta, zstd, rhz = float("nan"), float("nan"), float("nan")
