@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     kinds = sorted({r.label for r in spec.records})
     shards = f"{spec.n_shards} shard{'s' if spec.n_shards != 1 else ''}"
     print(
-        f"{spec.source}: {len(spec.records)} records ({spec.kind} design over "
+        f"{spec.source}: {len(spec.records)} record{'s' if len(spec.records) != 1 else ''} ({spec.kind} design over "
         f"{', '.join(a.name for a in spec.axes) or 'nothing'}), {spec.duration_s:g} s each at "
         f"{spec.sample_rate_hz:g} Hz ({spec.simulated_s:g} s simulated), {shards}; "
         f"labels: {', '.join(kinds)}"

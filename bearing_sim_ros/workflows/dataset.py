@@ -343,7 +343,8 @@ def parse_spec(data: Any, source: str = "<spec>", lines: Mapping[tuple, int] | N
     base_raw = data.get("base") or {}
     if not isinstance(base_raw, Mapping):
         raise w.error(("base",), "expected a mapping of model parameters")
-    base = {n: _fixed_value(w, p, n, v, kinds) for n, (v, p) in _flat(w, base_raw, ("base",), kinds).items()}
+    base_flat = _flat(w, base_raw, ("base",), kinds)
+    base = {n: _fixed_value(w, p, n, v, kinds) for n, (v, p) in base_flat.items()}
 
     design = data["design"]
     if not isinstance(design, Mapping):
@@ -370,8 +371,8 @@ def parse_spec(data: Any, source: str = "<spec>", lines: Mapping[tuple, int] | N
             axes.append(axis_or_value)
         else:
             fixed[n] = axis_or_value
-    for n, path in itertools.chain(((n, ("base", n)) for n in base), paths.items()):
-        paths.setdefault(n, path)
+    for n, (_, path) in base_flat.items():
+        paths[n] = path
     _check_fault_fields(w, {**base, **fixed}, axes, paths, kinds)
 
     if kind == "grid":
