@@ -101,6 +101,25 @@ def test_schedule_applies_steps_at_their_sample_and_ramps_per_chunk():
     assert max(late) < 1100 and late[1000]["defect.width_mm"] == pytest.approx(0.2)
 
 
+def test_growth_over_over_rolling_cycles_follows_the_speed():
+    per_rev = fault_frequencies(BearingSimulator(SimConfig()).derived.geometry, 1.0).bpfo  # over-rollings/rev
+    s = scenario_of(
+        f"""
+        duration_s: 8
+        keyframes:
+          - {{t_s: 4, speed_rpm: 1200, ramp: linear}}
+          - {{t_s: 7, speed_rpm: 600}}
+        defect_growth: {{clock: cycles, law: linear, w0_mm: 0.1, w_max_mm: 0.5, tau_cycles: {200 * per_rev!r}}}
+        """
+    )
+    # revolutions: 1800 -> 1200 r/min over 4 s = 4 * 1500/60 = 100; then 1200 r/min for 3 s = 60; 600 r/min: 10/s
+    for t, revs in ((2.0, 2 * 1650 / 60), (4.0, 100.0), (6.0, 140.0), (7.0, 160.0), (8.0, 170.0)):
+        assert s.over_rolling_cycles(t) == pytest.approx(revs * per_rev, rel=1e-12), t
+        width = 0.1 + 0.4 * min(revs / 200, 1.0)
+        assert s.values_at(t)["defect.width_mm"] == pytest.approx(width, rel=1e-12), t
+        assert s.values_at_sample(int(t * 1000), 1000.0)["defect.width_mm"] == pytest.approx(width, rel=1e-12), t
+
+
 def test_a_scenario_that_changes_nothing_reproduces_simulate_bit_for_bit():
     from bearing_sim_ros.cli.simulate import simulate
 
@@ -216,6 +235,8 @@ BAD = [
         "s.yaml:2: at t = 1 s: solver.step_s",
     ),
     ("- 1\n- 2\n", "s.yaml:1: expected a mapping"),
+    ("duration_s: 2\ndefect_growth: {clock: cycles, tau_s: 3}\n", "s.yaml:2: defect_growth.tau_s: with clock: cycles"),
+    ("duration_s: 2\ndefect_growth: {clock: cycles, tau_cycles: -3}\n", "defect_growth: tau_cycles must be > 0"),
 ]
 
 

@@ -14,6 +14,7 @@ A scenario is a YAML file::
       - {t_s: 3600, speed_rpm: 1200, ramp: linear}  # a ramp: 1797 -> 1200 r/min from 0 s to 3600 s
     defect_growth:              # optional: the defect width over running time (model/defect_growth.py)
       {location: outer, law: exponential, w0_mm: 0.1, w_max_mm: 1.5, tau_s: 3600, start_s: 0}
+      # or over over-rolling cycles: {location: outer, clock: cycles, law: linear, w0_mm: 0.1, tau_cycles: 2.0e6}
 
 Keyframes set any run-time parameter of the simulator (``BearingSimulator.RUNTIME_PARAMS``: ``load_n``,
 ``speed_rpm``, ``grease``, ``temperature_c``, ``damping_ns_per_m``, ``noise_stddev``, the defect widths, ...);
@@ -32,7 +33,10 @@ Semantics, per parameter (each parameter has its own keyframes, the ones that na
 * ``defect_growth`` sets the width of the defect at ``location`` (``outer`` -> ``defect.width_mm``,
   ``inner`` -> ``defect.inner.width_mm``, ``ball`` -> ``defect.ball.width_mm``) to
   ``defect_width_mm(t - start_s, law)`` (the law's width ``w0_mm`` before ``start_s``); no keyframe may set
-  that width too. The defect at that location must be enabled in the configuration.
+  that width too. The defect at that location must be enabled in the configuration. With ``clock: cycles`` the
+  law runs on the number of over-rollings of the defect since ``start_s`` instead of the time, N(t) = integral
+  of the over-rolling frequency (BPFO, BPFI or 2 BSF: kinematic, at the speed in force), and its constant is
+  ``tau_cycles`` (over-rollings) instead of ``tau_s``; a slower shaft then grows the defect more slowly.
 
 Time base and chunking: the scenario's time is the stream's sample time, ``t = n / sample_rate_hz`` (sample
 ``n``). Offline (:func:`bearing_sim_ros.workflows.scenario.run_scenario`), the simulator advances in chunks of
@@ -62,6 +66,7 @@ import yaml
 
 from .config import ConfigError, SimConfig, clip, describe_yaml, param_specs, read_yaml_file, show
 from .defect_growth import GrowthLaw, defect_width_mm
+from .geometry import fault_frequencies, get_bearing
 from .simulator import BearingSimulator, check_step_stability
 
 __all__ = [
@@ -107,17 +112,27 @@ class Keyframe:
 
 @dataclass(frozen=True)
 class DefectGrowth:
-    """A growing defect: ``parameter`` (e.g. ``defect.width_mm``) follows ``law`` from ``start_s`` (s) on."""
+    """A growing defect: ``parameter`` (e.g. ``defect.width_mm``) follows ``law`` from ``start_s`` (s) on.
+
+    ``clock``: ``time`` (the law's variable is the running time since ``start_s``, s) or ``cycles`` (the number of
+    over-rollings of the defect since ``start_s``; the law's ``tau_s`` then holds ``tau_cycles``);
+    ``cycles_per_rev``: over-rollings per shaft revolution (BPFO, BPFI or 2 BSF over the shaft frequency)."""
 
     location: str
     parameter: str
     law: GrowthLaw
     start_s: float = 0.0
     line: int = 0
+    clock: str = "time"
+    cycles_per_rev: float = 0.0
 
     def width_mm(self, t_s: float) -> float:
-        """The defect width (mm) at scenario time ``t_s`` (s)."""
+        """The defect width (mm) at scenario time ``t_s`` (s) (``clock: time``)."""
         return defect_width_mm(t_s - self.start_s, self.law)
+
+    def width_mm_at_cycles(self, cycles: float) -> float:
+        """The defect width (mm) after ``cycles`` over-rollings (``clock: cycles``)."""
+        return defect_width_mm(cycles, self.law)
 
 
 @dataclass(frozen=True)
@@ -150,30 +165,60 @@ class Scenario:
         return self._values(float(index), [float(round(kf.t_s * fs)) for kf in self.keyframes], fs)
 
     def _values(self, t: float, times: list[float], fs: float = 0.0) -> dict[str, Any]:
+        """Values at ``t`` in the unit of ``times`` (s, or samples at ``fs``)."""
         out: dict[str, Any] = {}
+        growth = self.growth
         for name in self.controlled:
-            if self.growth is not None and name == self.growth.parameter:
-                out[name] = self.growth.width_mm(t / fs if fs else t)
-                continue
-            before: tuple[float, Any] | None = None
-            after: tuple[float, Any, str] | None = None
-            for kf, tk in zip(self.keyframes, times, strict=True):
-                if name not in kf.values:
-                    continue
-                if tk <= t:
-                    before = (tk, kf.values[name])
+            if growth is not None and name == growth.parameter:
+                if growth.clock == "cycles":
+                    out[name] = growth.width_mm_at_cycles(self._cycles(t, times, fs))
                 else:
-                    after = (tk, kf.values[name], kf.ramp)
-                    break
-            if after is not None and after[2] == "linear":
-                t0, v0 = before if before is not None else (0.0, self.base[name])
-                t1, v1 = after[0], after[1]
-                out[name] = v0 + (v1 - v0) * (t - t0) / (t1 - t0)
-            elif before is not None:
-                out[name] = before[1]
+                    out[name] = growth.width_mm(t / fs if fs else t)
             else:
-                out[name] = self.base[name]
+                out[name] = self._value(name, t, times)
         return out
+
+    def _value(self, name: str, t: float, times: list[float]) -> Any:
+        """One keyframed parameter's value at ``t`` (the unit of ``times``)."""
+        before: tuple[float, Any] | None = None
+        after: tuple[float, Any, str] | None = None
+        for kf, tk in zip(self.keyframes, times, strict=True):
+            if name not in kf.values:
+                continue
+            if tk <= t:
+                before = (tk, kf.values[name])
+            else:
+                after = (tk, kf.values[name], kf.ramp)
+                break
+        if after is not None and after[2] == "linear":
+            t0, v0 = before if before is not None else (0.0, self.base[name])
+            t1, v1 = after[0], after[1]
+            return v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+        if before is not None:
+            return before[1]
+        return self.base[name]
+
+    def over_rolling_cycles(self, t_s: float) -> float:
+        """Over-rollings of the growing defect from its ``start_s`` to scenario time ``t_s`` (s), at the speed
+        in force (0 without a growth)."""
+        return self._cycles(float(t_s), [kf.t_s for kf in self.keyframes])
+
+    def _cycles(self, t: float, times: list[float], fs: float = 0.0) -> float:
+        """Over-rollings from ``start_s`` to ``t`` (the unit of ``times``): the speed is piecewise linear between
+        the keyframes naming it, so each piece's integral is its length times the speed at its midpoint."""
+        growth = self.growth
+        if growth is None:
+            return 0.0
+        unit = fs if fs else 1.0
+        start = growth.start_s * unit
+        if t <= start:
+            return 0.0
+        cuts = sorted({start, t, *(tk for kf, tk in zip(self.keyframes, times, strict=True) if start < tk < t)})
+        revs = 0.0
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            speed = self._value("speed_rpm", 0.5 * (a + b), times) if "speed_rpm" in self.controlled else None
+            revs += (b - a) / unit * (self.base["speed_rpm"] if speed is None else speed) / 60.0
+        return revs * growth.cycles_per_rev
 
     def boundaries(self, sample_rate_hz: float, stop: int) -> list[int]:
         """Sample indices in ``[0, stop)`` at which values are (re)computed: every chunk start and every
@@ -369,17 +414,37 @@ def _parse_growth(
             f"defect_growth.location: outer: {override} is true in the configuration, so its fixed width replaces "
             "defect.width_mm and the growth would change nothing; switch that effect off",
         )
+    clock = str(values.pop("clock", "time"))
+    if clock not in ("time", "cycles"):
+        raise _fail(
+            where, lines["clock"][0], f"defect_growth.clock: unknown value {show(clock)}; allowed: time, cycles"
+        )
+    tau_key = "tau_cycles" if clock == "cycles" else "tau_s"
+    wrong = "tau_s" if clock == "cycles" else "tau_cycles"
+    if wrong in values:
+        raise _fail(
+            where,
+            lines[wrong][0],
+            f"defect_growth.{wrong}: with clock: {clock} the law's constant is {tau_key} "
+            f"({'over-rollings' if clock == 'cycles' else 'seconds'})",
+        )
+    if clock == "cycles":
+        if "tau_cycles" not in values:
+            raise _fail(where, line, "defect_growth.tau_cycles: missing (the law's constant in over-rollings)")
+        values["tau_s"] = values.pop("tau_cycles")
+        lines = {("tau_s" if k == "tau_cycles" else k): v for k, v in lines.items()}
     start_s = 0.0
     if "start_s" in values:
         start_s = _number(values.pop("start_s"), where, lines["start_s"][0], "defect_growth.start_s", 0.0, 1e12)
     try:
         law = GrowthLaw.from_mapping(values)
     except (ValueError, TypeError) as exc:
-        text = str(exc).replace("; allowed: ", "; allowed: location, start_s, ")
+        text = str(exc).replace("; allowed: ", "; allowed: location, clock, start_s, tau_cycles, ")
         bad = next((k for k in values if f" {k}" in text), None)
-        raise _fail(
-            where, lines[bad][0] if bad else line, f"defect_growth: {text.removeprefix('growth law: ')}"
-        ) from None
+        text = text.removeprefix("growth law: ")
+        if clock == "cycles":
+            text = text.replace("tau_s must be > 0 s", "tau_cycles must be > 0").replace("tau_s", "tau_cycles")
+        raise _fail(where, lines[bad][0] if bad else line, f"defect_growth: {text}") from None
     for kf in keyframes:
         if parameter in kf.values:
             raise _fail(
@@ -387,7 +452,9 @@ def _parse_growth(
                 kf.line,
                 f"{parameter}: set by defect_growth (line {line}) already; a keyframe cannot set it too",
             )
-    return DefectGrowth(location, parameter, law, start_s, line)
+    ff = fault_frequencies(get_bearing(base["bearing"]), 1.0)  # per shaft revolution (proportional to speed)
+    per_rev = {"outer": ff.bpfo, "inner": ff.bpfi, "ball": 2.0 * ff.bsf}[location]
+    return DefectGrowth(location, parameter, law, start_s, line, clock, per_rev)
 
 
 def _check_configurations(scenario: Scenario, where: str) -> None:
