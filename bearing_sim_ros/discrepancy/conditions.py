@@ -1,10 +1,11 @@
 """Operating conditions and input checks for the discrepancy workflow.
 
-The fault kind of the measured record: ``fault: outer | inner | ball`` in the conditions file (or ``fault`` among
-the conditions, e.g. ``--set fault=inner``) selects the model's defect (:data:`FAULT_DEFECTS`: the outer-race
-defect ``defect.*``, the inner-race ``defect.inner.*`` or the ball ``defect.ball.*``, the others off) and so the
-fault line the workflow checks and compares (:func:`fault_of`: BPFO, BPFI, 2xBSF). Default: the outer race (the
-model's default defect). Explicit ``defect.*`` conditions given beside ``fault`` win over it.
+The fault kind of the measured record: ``fault: outer | inner | ball`` in the conditions file (or a ``fault``
+entry in the conditions given to :func:`baseline_config`) selects the model's defect (:data:`FAULT_DEFECTS`:
+the outer-race defect ``defect.*``, the inner-race ``defect.inner.*`` or the ball ``defect.ball.*``, the others
+off) and so the fault line the workflow checks and compares (:func:`fault_of`: BPFO, BPFI, 2xBSF). Default: the
+outer race (the model's default defect). Explicit ``defect.*`` conditions given beside ``fault`` win over it; on
+the command line ``--set defect.enabled=false --set defect.inner.enabled=true`` does the same as ``fault: inner``.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ def baseline_config(baseline_yaml: str | None, conditions: dict) -> SimConfig:
     """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions (a ``fault``
     entry is replaced by its defect switches, :func:`fault_conditions`)."""
     conditions = dict(conditions)
-    if "fault" in conditions:  # e.g. --set fault=inner; explicit defect.* conditions win
+    if "fault" in conditions:  # explicit defect.* conditions win
         conditions = {**fault_conditions(conditions.pop("fault")), **conditions}
     try:
         base = load_config(baseline_yaml, option="--baseline-config")

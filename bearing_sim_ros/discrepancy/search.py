@@ -48,6 +48,7 @@ from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, StepTooLarge
 
+from .conditions import fault_of
 from .features import (
     FeatureSet,
     FeatureSpec,
@@ -160,6 +161,7 @@ class Problem:
             band_edges_hz=default_band_edges(fs, cutoff),
             extra_lines_hz=lines,
             cutoff=cutoff,
+            fault=fault_of(base),
         )
         spec.line_floors = line_floors(x, fs, [f0 for _, f0 in spec.line_freqs], n_segments)
         meas = compute_features(x, spec, seed=1)
