@@ -161,3 +161,40 @@ def test_band_kurtosis_of_noise_and_of_a_strike_train():
         strikes[m] += np.exp(-(t[m] - t0) / 5e-4) * np.sin(2 * np.pi * 4000.0 * (t[m] - t0))
     assert band_kurtosis(strikes + 0.02 * noise, fs, (2000.0, 6000.0)) > 3.0  # impulsive
     assert band_kurtosis(np.sin(2 * np.pi * 4000.0 * t), fs, (2000.0, 6000.0)) == pytest.approx(-1.0, abs=0.05)
+
+
+# ----------------------------------------------------------------------------- the discrepancy workflow
+def test_discrepancy_takes_an_inner_race_recording(shared_data, tmp_path):
+    from bearing_sim_ros.discrepancy.conditions import (
+        InputError,
+        baseline_config,
+        check_fault_line,
+        fault_of,
+        read_conditions,
+    )
+    from bearing_sim_ros.discrepancy.search import Problem
+
+    rec = read_recording(shared_data / "cwru" / "12k_Drive_End_IR007_0_105.mat")
+    x = rec.signal[: int(rec.sample_rate_hz)]  # reduced: 1 s
+    path = tmp_path / "conditions.yaml"
+    path.write_text("fault: inner\nbearing: '6205'\nload_n: 200\n", encoding="utf-8")
+    cond = {**read_conditions(str(path)), "speed_rpm": rec.rpm, "sample_rate_hz": rec.sample_rate_hz}
+    base = baseline_config(None, cond)
+    assert fault_of(base) == "inner" and not base["defect.enabled"] and base["defect.inner.enabled"]
+    warnings, line = check_fault_line(x, base)
+    assert warnings == [] and line["fault"] == "inner" and line["line"] == "bpfi", line
+    assert abs(line["line_hz"] / line["expected_hz"] - 1.0) < 0.01 and line["evidence"] >= 3.0
+    # the envelope features follow the BPFI family: the measured sidebands sit far below their carrier, the
+    # simulated ones (one simulation at the baseline) near it -- the same discrepancy as the real-data check above
+    problem = Problem.build(x, base)
+    assert problem.spec.fault == "inner" and problem.spec.fault_key == "bpfi"
+    ev = problem.evaluate({})
+    names = problem.meas.names
+    sb = names.index("ses_sb_db")
+    assert np.isfinite(ev.gap) and np.isfinite(problem.meas.values[sb]) and np.isfinite(ev.features.values[sb])
+    assert problem.meas.values[sb] < ev.features.values[sb] - FACTOR_2_DB
+    # the outer race is still the default, and a wrong kind is one line
+    assert fault_of(baseline_config(None, {"bearing": "6205"})) == "outer"
+    path.write_text("fault: cage\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"fault: expected one of outer, inner, ball, got 'cage'"):
+        read_conditions(str(path))
