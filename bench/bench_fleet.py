@@ -12,7 +12,8 @@ window: 0 late batches and 0 skips ahead (fleet /diagnostics ``messages_late``, 
 any monitor (monitor /diagnostics ``lost_samples``) and in this script's own subscription to every bearing's
 accel/batch (gaps in the sample index), and the stream kept pace (samples received >= 99 % of N * fs * duration).
 
-Prints per count: late batches, skips, lost samples (monitors, probe), samples/s per bearing, the fleet's model
+Prints first the fleet model's own cost per count (in this process, no ROS: CPU and wall seconds per simulated
+second), then per count: late batches, skips, lost samples (monitors, probe), samples/s per bearing, the fleet's model
 real-time factor (simulated s per compute s), CPU of the fleet and of all monitors (from /proc, % of one core)
 and wall time; then the largest count that met every condition. Counts are tried in order; it stops after the
 first count that fails unless ``--all``. ``--quick``: 15 s windows, 3 s warm-up (a smoke figure, not the
@@ -141,6 +142,25 @@ class Watch:
             }
 
 
+def model_cost(n: int, scheme: str, fs: float, parallel: bool, seconds: float = 0.25) -> tuple[float, float]:
+    """The fleet model alone, in this process (no ROS): (CPU s, wall s) per simulated second for ``n``
+    bearings (1000-sample chunks, after one warm-up chunk)."""
+    from bearing_sim_ros.model.config import SimConfig
+    from bearing_sim_ros.model.fleet import FleetSimulator
+
+    configs = {
+        f"b{i}": SimConfig({"solver.scheme": scheme, "sample_rate_hz": fs, "load_n": 42.6 + 50.0 * i}) for i in range(n)
+    }
+    fleet = FleetSimulator(configs, parallel=parallel)
+    fleet.advance(1000)
+    chunks = max(1, round(seconds * fs / 1000))
+    c0, w0 = time.process_time(), time.perf_counter()
+    for _ in range(chunks):
+        fleet.advance(1000)
+    sim_s = chunks * 1000 / fs
+    return (time.process_time() - c0) / sim_s, (time.perf_counter() - w0) / sim_s
+
+
 def run_count(ws: Ros2Workspace, n: int, args, domain: int, root: Path) -> dict:
     names = [f"b{i}" for i in range(n)]
     params = root / f"fleet_{n}.yaml"
@@ -231,6 +251,13 @@ def main() -> int:
             f"{', parallel' if args.parallel else ''}, "
             f"{who}, {args.duration:g} s measured after {args.warmup:g} s warm-up per count"
         )
+        print("  model alone (this process, no ROS): CPU and wall seconds per simulated second of the fleet")
+        for n in args.counts:
+            cpu, wall = model_cost(n, args.scheme, args.fs, args.parallel)
+            print(
+                f"  {n:>3} bearings: CPU {cpu:.3f} s/s ({cpu / n * 100:.1f} % of a core per bearing), "
+                f"wall {wall:.3f} s/s"
+            )
         print(
             f"  {'N':>3} {'late':>5} {'skips':>5} {'lost(mon)':>9} {'lost(probe)':>11} {'samples/s/bearing':>17} "
             f"{'fleet RTF':>9} {'CPU fleet %':>11} {'CPU monitors %':>14}  verdict"
