@@ -369,3 +369,9 @@ def test_help_documents_the_options(capsys):
     for needle in ("SPEC.yaml", "--out DIR", "--workers N", "--scheduler ADDR", "--check", "manifest.csv"):
         assert needle in text
     assert 'f["signals"][i]' in text and "finished shards are kept" in text
+
+
+def test_short_fault_names_give_the_long_labels(tmp_path):
+    spec = load_spec(write(tmp_path, GOOD + "    fault: [outer, none]\n"))
+    assert [r.label for r in spec.records] == ["outer_race", "none"] * 2
+    assert [r.params["defect.enabled"] for r in spec.records] == [True, False] * 2

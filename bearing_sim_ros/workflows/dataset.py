@@ -26,7 +26,8 @@ or ``kind: random`` / ``kind: lhs`` (Latin hypercube, :class:`scipy.stats.qmc.La
 Design variables are any parameter of the model's schema (:func:`~bearing_sim_ros.model.config.param_specs`:
 load, speed, grease, temperature, defect size, ``effects.*``, ``noise_stddev``, ...) plus two of this module:
 ``fault`` (one of :func:`defect_kinds`, read off the schema: ``defect.enabled`` is the outer race, each
-``defect.<kind>.enabled`` another kind, so defect kinds added to the model appear here without a change)
+``defect.<kind>.enabled`` another kind, so defect kinds added to the model appear here without a change;
+the short names ``outer``, ``inner``, ``ball`` are accepted too, labels are always the long ones)
 and ``fault.<field>`` (the chosen kind's ``defect[.<kind>].<field>``, e.g. ``fault.width_mm``).
 
 Every record is one task: its complete parameter set and its own ``seed``, derived from the design seed and
@@ -461,9 +462,15 @@ def _check_param(w: _Where, path: tuple, name: str, value: Any, kinds: Mapping[s
     later against the chosen kinds' own parameters)."""
     if name == FAULT:
         text = str(value)
+        aliases = {_alias(prefix): label for label, prefix in kinds.items()}  # outer, inner, ball
+        text = aliases.get(text, text)
         allowed = [NO_FAULT, *kinds]
         if text not in allowed:
-            raise w.error(path, f"fault: unknown defect kind {show(value)}; allowed: {', '.join(allowed)}")
+            raise w.error(
+                path,
+                f"fault: unknown defect kind {show(value)}; allowed: {', '.join(allowed)} "
+                f"(or {', '.join(a for a in aliases if a not in allowed)})",
+            )
         return text
     if _fault_field(name) is not None:
         return value
@@ -473,6 +480,13 @@ def _check_param(w: _Where, path: tuple, name: str, value: Any, kinds: Mapping[s
         return param_specs()[name].check(value)
     except ConfigError as exc:
         raise w.error(path, str(exc)) from None
+
+
+def _alias(prefix: str) -> str:
+    """Short name of a defect kind from its parameter prefix: ``defect.`` -> ``outer``, ``defect.inner.`` ->
+    ``inner`` (the names the discrepancy workflow's ``fault`` condition takes)."""
+    parts = prefix.strip(".").split(".")
+    return "outer" if len(parts) == 1 else parts[-1]
 
 
 def _fixed_value(w: _Where, path: tuple, name: str, value: Any, kinds: Mapping[str, str]) -> Any:
