@@ -449,7 +449,11 @@ def _make_integrator(exp: bool, fastmath):
     """The ONE step loop of both integrators, compiled once per scheme family: classical RK4 (``exp`` False)
     or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``).
     ``exp`` is a closure constant, so each compiled loop holds only its own branches (no per-step test) and
-    its own floating-point flags (``fastmath``): RK4's loop stays bit-for-bit the reference kernel."""
+    its own floating-point flags (``fastmath``): RK4's loop stays bit-for-bit the reference kernel.
+
+    What the exponential loop spares per step: each ball's coefficients of its level are copied into
+    contiguous rows ``cw`` only when its level changes, so the stages read them without a gather from the
+    level table (the same values in the same expressions: bit-identical to the gathering loop)."""
 
     @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy")
     def run(
@@ -489,7 +493,10 @@ def _make_integrator(exp: bool, fastmath):
         forces = np.zeros((2, nb))
         work = np.zeros((12, nb))
         ld = np.empty(nb)  # exp: n_j c_b / m_b of the step (1/s)
-        lvl = np.zeros(nb, dtype=np.int64)  # exp: the damping level n_j of the step
+        lvl = np.full(nb, -1, dtype=np.int64)  # exp: the damping level n_j of the step
+        # exp: each ball's coefficients of its level, cw[4 c + e, j] (entry e = E_RR, E_RV, E_VR, E_VV of
+        # coefficient c), copied only when the ball's level changes.
+        cw = np.empty((4 * N_COEF, nb))
         rate = p[P_CB] / p[P_MB]
         r0 = BALL_DOF0
         v0 = nq + BALL_DOF0
@@ -556,17 +563,19 @@ def _make_integrator(exp: bool, fastmath):
                 # L of this step, per ball, from its contact forces at the step's start.
                 for j in range(nb):
                     nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
-                    ld[j] = nd * rate
-                    lvl[j] = nd
+                    if nd != lvl[j]:
+                        lvl[j] = nd
+                        ld[j] = nd * rate
+                        for c in range(N_COEF):
+                            for e in range(4):
+                                cw[4 * c + e, j] = coef[nd, c, e]
             # Stage 2: U2 = y + h/2 k1 (exp, balls: y + A G1)
             for i in range(n):
                 tmp[i] = y[i] + half_h * k1[i]
             if exp:
                 for j in range(nb):
-                    gr = k1[r0 + j]
-                    gv = k1[v0 + j]
-                    tmp[r0 + j] = y[r0 + j] + coef[lvl[j], C_A, E_RR] * gr + coef[lvl[j], C_A, E_RV] * gv
-                    tmp[v0 + j] = y[v0 + j] + coef[lvl[j], C_A, E_VR] * gr + coef[lvl[j], C_A, E_VV] * gv
+                    tmp[r0 + j] = y[r0 + j] + cw[4 * C_A + E_RR, j] * k1[r0 + j] + cw[4 * C_A + E_RV, j] * k1[v0 + j]
+                    tmp[v0 + j] = y[v0 + j] + cw[4 * C_A + E_VR, j] * k1[r0 + j] + cw[4 * C_A + E_VV, j] * k1[v0 + j]
             rhs(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):  # G = f(U) - L (U - y)
@@ -584,17 +593,17 @@ def _make_integrator(exp: bool, fastmath):
                     gv = k2[v0 + j]
                     tmp[r0 + j] = (
                         y[r0 + j]
-                        + coef[lvl[j], C_B1, E_RR] * ar
-                        + coef[lvl[j], C_B1, E_RV] * av
-                        + coef[lvl[j], C_B, E_RR] * gr
-                        + coef[lvl[j], C_B, E_RV] * gv
+                        + cw[4 * C_B1 + E_RR, j] * ar
+                        + cw[4 * C_B1 + E_RV, j] * av
+                        + cw[4 * C_B + E_RR, j] * gr
+                        + cw[4 * C_B + E_RV, j] * gv
                     )
                     tmp[v0 + j] = (
                         y[v0 + j]
-                        + coef[lvl[j], C_B1, E_VR] * ar
-                        + coef[lvl[j], C_B1, E_VV] * av
-                        + coef[lvl[j], C_B, E_VR] * gr
-                        + coef[lvl[j], C_B, E_VV] * gv
+                        + cw[4 * C_B1 + E_VR, j] * ar
+                        + cw[4 * C_B1 + E_VV, j] * av
+                        + cw[4 * C_B + E_VR, j] * gr
+                        + cw[4 * C_B + E_VV, j] * gv
                     )
             rhs(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
@@ -613,17 +622,17 @@ def _make_integrator(exp: bool, fastmath):
                     cv = k3[v0 + j]
                     tmp[r0 + j] = (
                         y[r0 + j]
-                        + coef[lvl[j], C_C1, E_RR] * ar
-                        + coef[lvl[j], C_C1, E_RV] * av
-                        + coef[lvl[j], C_C3, E_RR] * cr
-                        + coef[lvl[j], C_C3, E_RV] * cv
+                        + cw[4 * C_C1 + E_RR, j] * ar
+                        + cw[4 * C_C1 + E_RV, j] * av
+                        + cw[4 * C_C3 + E_RR, j] * cr
+                        + cw[4 * C_C3 + E_RV, j] * cv
                     )
                     tmp[v0 + j] = (
                         y[v0 + j]
-                        + coef[lvl[j], C_C1, E_VR] * ar
-                        + coef[lvl[j], C_C1, E_VV] * av
-                        + coef[lvl[j], C_C3, E_VR] * cr
-                        + coef[lvl[j], C_C3, E_VV] * cv
+                        + cw[4 * C_C1 + E_VR, j] * ar
+                        + cw[4 * C_C1 + E_VV, j] * av
+                        + cw[4 * C_C3 + E_VR, j] * cr
+                        + cw[4 * C_C3 + E_VV, j] * cv
                     )
             rhs(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
             if exp:
@@ -642,24 +651,24 @@ def _make_integrator(exp: bool, fastmath):
                     q4r = k4[r0 + j]
                     q4v = k4[v0 + j]
                     tmp[r0 + j] = y[r0 + j] + (
-                        coef[lvl[j], C_W1, E_RR] * q1r
-                        + coef[lvl[j], C_W1, E_RV] * q1v
-                        + coef[lvl[j], C_W2, E_RR] * q2r
-                        + coef[lvl[j], C_W2, E_RV] * q2v
-                        + coef[lvl[j], C_W3, E_RR] * q3r
-                        + coef[lvl[j], C_W3, E_RV] * q3v
-                        + coef[lvl[j], C_W4, E_RR] * q4r
-                        + coef[lvl[j], C_W4, E_RV] * q4v
+                        cw[4 * C_W1 + E_RR, j] * q1r
+                        + cw[4 * C_W1 + E_RV, j] * q1v
+                        + cw[4 * C_W2 + E_RR, j] * q2r
+                        + cw[4 * C_W2 + E_RV, j] * q2v
+                        + cw[4 * C_W3 + E_RR, j] * q3r
+                        + cw[4 * C_W3 + E_RV, j] * q3v
+                        + cw[4 * C_W4 + E_RR, j] * q4r
+                        + cw[4 * C_W4 + E_RV, j] * q4v
                     )
                     tmp[v0 + j] = y[v0 + j] + (
-                        coef[lvl[j], C_W1, E_VR] * q1r
-                        + coef[lvl[j], C_W1, E_VV] * q1v
-                        + coef[lvl[j], C_W2, E_VR] * q2r
-                        + coef[lvl[j], C_W2, E_VV] * q2v
-                        + coef[lvl[j], C_W3, E_VR] * q3r
-                        + coef[lvl[j], C_W3, E_VV] * q3v
-                        + coef[lvl[j], C_W4, E_VR] * q4r
-                        + coef[lvl[j], C_W4, E_VV] * q4v
+                        cw[4 * C_W1 + E_VR, j] * q1r
+                        + cw[4 * C_W1 + E_VV, j] * q1v
+                        + cw[4 * C_W2 + E_VR, j] * q2r
+                        + cw[4 * C_W2 + E_VV, j] * q2v
+                        + cw[4 * C_W3 + E_VR, j] * q3r
+                        + cw[4 * C_W3 + E_VV, j] * q3v
+                        + cw[4 * C_W4 + E_VR, j] * q4r
+                        + cw[4 * C_W4 + E_VV, j] * q4v
                     )
             for i in range(n):
                 y[i] += sixth_h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
