@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -347,6 +348,14 @@ def _plots(
     return files
 
 
+def _num(value: object, spec: str) -> str:
+    """``value`` formatted with ``spec``, or ``n/a`` for a value that could not be computed (None, NaN: e.g. a
+    simulated ring-down feature when the fit found no ring-down; report_dict's JSON form turns NaN into None)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return format(value, spec)
+
+
 def _markdown(rep: dict, figures: list) -> str:
     L = [f"# Discrepancy report: {rep['source']}", ""]
     c = rep["conditions"]
@@ -432,15 +441,16 @@ def _markdown(rep: dict, figures: list) -> str:
     L.append("|---|---|---|---|---|---|---|")
     for r in rep["largest_disagreements"]:
         L.append(
-            f"| {r['feature']} | {r['measured']:.3f} | {r['measured_std']:.3f} | {r['baseline']:.3f} | "
-            f"{r['extended']:.3f} | {r['residual_before']:.1f} | {r['residual_after']:.1f} |"
+            f"| {r['feature']} | {_num(r['measured'], '.3f')} | {_num(r['measured_std'], '.3f')} | "
+            f"{_num(r['baseline'], '.3f')} | {_num(r['extended'], '.3f')} | {_num(r['residual_before'], '.1f')} | "
+            f"{_num(r['residual_after'], '.1f')} |"
         )
     L.append("")
     for h in rep["holdouts"]:
         L.append(f"## Held-out record {h['name']}")
         L.append(
-            f"Effect parameters kept, only the operating conditions changed: gap {h['gap_before']:.2f} -> "
-            f"{h['gap_after']:.2f}."
+            f"Effect parameters kept, only the operating conditions changed: gap {_num(h['gap_before'], '.2f')} -> "
+            f"{_num(h['gap_after'], '.2f')}."
         )
         L.append("")
     if rep["warnings"]:
@@ -458,14 +468,25 @@ def write_outputs(result: DiscrepancyResult, out_dir: str | Path, source: str = 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rep = report_dict(result, source)
+    _write_model(result, out)  # first: the fitted model is never lost to a later failure
     figs: list = []
     if figures:
-        figs += _plots(result, out, "", result.problem, result.baseline, result.final, Path(source).name or "measured")
-        for i, h in enumerate(result.holdouts):
-            figs += _plots(result, out, f"holdout{i + 1}_", h["problem"], h["before"], h["after"], h["name"])
+        try:
+            figs += _plots(
+                result, out, "", result.problem, result.baseline, result.final, Path(source).name or "measured"
+            )
+            for i, h in enumerate(result.holdouts):
+                figs += _plots(result, out, f"holdout{i + 1}_", h["problem"], h["before"], h["after"], h["name"])
+        except Exception as exc:  # a figure is not worth the report: say so and go on
+            rep.setdefault("warnings", []).append(f"figures incomplete: {type(exc).__name__}: {exc}")
     rep["figures"] = figs
     (out / "report.json").write_text(json.dumps(rep, indent=2))
     (out / "report.md").write_text(_markdown(rep, figs))
+    return rep
+
+
+def _write_model(result: DiscrepancyResult, out: Path) -> None:
+    """``out/model.yaml``: the baseline with the effects and nuisances (accepted by simulate --config)."""
     cfg = result.model_config()
     changed = {
         k: v
@@ -476,4 +497,3 @@ def write_outputs(result: DiscrepancyResult, out_dir: str | Path, source: str = 
         "# extended model written by bearing-sim discrepancy\n"
         + yaml.safe_dump(nest(to_jsonable(changed)), sort_keys=True)
     )
-    return rep
