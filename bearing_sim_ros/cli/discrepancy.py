@@ -57,6 +57,14 @@ def add_parser(subparsers) -> None:
         help="held-out record: effect parameters kept, conditions from the file (rpm) and nuisances refitted",
     )
     p.add_argument(
+        "--holdout-conditions",
+        action="append",
+        default=[],
+        metavar="YAML",
+        help="the conditions of a held-out record (paired in order with --holdout: speed_rpm, defect.width_mm, "
+        "defect.angle_deg, load_n, ...), over the fitted record's; without it only the file's rpm changes",
+    )
+    p.add_argument(
         "--duration",
         type=positive_float(3600.0, "s"),
         default=2.0,
@@ -112,7 +120,7 @@ def _read(path: str, channel, cond: dict, duration: float, holdout: bool = False
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..discrepancy.conditions import InputError, baseline_config
+    from ..discrepancy.conditions import InputError, baseline_config, read_conditions
     from ..discrepancy.report import evaluate_holdout, run_discrepancy, write_outputs
 
     log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
@@ -133,12 +141,22 @@ def run(args: argparse.Namespace) -> int:
             base = baseline_config(args.baseline_config, cond)
             # every held-out record is read and checked before the fit, not after it
             holdouts = []
-            for path in args.holdout:
-                hrec, hx = _read(
-                    path, args.channel, {k: v for k, v in cond.items() if k != "speed_rpm"}, args.duration, holdout=True
+            if len(args.holdout_conditions) > len(args.holdout):
+                raise UserError(
+                    f"--holdout-conditions given {len(args.holdout_conditions)} times for "
+                    f"{len(args.holdout)} --holdout record(s): pair each with a --holdout FILE, in order"
                 )
-                hcond = dict(cond)
-                if hrec.rpm is not None:
+            for i, path in enumerate(args.holdout):
+                own = read_conditions(args.holdout_conditions[i]) if i < len(args.holdout_conditions) else {}
+                hcond = {**cond, **{k: v for k, v in own.items() if v is not None}}
+                hrec, hx = _read(
+                    path,
+                    args.channel,
+                    {k: v for k, v in hcond.items() if k != "speed_rpm" or k in own},
+                    args.duration,
+                    holdout="speed_rpm" not in own,
+                )
+                if hrec.rpm is not None and "speed_rpm" not in own:
                     hcond["speed_rpm"] = hrec.rpm
                 holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
             log(
