@@ -94,3 +94,22 @@ def test_monitor_names_the_simulated_fault_kind(ros2_ws, kind):
                 p.stop()
         finally:
             probe.close()
+
+
+def test_unclear_kind_keeps_the_candidates_level_and_says_why(shared_data):
+    # CWRU 118 (ball record, BPFO look-alike in a non-impulsive band): the monitor's health of an 'unclear' window
+    from bearing_sim_ros.analysis.faults import UNCLEAR
+    from bearing_sim_ros.analysis.health import HealthLevel, HealthThresholds, assess, decided_line
+    from bearing_sim_ros.io.recordings import read_recording
+    from bearing_sim_ros.nodes.monitor import NODE_PARAMS, unclear_assessment
+    from bearing_sim_ros.workflows.fault_kinds import envelope_lines
+
+    rec = read_recording(shared_data / "cwru" / "12k_Drive_End_B007_0_118.mat")
+    res = envelope_lines(rec.signal[: int(rec.sample_rate_hz)], rec.sample_rate_hz, rec.rpm)
+    assert res.decision == UNCLEAR and res.candidate == "outer_race", (res.scores, res.unclear_reasons)
+    thresholds = HealthThresholds.from_mapping({s.name: s.default for s in NODE_PARAMS})
+    a = unclear_assessment(res, thresholds, 0.1)
+    plain = assess(res.candidate, decided_line(res.candidate, res.metrics), thresholds, 0.1)
+    assert a.level == plain.level and a.level in (HealthLevel.WARN, HealthLevel.ERROR)  # strong lines still warn
+    assert a.decision == UNCLEAR and a.message.startswith("fault kind unclear (band not impulsive"), a.message
+    assert a.message.endswith(plain.message)

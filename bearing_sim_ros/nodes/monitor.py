@@ -18,7 +18,8 @@ with the time of the analysed window's last sample):
   name>: bearing <preset>`` with ``hardware_id`` from the parameter, or ``bearing_sim<namespace>`` when it is
   empty. Level and message from :mod:`bearing_sim_ros.analysis.health`: OK / WARN / ERROR from the decided
   fault's line SNR and amplitude against the thresholds; STALE when the analysed data is older than
-  ``max_data_age_s`` or the stream stopped for ``stale_timeout_s``; at least WARN while malformed messages
+  ``max_data_age_s`` or the stream stopped for ``stale_timeout_s``; a fault of unclear kind: the level of the
+  best candidate's line, the message saying the kind is unclear and why; at least WARN while malformed messages
   arrive (until 10 s after the last one). Key-values: the indicators, the decision by name (``decision``: a
   kind, ``none`` or ``unclear``; ``candidate`` the best-scoring kind, ``unclear_reasons`` why it was not named),
   stream counters, ``bad_messages`` and ``last_bad_message``.
@@ -37,6 +38,7 @@ arrives) and the thresholds change at run time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import threading
@@ -49,7 +51,16 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 
-from ..analysis.health import Assessment, HealthLevel, HealthThresholds, assess_result, stream_health
+from ..analysis.faults import UNCLEAR
+from ..analysis.health import (
+    Assessment,
+    HealthLevel,
+    HealthThresholds,
+    assess,
+    assess_result,
+    decided_line,
+    stream_health,
+)
 from ..analysis.streaming import RESONANCE, StreamingMonitor
 from ..model.config import ConfigError
 from ..model.geometry import PRESETS, get_bearing
@@ -360,6 +371,8 @@ class MonitorNode(Node):
         end_ns = int(round(anchor + result.window_end_index * 1e9 / fs))
         age = (self.get_clock().now().nanoseconds - end_ns) * 1e-9
         assessment = assess_result(result, HealthThresholds.from_mapping(p), data_age_s=age)
+        if result.decision == UNCLEAR:
+            assessment = unclear_assessment(result, HealthThresholds.from_mapping(p), age)
         indicators = M.indicators_from_result(result, shaft_hz, p["n_harmonics"], int(assessment.level), age)
         self.pub_spec.publish(
             M.table_msg({"frequency_hz": result.frequencies_hz, "amplitude": result.envelope_spectrum}, end_ns, frame)
@@ -415,6 +428,15 @@ class MonitorNode(Node):
         values["seconds_since_data"] = idle if idle is not None else float("nan")
         status = M.diagnostic_status(name, int(level), text, hardware_id, values)
         self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
+
+
+def unclear_assessment(result: Any, thresholds: HealthThresholds, data_age_s: float | None = None) -> Assessment:
+    """The health of a window whose fault kind is 'unclear': the level the best candidate's line would give
+    (strong lines still warn, whatever their kind), the message saying that the kind is unclear and why
+    (``result`` a :class:`~bearing_sim_ros.analysis.streaming.MonitorResult`; ``data_age_s`` in s)."""
+    a = assess(result.candidate, decided_line(result.candidate, result.metrics), thresholds, data_age_s)
+    why = "; ".join(result.unclear_reasons)
+    return dataclasses.replace(a, message=f"fault kind unclear ({why}); best candidate: {a.message}", decision=UNCLEAR)
 
 
 def main(args: list[str] | None = None) -> int:
