@@ -198,3 +198,18 @@ def test_discrepancy_takes_an_inner_race_recording(shared_data, tmp_path):
     path.write_text("fault: cage\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"fault: expected one of outer, inner, ball, got 'cage'"):
         read_conditions(str(path))
+
+
+def test_analyze_cli_says_unclear_with_candidate_and_reasons(shared_data, tmp_path, capsys):
+    import json
+
+    from bearing_sim_ros.cli.analyze import main
+
+    out = tmp_path / "118.json"
+    assert main([str(shared_data / "cwru" / "12k_Drive_End_B007_0_118.mat"), "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "decision: unclear" in text and "candidate outer_race not named: band not impulsive" in text, text
+    d = json.loads(out.read_text(encoding="utf-8"))
+    assert d["decision"] == "unclear" and d["candidate"] == "outer_race" and 0 <= d["band_kurtosis"] < 0.5
+    assert any("not impulsive" in r for r in d["unclear_reasons"])
+    assert "damping" in d and d["damping"] == {}  # no fault named: no ring-down fit on the candidate's period
