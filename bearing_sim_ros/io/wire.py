@@ -60,14 +60,16 @@ analysed window, ``frame_id`` = the batch stream's frame)
       near it: slip puts real lines 0.5-2 % off, Hz), ``F_Kx_amplitude`` for the harmonics K = 1..
       ``n_harmonics`` (squared-envelope amplitude of the tallest bin near K F, (m/s^2)^2), ``F_snr_db`` (line SNR
       over the harmonics, dB);
-    * ``decision_outer_race``, ``decision_inner_race``, ``decision_ball``, ``decision_cage``: 1 for the decided
-      fault, 0 otherwise (all 0: no fault); ``confidence`` (0..1); ``health_level`` (the /diagnostics level:
-      0 OK, 1 WARN, 2 ERROR, 3 STALE);
+    * ``decision_outer_race``, ``decision_inner_race``, ``decision_ball``, ``decision_cage``, ``decision_unclear``:
+      1 for the decided fault (``decision_unclear``: fault lines whose kind the evidence does not single out,
+      :mod:`bearing_sim_ros.analysis.faults`), 0 otherwise (all 0: no fault); ``confidence`` (0..1);
+      ``health_level`` (the /diagnostics level: 0 OK, 1 WARN, 2 ERROR, 3 STALE);
     * ``damping_ratio``, ``damping_ratio_std`` (1 sigma), ``ringing_hz`` (Hz), ``damping_events`` (ring-downs
       used): NaN and 0 events without an estimate;
     * ``rms`` (m/s^2), ``kurtosis`` (4th standardised moment, 3 for Gaussian noise), ``crest_factor`` (peak / RMS)
-      of the analysed window; ``shaft_hz`` (Hz), ``band_low_hz``, ``band_high_hz`` (demodulation band, Hz),
-      ``data_age_s`` (clock minus the window's last sample, s).
+      of the analysed window; ``band_kurtosis`` (spectral kurtosis of the demodulated band, 0 for Gaussian
+      noise: the decision's impulsive-band check); ``shaft_hz`` (Hz), ``band_low_hz``, ``band_high_hz``
+      (demodulation band, Hz), ``data_age_s`` (clock minus the window's last sample, s).
 
 ``monitor/envelope_spectrum`` -- ``sensor_msgs/msg/PointCloud2`` table
     The "stamped table" encoding above (height 1, width = bins, FLOAT64 fields, little-endian, dense): fields
@@ -80,7 +82,8 @@ analysed window, ``frame_id`` = the batch stream's frame)
     ``/line1/b3/bearing_monitor: bearing 6204``), ``hardware_id`` = the ``hardware_id`` parameter or, when it is
     empty, ``bearing_sim`` followed by the namespace (``bearing_sim/line1/b3``; ``bearing_sim`` at the root).
     Level and message from :mod:`bearing_sim_ros.analysis.health`; key-values: the indicators above, the
-    decision by name (``decision``), stream counters and ``bad_messages`` / ``last_bad_message``.
+    decision by name (``decision``: a kind, ``none`` or ``unclear``; ``candidate``, and ``unclear_reasons`` when
+    unclear), stream counters and ``bad_messages`` / ``last_bad_message``.
 
 Malformed input: :func:`batch_from_msg` and :func:`shaft_hz_from_msg` raise :class:`MessageError` (a
 ``ValueError``) naming what is wrong.
