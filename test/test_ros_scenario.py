@@ -47,6 +47,17 @@ def _run(ws, node: str, params: dict):
     return ws.start(args, DOMAIN, name=node)
 
 
+def _param(ws, *args: str):
+    """``ros2 param ARGS`` for the sensor, asked again (up to 10 times, a second apart) while the CLI answers
+    "Node not found" (its view of the graph can lag behind a node that is up, as a user would retry)."""
+    for _ in range(10):
+        got = ws.run(["ros2", "param", args[0], f"{NS}/bearing_sensor", *args[1:]], DOMAIN)
+        if "Node not found" not in got.stdout + got.stderr:
+            break
+        time.sleep(1.0)
+    return got
+
+
 def _statuses(store, lock, prefix: str) -> list[tuple[int, str, dict]]:
     with lock:
         items = list(store)
@@ -97,12 +108,11 @@ def test_sensor_follows_a_growing_defect_and_the_monitor_goes_ok_warn_error(ros2
             assert 0.01 + 0.065 * max(0.0, t - 3.2) - 1e-6 <= w <= 0.01 + 0.065 * max(0.0, t - 3.0) + 1e-6, v
 
         # parameters: base values; the scenario's own parameter refuses a set, with the reason
-        dom = DOMAIN
-        got = ros2_ws.run(["ros2", "param", "get", f"{NS}/bearing_sensor", "defect.width_mm"], dom)
+        got = _param(ros2_ws, "get", "defect.width_mm")
         assert "0.2" in got.stdout, got.stdout + got.stderr
-        refused = ros2_ws.run(["ros2", "param", "set", f"{NS}/bearing_sensor", "defect.width_mm", "0.3"], dom)
+        refused = _param(ros2_ws, "set", "defect.width_mm", "0.3")
         assert "controlled by the scenario file" in refused.stdout + refused.stderr, refused.stdout + refused.stderr
-        accepted = ros2_ws.run(["ros2", "param", "set", f"{NS}/bearing_sensor", "noise_stddev", "0.01"], dom)
+        accepted = _param(ros2_ws, "set", "noise_stddev", "0.01")
         assert "Set parameter successful" in accepted.stdout, accepted.stdout + accepted.stderr
     finally:
         for p in procs:
