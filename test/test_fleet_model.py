@@ -11,11 +11,18 @@ from bearing_sim_ros.model.config import ConfigError, SimConfig
 from bearing_sim_ros.model.fleet import FleetSimulator
 from bearing_sim_ros.model.simulator import BearingSimulator
 
-# three bearings that differ in everything the kernel sees: load, preset (number of balls), scheme, noise
+# bearings that differ in everything the kernel sees (load, preset: number of balls, scheme) and after it
 CONFIGS = {
     "de": {"noise_stddev": 0.02, "seed": 3},
     "fe": {"load_n": 900.0, "bearing": "6205"},
     "ex": {"solver.scheme": "krogstad_rk4", "speed_rpm": 1200.0},
+    # the steps after the kernel: transmission gain, measurement chain (background, acquisition), noise
+    "ch": {
+        "effects.transmission.enabled": True,
+        "effects.background.enabled": True,
+        "effects.acquisition.enabled": True,
+        "noise_stddev": 0.01,
+    },
 }
 N = 400  # samples per chunk (20 ms at 20 kHz)
 

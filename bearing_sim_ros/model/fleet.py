@@ -195,7 +195,11 @@ class FleetSimulator:
             except Exception as exc:  # noqa: BLE001 - reported after every bearing is accounted for
                 if failure is None:
                     failure = type(exc)(f"{name}: {exc}")
+            # the rest of BearingSimulator.advance, in its order: gain, measurement chain, noise
             accel = outs[i] * sim._gain
+            chain = getattr(sim, "_chain", None)
+            if chain is not None and n:  # (the chain's filters refuse an empty chunk)
+                accel = chain.process(accel, sim.config["speed_rpm"] / 60.0)
             if sim._noise > 0.0:
                 accel = accel + sim._rng.normal(0.0, sim._noise, n)
             sim.samples_emitted += n
