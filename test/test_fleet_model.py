@@ -78,3 +78,16 @@ def test_parallel_fleet_equals_serial_fleet() -> None:
         a, b = serial.advance(N), parallel.advance(N)
         assert all(np.array_equal(a[k], b[k]) for k in CONFIGS)
     assert not np.array_equal(a["de"], b["fe"])
+
+
+def test_slip_jitter_reproducible_once_the_thread_is_seeded() -> None:
+    slip = {"effects.slip.enabled": True, "effects.slip.jitter_percent": 5.0}
+    configs = {"de": SimConfig(slip), "fe": SimConfig({**slip, "load_n": 300.0})}
+    first, second = FleetSimulator(configs), FleetSimulator(configs)
+    first.seed_thread()
+    a = first.advance(N)
+    second.seed_thread()
+    b = second.advance(N)
+    assert all(np.array_equal(a[k], b[k]) for k in configs)
+    plain = FleetSimulator({"de": SimConfig()}).advance(N)
+    assert not np.allclose(a["de"], plain["de"])  # the jitter is really on

@@ -13,8 +13,9 @@ over the bearings and calls the kernel's own integrators (:func:`kernel.integrat
 arithmetic is therefore the same compiled code on the same inputs as :meth:`BearingSimulator.advance`: each
 bearing's output is bit-identical to that bearing simulated alone (``test/test_fleet_model.py``), with one
 exception: the slip effect's jitter (``effects.slip.enabled``) draws from numba's one per-thread generator,
-which the bearings of a fleet share, so with slip on a bearing's jitter sequence depends on the others (it is
-still reproducible for the same fleet).
+which the bearings of a fleet share, so with slip on a bearing's jitter sequence depends on the others; it is
+reproducible for the same fleet when the thread that advances it was seeded by :meth:`FleetSimulator.seed_thread`
+(the constructor seeds its own thread).
 
 Sample rates must be equal (one stream clock); everything else may differ per bearing, including the number
 of balls (bearing preset) and the scheme.
@@ -128,7 +129,13 @@ class FleetSimulator:
         self._n_out = -1
         self._advance = advance_all_parallel if parallel else advance_all
         self.parallel = bool(parallel)
+        self.seed_thread()
         self.advance(0)  # compiles (or loads from numba's cache) advance_all now, not in the first chunk
+
+    def seed_thread(self) -> None:
+        """Seed numba's generator of the calling thread (the slip effect's jitter) with the first bearing's
+        ``seed``: call it in the thread that will advance the fleet, before the first chunk."""
+        K.seed_kernel_rng(int(self.sims[self.names[0]].config["seed"]))
 
     # ------------------------------------------------------------------ kernel arguments
     def _build(self, n_out: int) -> tuple:

@@ -11,7 +11,8 @@ Parameters:
   ``fe.defect.depth_mm``, ...), with the same descriptors, ranges and run-time rules as ``bearing_sensor``'s
   (``ros2 param set /bearing_fleet de.load_n 900`` changes de only), plus ``<name>.frame_id`` (empty:
   ``<name>_accel``) and ``<name>.hardware_id`` (empty: ``bearing_sim`` followed by the node's namespace and
-  the name, e.g. ``bearing_sim/line1/de``);
+  the name, e.g. ``bearing_sim/line1/de``); with ``<name>.effects.slip.enabled`` the slip jitter is drawn
+  from one generator shared by the bearings (seeded with the first bearing's seed), not the bearing's own;
 * shared: ``sample_rate_hz`` (one stream clock for all bearings) and the stream parameters of
   ``bearing_sensor`` (``samples_per_message``, ``realtime``, ``late_tolerance_s``, ``max_lag_s``,
   ``wait_for_subscribers`` -- subscribers of EVERY bearing's accel/batch --, ``wait_timeout_s``,
@@ -287,6 +288,7 @@ class FleetNode(Node):
     def _stream(self) -> None:
         fs = self.fs
         realtime = self._values["realtime"]
+        self.fleet.seed_thread()  # numba's generator (the slip jitter) is per thread: seeded in this one
         if not self._wait_for_subscribers():
             return
         self.start_ns = time.time_ns()
