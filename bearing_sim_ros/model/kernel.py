@@ -445,9 +445,10 @@ def seed_kernel_rng(seed):
     np.random.seed(seed)
 
 
-def _make_integrator(exp: bool, fastmath):
+def _make_integrator(exp: bool, fastmath, f):
     """The ONE step loop of both integrators, compiled once per scheme family: classical RK4 (``exp`` False)
-    or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``).
+    or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``);
+    ``f`` is the right-hand side it calls (:func:`rhs`, or the same function inlined).
     ``exp`` is a closure constant, so each compiled loop holds only its own branches (no per-step test) and
     its own floating-point flags (``fastmath``): RK4's loop stays bit-for-bit the reference kernel.
 
@@ -535,7 +536,7 @@ def _make_integrator(exp: bool, fastmath):
                 s1[j] = sp1 * cb[j] + cp1 * sb[j]
             half_c = phi_c + 0.5 * h * w_c
             half_s = phi_s + 0.5 * h * w_s
-            rhs(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
+            f(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
 
             # The acceleration at the step's start feeds the anti-alias filter (exp: the rings have no L, so
             # there k1 = G1 = f).
@@ -576,7 +577,7 @@ def _make_integrator(exp: bool, fastmath):
                 for j in range(nb):
                     tmp[r0 + j] = y[r0 + j] + cw[4 * C_A + E_RR, j] * k1[r0 + j] + cw[4 * C_A + E_RV, j] * k1[v0 + j]
                     tmp[v0 + j] = y[v0 + j] + cw[4 * C_A + E_VR, j] * k1[r0 + j] + cw[4 * C_A + E_VV, j] * k1[v0 + j]
-            rhs(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+            f(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):  # G = f(U) - L (U - y)
                     dv = tmp[v0 + j] - y[v0 + j]
@@ -605,7 +606,7 @@ def _make_integrator(exp: bool, fastmath):
                         + cw[4 * C_B + E_VR, j] * gr
                         + cw[4 * C_B + E_VV, j] * gv
                     )
-            rhs(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
+            f(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):
                     dv = tmp[v0 + j] - y[v0 + j]
@@ -634,7 +635,7 @@ def _make_integrator(exp: bool, fastmath):
                         + cw[4 * C_C3 + E_VR, j] * cr
                         + cw[4 * C_C3 + E_VV, j] * cv
                     )
-            rhs(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
+            f(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):
                     dv = tmp[v0 + j] - y[v0 + j]
@@ -920,8 +921,13 @@ def exp_stability_limit(
     return limit
 
 
-_rk4_loop = _make_integrator(False, False)
-_exp_loop = _make_integrator(True, {"nsz", "arcp", "contract", "afn", "reassoc"})
+#: rhs() for the exponential loop: the same function, inlined there by numba (inline="always": the loop then
+#: holds no call per stage, which saves about 50 ns of a 570 ns step; its arithmetic, and so its output, is
+#: unchanged). Never called from Python, so it is never compiled or cached on its own. The RK4 reference
+#: loop keeps the call of rhs() itself.
+_rhs_inline = njit(cache=False, fastmath=True, error_model="numpy", inline="always")(rhs.py_func)
+_rk4_loop = _make_integrator(False, False, rhs)
+_exp_loop = _make_integrator(True, {"nsz", "arcp", "contract", "afn", "reassoc"}, _rhs_inline)
 _NO_COEF = np.zeros((3, N_COEF, 4))
 
 
