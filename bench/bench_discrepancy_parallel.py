@@ -129,6 +129,7 @@ def run_once(args: argparse.Namespace, scheme: str, executor_args: list[str], la
         "cpu_main_s": cpu,
         "cpu_workers_s": children.seconds,
         "result": _result_of(report),
+        "parallel_simulations": report.get("n_simulations_parallel"),
     }
     r = out["result"]
     print(
@@ -140,6 +141,15 @@ def run_once(args: argparse.Namespace, scheme: str, executor_args: list[str], la
     )
     for p in r["parameters"]:
         print(f"[{label}]   " + ", ".join(f"{k} = {v:.6g}" for k, v in p.items()), flush=True)
+    par = out["parallel_simulations"]
+    if par and (par["batched"] or par["side_by_side_refines"]):
+        n = r["n_simulations"]
+        seq = n - par["batched"] - par["side_by_side_refines"]
+        print(
+            f"[{label}]   of {n} simulations: {par['batched']} in parallel batches, {par['side_by_side_refines']} in "
+            f"refines run side by side, {seq} sequential in this process",
+            flush=True,
+        )
     return out
 
 

@@ -123,6 +123,9 @@ def test_discrepancy_screening_is_the_same_on_two_workers(two_workers):
     assert set(serial) == {"unbalance", "clearance"}
     assert parallel == serial  # fitted values, evidence and gaps: exactly equal
     assert p2.n_evals == p1.n_evals and set(p2._cache) == set(p1._cache)  # the same simulations, none twice
+    # the parallel paths were taken: grids in batches, the two refines side by side
+    assert p1.n_batched == p1.n_side_by_side == 0
+    assert p2.n_batched >= 14 and p2.n_side_by_side > 0
 
 
 def test_calibration_is_the_same_on_two_workers(two_workers):

@@ -250,6 +250,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
         "warnings": result.warnings,
         "n_features": p.n_features,
         "n_simulations": p.n_evals,
+        "n_simulations_parallel": {"batched": p.n_batched, "side_by_side_refines": p.n_side_by_side},
         "elapsed_s": result.elapsed_s,
         "holdouts": [
             {

@@ -139,6 +139,9 @@ class Problem:
     _noise: np.ndarray = field(default=None, repr=False)
     _cache: dict = field(default=None, repr=False)
     executor: Any = field(default=None, repr=False)  # a bearing_sim_ros.batch Executor; None: serial
+    # simulations run in parallel batches / inside the refines run side by side (the rest: sequential)
+    n_batched: int = 0
+    n_side_by_side: int = 0
 
     @classmethod
     def build(
@@ -235,7 +238,9 @@ class Problem:
         """A copy to send to a worker: serial (no executor), no progress callback, counters at zero and the
         evaluation cache ``cache`` (signals dropped; default empty)."""
         light = {k: replace(v, signal=None) if v.signal is not None else v for k, v in (cache or {}).items()}
-        return replace(self, progress=None, executor=None, _cache=light, n_evals=0, sim_time_s=0.0)
+        return replace(
+            self, progress=None, executor=None, _cache=light, n_evals=0, sim_time_s=0.0, n_batched=0, n_side_by_side=0
+        )
 
     def merge(self, entries: dict, n_evals: int, sim_time_s: float) -> None:
         """Take a worker's new cache ``entries`` and counters (:meth:`worker_copy`, ``_fit_task``)."""
@@ -268,6 +273,7 @@ class Problem:
                 for key, (ev, n, dt) in zip(todo, self.executor.map(_evaluate_task, tasks), strict=True):
                     self._cache[key] = ev
                     self.merge({}, n, dt)
+                    self.n_batched += n
         return [self.evaluate(p, keep_signal) for p in params_list]
 
     def _evaluate(self, params: dict, keep_signal: bool = False) -> Evaluation:
@@ -754,6 +760,7 @@ def screen_candidates(
         tasks = [(problem.worker_copy(_cache_of(problem, eff)), eff, path.fixed, kwargs) for eff in top]
         for eff, (fit, new, n_ev, dt) in zip(top, problem.executor.map(_fit_task, tasks), strict=True):
             problem.merge(new, n_ev, dt)
+            problem.n_side_by_side += n_ev
             screened[eff] = fit
     else:
         for eff in top:
