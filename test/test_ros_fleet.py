@@ -13,6 +13,7 @@ bearing_sim_ros bearing_fleet.launch.py`` (issue 15 item 3), the shipped config/
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -63,13 +64,35 @@ def _statuses(probe: Probe, diags: list) -> dict[str, tuple[str, dict[str, str]]
     return out
 
 
-def _param(ws, name: str, tries: int = 30) -> str:
+def _set(ws, name: str, value: str, tries: int = 3) -> str:
+    """``ros2 param set /bearing_fleet NAME VALUE``: its output (stdout and stderr). Asked again when the CLI
+    did not reach the node (timed out or "Node not found": a starved machine's discovery), at most ``tries``
+    times; a set is idempotent (the same value again is a no-op, a refused one is refused again)."""
+    out = ""
     for _ in range(tries):
-        got = ws.run(["ros2", "param", "get", NODE, name], DOM, timeout=60)
+        try:
+            got = ws.run(["ros2", "param", "set", NODE, name, value], DOM, timeout=90)
+        except subprocess.TimeoutExpired:
+            out = "timed out"
+            continue
+        out = got.stdout + got.stderr  # the CLI prints a refusal on stderr
+        if "Node not found" not in out:
+            return out
+        time.sleep(1.0)
+    return out
+
+
+def _param(ws, name: str, tries: int = 10) -> str:
+    """``ros2 param get /bearing_fleet NAME``, asked again until the node answers (at most ``tries`` times)."""
+    for _ in range(tries):
+        try:
+            got = ws.run(["ros2", "param", "get", NODE, name], DOM, timeout=90)
+        except subprocess.TimeoutExpired:
+            continue
         if got.returncode == 0 and got.stdout.strip():
             return got.stdout.strip()
         time.sleep(1.0)
-    return got.stdout.strip() + got.stderr.strip()
+    return "no answer"
 
 
 def test_topics_and_diagnostics_per_bearing(fleet):
@@ -113,8 +136,8 @@ def test_different_loads_give_different_rms(fleet):
 
 def test_param_set_changes_only_that_bearing(ros2_ws, fleet):
     launch, probe, batches, diags = fleet
-    got = ros2_ws.run(["ros2", "param", "set", NODE, "de.load_n", "900"], DOM)
-    assert "Set parameter successful" in got.stdout, (got.stdout, got.stderr)
+    out = _set(ros2_ws, "de.load_n", "900")
+    assert "Set parameter successful" in out, out
     assert _param(ros2_ws, "de.load_n") == "Double value is: 900.0"
     assert _param(ros2_ws, "fe.load_n") == "Double value is: 300.0"
 
@@ -122,23 +145,24 @@ def test_param_set_changes_only_that_bearing(ros2_ws, fleet):
         st = _statuses(probe, diags)
         return float(st["/bearing_fleet/de: accelerometer stream"][1]["model.load_n"]) == 900.0
 
-    assert probe.wait_for(applied, timeout=60), launch.log()[-3000:]
+    assert probe.wait_for(applied, timeout=120), launch.log()[-3000:]
     st = _statuses(probe, diags)
     assert float(st["/bearing_fleet/fe: accelerometer stream"][1]["model.load_n"]) == 300.0
 
 
 def test_bad_per_bearing_value_refused_with_reason(ros2_ws, fleet):
     launch, probe, batches, diags = fleet
-    got = ros2_ws.run(["ros2", "param", "set", NODE, "fe.damping_ns_per_m", "5000"], DOM)
-    out = got.stdout + got.stderr  # the CLI prints the refusal on stderr
+    out = _set(ros2_ws, "fe.damping_ns_per_m", "5000")
     assert "Setting parameter failed: fe.solver.step_s:" in out and "lower damping_ns_per_m" in out, out
-    got = ros2_ws.run(["ros2", "param", "set", NODE, "fe.bearing", "6205"], DOM)
-    out = got.stdout + got.stderr
+    out = _set(ros2_ws, "fe.bearing", "6205")
     assert "Setting parameter failed: fe.bearing: cannot change while running" in out, out
     # one request over both bearings: the good half (de) is not applied either
-    (res,) = probe.set_parameters("bearing_fleet", {"de.speed_rpm": 1200.0, "fe.damping_ns_per_m": 5000.0})
+    (res,) = probe.set_parameters(
+        "bearing_fleet", {"de.speed_rpm": 1200.0, "fe.damping_ns_per_m": 5000.0}, timeout=60.0
+    )
     assert not res.successful and "fe.solver.step_s" in res.reason, res.reason
-    assert probe.get_parameters("bearing_fleet", ["de.speed_rpm", "fe.damping_ns_per_m"]) == [1800.0, 0.0]
+    got = probe.get_parameters("bearing_fleet", ["de.speed_rpm", "fe.damping_ns_per_m"], timeout=60.0)
+    assert got == [1800.0, 0.0], got
     assert launch.alive(), launch.log()[-3000:]
 
 
