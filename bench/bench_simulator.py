@@ -1,20 +1,25 @@
 """Benchmark of the streaming simulator (the RK4 hot loop and the exponential RK4 kernel).
 
 Prints, in one run:
-- real-time factor (simulated s per wall s, one core) of ``BearingSimulator.advance`` at the defaults with
-  the reference classical RK4 (``solver.scheme = rk4`` at ``solver.step_s``) and with the exponential
-  scheme (``--scheme``, default krogstad_rk4, at ``solver.exp_step_s``), side by side;
+- real-time factor of ``BearingSimulator.advance`` at the defaults, one core, as simulated s per wall s AND
+  per CPU s of this process (on a shared machine the wall figure is inflated by the other processes; the
+  CPU figure much less), with the reference classical RK4 (``solver.scheme = rk4`` at ``solver.step_s``) and
+  with the exponential scheme (``--scheme``, default krogstad_rk4) at its default ``solver.exp_step_s`` and
+  at each steps-per-sample of ``--rtf-steps`` (default 4: 12.5 us at 20 kHz), side by side;
 - the same model written plainly (numpy right-hand side, ``scipy.integrate.solve_ivp``), measured in
   the same run, and the ratios;
 - the agreement of both kernels with classical RK4 at a much smaller step (``--ref-steps`` steps per
   sample, default 40: 1.25 us at 20 kHz) at the defaults and at the paper's corner points: relative
   differences of the RMS, the BPFO line of the squared envelope spectrum, the damping ratio and the band
   levels up to 0.45 fs (:mod:`bearing_sim_ros.analysis.scheme_agreement`);
-- with ``--convergence 2,3,4,5``: the same agreement of the exponential scheme at those steps per sample;
+- with ``--convergence 2,3,4,5`` (default 4): the same agreement of the exponential scheme at those steps
+  per sample; for each run the worst band (its range and reference level re the strongest band) and the
+  largest band difference relative to the whole spectrum;
 - time to first sample of a fresh process with the compiled kernels cached;
 - the machine's load average before and after (the CPU may be shared).
 
-Run: ``python bench/bench_simulator.py [--seconds 5] [--scheme krogstad_rk4] [--convergence 3,4,5]``.
+Run: ``python bench/bench_simulator.py [--seconds 5] [--scheme krogstad_rk4] [--convergence 3,4,5]``
+(about 2 minutes alone on a 2 GHz core).
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bearing_sim_ros.analysis.scheme_agreement import agreement
+from bearing_sim_ros.analysis.scheme_agreement import agreement, band_edges
 from bearing_sim_ros.model import kernel as K
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.simulator import BearingSimulator
@@ -122,20 +127,24 @@ def time_to_first_sample() -> float:
     return float(out.stdout.strip())
 
 
-def real_time_factor(config: SimConfig, seconds: float) -> tuple[float, BearingSimulator]:
-    """Simulated seconds per wall second of ``advance`` in 0.1 s chunks (best of three thirds)."""
+def real_time_factor(config: SimConfig, seconds: float) -> tuple[float, float, BearingSimulator]:
+    """Simulated seconds per wall second and per CPU second (this process) of ``advance`` in 0.1 s chunks,
+    each the best of three thirds of ``seconds``."""
     sim = BearingSimulator(config)
     sim.advance(200)  # warm
     fs = sim.sample_rate_hz
     chunk = int(0.1 * fs)
     n_chunks = max(1, int(round(seconds / 0.3)))
-    best = 0.0
+    best_wall = best_cpu = 0.0
     for _ in range(3):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         for _ in range(n_chunks):
             sim.advance(chunk)
-        best = max(best, n_chunks * chunk / fs / (time.perf_counter() - t0))
-    return best, sim
+        simulated = n_chunks * chunk / fs
+        best_cpu = max(best_cpu, simulated / max(time.process_time() - c0, 1e-9))
+        best_wall = max(best_wall, simulated / (time.perf_counter() - t0))
+    return best_wall, best_cpu, sim
 
 
 def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: list[int]) -> None:
@@ -167,10 +176,14 @@ def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: li
                 print(f"    {label:22s} refused: {str(exc)[:150]}")
                 continue
             a = agreement(sim.advance(n), x_ref, fs, bpfo)
+            worst = int(np.argmax(a.band_levels))
+            edges = band_edges(fs)
             print(
                 f"    {label:22s} step {sim.step_s * 1e6:6.2f} us: rms {a.rms:8.2e}  bpfo line {a.bpfo_line:8.2e}  "
                 f"zeta {a.zeta:8.2e} (ref {a.zeta_ref:.4f})  band {a.band_max:8.2e} / {a.band_top:8.2e} / "
-                f"{a.band_weighted:8.2e}  {'PASS' if a.worst() <= 0.01 and a.band_top <= 0.01 else 'FAIL'} 1 %"
+                f"{a.band_weighted:8.2e}  {'PASS' if a.worst() <= 0.01 and a.band_top <= 0.01 else 'FAIL'} 1 % "
+                f"(every band: {'PASS' if a.band_max <= 0.01 else 'FAIL'}; worst band {edges[worst] / 1e3:.1f}-"
+                f"{edges[worst + 1] / 1e3:.1f} kHz at {a.band_ref_db[worst]:.0f} dB; of total {a.band_of_total:7.1e})"
             )
 
 
@@ -181,22 +194,33 @@ def main() -> None:
     parser.add_argument("--scheme", default="krogstad_rk4", choices=K.EXP_SCHEMES, help="exponential scheme")
     parser.add_argument("--check-seconds", type=float, default=0.5, help="signal length of the agreement checks")
     parser.add_argument("--ref-steps", type=int, default=40, help="steps per sample of the reference RK4")
-    parser.add_argument("--convergence", default="", help="steps per sample of the scheme to tabulate, e.g. 3,4,5")
+    parser.add_argument("--convergence", default="4", help="steps per sample of the scheme to tabulate, e.g. 3,4,5")
+    parser.add_argument("--rtf-steps", default="4", help="steps per sample of the scheme to time as well, e.g. 4")
     args = parser.parse_args()
-    print(f"load average before: {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} CPUs")
+    print(
+        f"load average before: {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} CPUs; real-time factors are "
+        "simulated s per wall s / per CPU s of this process (one core; wall is inflated on a shared machine)"
+    )
 
     config = SimConfig()
-    rtf, sim = real_time_factor(config, args.seconds)
+    rtf, rtf_cpu, sim = real_time_factor(config, args.seconds)
     fs = sim.sample_rate_hz
     print(
-        f"reference RK4:   real-time factor {rtf:6.2f} (step {sim.step_s * 1e6:.3f} us, {sim.steps_per_sample} "
-        f"steps per sample at {fs:g} Hz)"
+        f"reference RK4:        real-time factor {rtf:6.2f} wall / {rtf_cpu:6.2f} CPU (step {sim.step_s * 1e6:.3f} us, "
+        f"{sim.steps_per_sample} steps per sample at {fs:g} Hz)"
     )
-    rtf_exp, sim_exp = real_time_factor(config.replace({"solver.scheme": args.scheme}), args.seconds)
-    print(
-        f"{args.scheme}:  real-time factor {rtf_exp:6.2f} (step {sim_exp.step_s * 1e6:.3f} us, "
-        f"{sim_exp.steps_per_sample} steps per sample) -> {rtf_exp / rtf:.2f}x the reference"
-    )
+    exp_cfgs = [config.replace({"solver.scheme": args.scheme})]
+    for m in (int(v) for v in args.rtf_steps.split(",") if v.strip()):
+        exp_cfgs.append(config.replace({"solver.scheme": args.scheme, "solver.exp_step_s": 1.0 / (fs * m)}))
+    rtf_exp = 0.0
+    for i, cfg in enumerate(exp_cfgs):
+        w, c, s_exp = real_time_factor(cfg, args.seconds)
+        rtf_exp = w if i == 0 else rtf_exp
+        print(
+            f"{args.scheme + (' (default)' if i == 0 else ''):21s} real-time factor {w:6.2f} wall / {c:6.2f} CPU "
+            f"(step {s_exp.step_s * 1e6:.3f} us, {s_exp.steps_per_sample} steps per sample) -> {w / rtf:.2f}x wall, "
+            f"{c / rtf_cpu:.2f}x CPU the reference"
+        )
 
     # The plain model from the same state.
     ref = BearingSimulator(config)
@@ -205,14 +229,17 @@ def main() -> None:
     # The plain model's ball angles start at theta = 2 pi j / Z + w_c t; shift time to match the phase.
     t_start = ref.cage_angle_rad / ref.parameter_vector()[K.P_WC]
     t0 = time.perf_counter()
+    c0 = time.process_time()
     sol = solve_ivp(
         rhs, (t_start, t_start + args.ivp_seconds), y0, method="RK45", rtol=1e-6, atol=1e-12, max_step=ref.step_s
     )
     wall_ivp = time.perf_counter() - t0
+    cpu_ivp = time.process_time() - c0
     rtf_ivp = args.ivp_seconds / wall_ivp
     print(
-        f"plain numpy + solve_ivp(RK45, rtol 1e-6): {args.ivp_seconds:g} s simulated in {wall_ivp:.2f} s "
-        f"-> real-time factor {rtf_ivp:.4f} ({sol.nfev} right-hand-side calls)"
+        f"plain numpy + solve_ivp(RK45, rtol 1e-6): {args.ivp_seconds:g} s simulated in {wall_ivp:.2f} s wall, "
+        f"{cpu_ivp:.2f} s CPU -> real-time factor {rtf_ivp:.4f} wall / {args.ivp_seconds / cpu_ivp:.4f} CPU "
+        f"({sol.nfev} right-hand-side calls)"
     )
     # Same physics: outer-ring vertical displacement after the interval agrees.
     acc_ref = BearingSimulator(config)
@@ -221,7 +248,7 @@ def main() -> None:
         f"check: outer-ring y after {args.ivp_seconds:g} s: compiled {acc_ref.state[3] * 1e6:.5f} um, "
         f"solve_ivp {sol.y[3, -1] * 1e6:.5f} um"
     )
-    print(f"speed-up over solve_ivp: reference RK4 {rtf / rtf_ivp:.0f}x, {args.scheme} {rtf_exp / rtf_ivp:.0f}x")
+    print(f"speed-up over solve_ivp (wall): reference RK4 {rtf / rtf_ivp:.0f}x, {args.scheme} {rtf_exp / rtf_ivp:.0f}x")
     conv = [int(v) for v in args.convergence.split(",") if v.strip()]
     agreement_table(args.scheme, args.check_seconds, args.ref_steps, conv)
     print(f"\ntime to first sample of a fresh process (kernels cached): {time_to_first_sample():.2f} s")

@@ -270,3 +270,32 @@ def test_state_and_coefficient_accessors() -> None:
     coef[:] = 0.0
     assert np.any(sim.step_coefficients() != 0.0)
     assert BearingSimulator(SimConfig({"solver.settle_s": 0.0})).step_coefficients() is None
+
+
+@pytest.mark.parametrize("scheme", ["rk4", "krogstad_rk4"])
+def test_output_does_not_depend_on_the_chunking(scheme: str) -> None:
+    """The exponential loop carries the cage angle's cos/sin from step to step (exact again at each output
+    sample) and each ball's coefficients of its level (reset per call): neither may make the output depend on
+    how the samples are requested. One call of 300 samples equals 300 calls of one, bit for bit (slip on, so
+    that balls move between steps too)."""
+    cfg = SimConfig({"solver.scheme": scheme, "effects.slip.enabled": True, "solver.settle_s": 0.0, "seed": 5})
+    whole = BearingSimulator(cfg).advance(300)
+    sim = BearingSimulator(cfg)
+    pieces = np.concatenate([sim.advance(1) for _ in range(300)])
+    assert np.array_equal(whole, pieces)
+    assert np.std(whole) > 0.0
+
+
+def test_band_figures_of_the_agreement() -> None:
+    """A signal 2 % louder than its reference differs by 2 % in every band; relative to the whole spectrum the
+    largest band difference is 2 % times the strongest band's share (<= 2 %, = 2 % for a single band); the
+    reference levels are given in dB re the strongest band (0 dB there, negative elsewhere)."""
+    rng = np.random.default_rng(1)
+    x_ref = np.convolve(rng.standard_normal(int(FS)), np.hanning(9), mode="same")  # a low-pass noise
+    a = agreement(1.02 * x_ref, x_ref, FS, 100.0)
+    assert a.band_max == pytest.approx(0.02, rel=1e-6) and a.band_top == pytest.approx(0.02, rel=1e-6)
+    lv = np.array(a.band_ref_db)
+    assert lv.shape == (18,) and lv.max() == 0.0 and lv.min() < -6.0
+    share = 10.0 ** (lv / 20.0)
+    assert a.band_of_total == pytest.approx(0.02 * share.max() / np.linalg.norm(share), rel=1e-6)
+    assert a.band_of_total < a.band_max

@@ -12,7 +12,12 @@ at a much smaller step. Every figure is a relative difference ``|x - x_ref| / |x
   ``0.45 fs`` (Welch PSD); ``band_levels`` the per-band differences; ``band_weighted`` the energy-weighted
   difference of the band levels, ``|L - L_ref|_2 / |L_ref|_2`` (the spectrum's shape where its energy is;
   weak bands 30-40 dB down weigh little), and ``band_top`` the largest difference over the bands within
-  20 dB of the strongest.
+  20 dB of the strongest;
+* ``band_ref_db``: each band's reference level in dB re the strongest band (where a band sits), and
+  ``band_of_total``: the largest band-level difference relative to the whole spectrum,
+  ``max_i |L_i - L_ref,i| / |L_ref|_2`` (a band's error as a share of the signal, not of the band). The
+  criterion of issue 15 is ``band_max`` (every band within 1 %); ``band_of_total`` is reported beside it, not
+  instead of it (docs/kernel.md).
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ class Agreement:
     zeta_ref: float
     band_weighted: float
     band_top: float
+    band_ref_db: tuple[float, ...] = ()
+    band_of_total: float = float("nan")
 
     def worst(self) -> float:
         """The largest of rms, bpfo_line, zeta and band_weighted."""
@@ -56,11 +63,16 @@ def bpfo_line(x: np.ndarray, fs: float, bpfo_hz: float, band_hz: tuple[float, fl
     return float(np.max(ses[sel]))
 
 
+def band_edges(fs: float, n_bands: int = 18, f_max_frac: float = 0.45) -> np.ndarray:
+    """Edges (Hz, ``n_bands + 1`` values) of the equal bands of :func:`band_levels`."""
+    return np.linspace(0.0, f_max_frac * fs, n_bands + 1)
+
+
 def band_levels(x: np.ndarray, fs: float, n_bands: int = 18, f_max_frac: float = 0.45) -> np.ndarray:
     """RMS level (unit of x) in each of ``n_bands`` equal bands from 0 to ``f_max_frac * fs``."""
     nper = min(2048, x.size)
     f, p = ss.welch(x - np.mean(x), fs, nperseg=nper)
-    edges = np.linspace(0.0, f_max_frac * fs, n_bands + 1)
+    edges = band_edges(fs, n_bands, f_max_frac)
     df = f[1] - f[0]
     out = np.empty(n_bands)
     for i in range(n_bands):
@@ -92,4 +104,6 @@ def agreement(x: np.ndarray, x_ref: np.ndarray, fs: float, bpfo_hz: float, n_ban
         zeta_ref=float(z_ref),
         band_weighted=float(np.linalg.norm(lv - lv_ref) / np.linalg.norm(lv_ref)),
         band_top=float(np.max(np.asarray(bands)[top])),
+        band_ref_db=tuple(float(v) for v in 20.0 * np.log10(lv_ref / lv_ref.max())),
+        band_of_total=float(np.max(np.abs(lv - lv_ref)) / np.linalg.norm(lv_ref)),
     )
