@@ -95,3 +95,65 @@ def test_report_formats_a_feature_that_could_not_be_computed() -> None:
 
     assert _num(None, ".3f") == "n/a" and _num(float("nan"), ".2f") == "n/a"
     assert _num(1.23456, ".3f") == "1.235"
+
+
+# ---------------------------------------------------------------------------------- the virtual CWRU rig
+CWRU_PROFILE = str(REPO / "config" / "profiles" / "cwru_12k_de.yaml")
+
+
+def _rig_figures(shared_data: Path, label: str) -> tuple[dict[str, float], dict[str, float]]:
+    """Monitor figures (1 s) of the real record and of the rig's profile at that record's own conditions."""
+    import bench_twin
+
+    from bearing_sim_ros.model.simulator import BearingSimulator
+
+    bench_twin.DATA = shared_data
+    x, base = bench_twin.load_record(label, 1.0)
+    twin = bench_twin.twin_config(bench_twin.read_profile(CWRU_PROFILE), base)
+    y = BearingSimulator(twin).advance(x.size)
+    return bench_twin.monitor_figures(x, base), bench_twin.monitor_figures(y, twin)
+
+
+@pytest.mark.parametrize("label", ["130", "132"])
+def test_cwru_rig_crest_factor_and_spectral_centroid_match_the_record(shared_data: Path, label: str) -> None:
+    """Fitted on 130, held out on 132 (own speed): crest factor and spectral centroid within 20 %."""
+    real, twin = _rig_figures(shared_data, label)
+    assert twin["crest"] == pytest.approx(real["crest"], rel=0.2)
+    assert twin["centroid_hz"] == pytest.approx(real["centroid_hz"], rel=0.2)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 14 target not met (measured, 1 s): kurtosis 5.2 vs 7.6 (130) and 5.2 vs 7.8 (132); "
+    "BPFO envelope SNR 29.7 vs 23.5 dB on 130; damping ratio 0.037 vs 0.0074 (130), 0.023 vs 0.0055 (132)",
+)
+@pytest.mark.parametrize("label", ["130", "132"])
+def test_cwru_rig_all_monitor_figures_match_the_record(shared_data: Path, label: str) -> None:
+    """The issue's full criterion: SNR within 3 dB; kurtosis, crest, centroid and damping ratio within 20 %."""
+    real, twin = _rig_figures(shared_data, label)
+    assert abs(twin["snr_db"] - real["snr_db"]) <= 3.0
+    for k in ("kurtosis", "crest", "centroid_hz", "zeta"):
+        assert twin[k] == pytest.approx(real[k], rel=0.2), k
+
+
+def test_cwru_profile_runs_in_simulate(tmp_path: Path) -> None:
+    out = tmp_path / "rig.npz"
+    proc = subprocess.run(
+        [
+            str(Path(sys.executable).with_name("bearing-sim")),
+            "simulate",
+            "--config",
+            CWRU_PROFILE,
+            "--duration",
+            "0.25",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = np.load(out)
+    assert float(data["sample_rate_hz"]) == 12000.0 and data["accel"].size == 3000
