@@ -31,8 +31,8 @@ from numba import njit, prange
 from numba.typed import List
 
 from . import kernel as K
-from .config import ConfigError, SimConfig, param_specs
-from .simulator import BearingSimulator, DerivedModel, check_step_stability, derive
+from .config import ConfigError, SimConfig
+from .simulator import BearingSimulator, CheckedUpdate
 
 #: Scheme codes of :func:`advance_all` (``solver.scheme`` rk4 -> 0, an exponential scheme -> 1).
 SCHEME_RK4 = 0
@@ -150,25 +150,23 @@ class FleetSimulator:
                 out.append(a)
             return out
 
-        coef_list = []
-        for s in sims:
-            coef = getattr(s, "_coef", None) if s.config["solver.scheme"] != "rk4" else None
-            coef_list.append(coef if coef is not None else np.zeros(_coef_shape(sims)))
+        arrays = [s.kernel_arrays() for s in sims]
+        placeholder = np.zeros(_coef_shape(sims))
         return (
-            typed([s._y for s in sims]),
-            typed([s._phase for s in sims]),
+            typed([a.y for a in arrays]),
+            typed([a.phase for a in arrays]),
             np.array([s.steps_per_sample for s in sims], dtype=np.int64),
             np.array([s.step_s for s in sims], dtype=np.float64),
-            typed([s._p for s in sims]),
+            typed([a.p for a in arrays]),
             np.array([s.n_balls for s in sims], dtype=np.int64),
-            typed([s._th_base for s in sims]),
-            typed([s._last_rev for s in sims]),
-            typed([s._fir for s in sims]),
-            typed([s._fir_buf for s in sims]),
-            typed([s._istate for s in sims]),
+            typed([a.th_base for a in arrays]),
+            typed([a.last_rev for a in arrays]),
+            typed([a.fir for a in arrays]),
+            typed([a.fir_buf for a in arrays]),
+            typed([a.istate for a in arrays]),
             typed([np.empty(n_out) for _ in sims]),
-            np.array([SCHEME_RK4 if s.config["solver.scheme"] == "rk4" else SCHEME_EXP for s in sims], dtype=np.int64),
-            typed(coef_list),
+            np.array([SCHEME_RK4 if a.coef is None else SCHEME_EXP for a in arrays], dtype=np.int64),
+            typed([placeholder if a.coef is None else a.coef for a in arrays]),
             np.zeros((1, 4)),
             typed([np.zeros((1, 2 * max_nb)) for _ in sims]),
         )
@@ -189,59 +187,41 @@ class FleetSimulator:
         (ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs) = self._lists
         status = np.zeros(len(self.names), dtype=np.int64)
         for s in self.sims.values():
-            s._istate[K.I_REC_N] = 0
+            s.kernel_arrays().istate[K.I_REC_N] = 0  # no trace recorded
         self._advance(n, ys, phases, steps, hs, ps, nbs, th, revs, firs, bufs, ist, outs, schemes, coefs, rec_q, rec_fs,
                     status)  # fmt: skip
         result: dict[str, np.ndarray] = {}
         failure: Exception | None = None
         for i, name in enumerate(self.names):
             sim = self.sims[name]
-            sim.steps_taken += n * sim.steps_per_sample
             try:
-                sim._check_state(int(status[i]))
+                sim.account_steps(n, int(status[i]))
             except Exception as exc:  # noqa: BLE001 - reported after every bearing is accounted for
                 if failure is None:
                     failure = type(exc)(f"{name}: {exc}")
-            # the rest of BearingSimulator.advance, in its order: gain, measurement chain, noise
-            accel = outs[i] * sim._gain
-            chain = getattr(sim, "_chain", None)
-            if chain is not None and n:  # (the chain's filters refuse an empty chunk)
-                accel = chain.process(accel, sim.config["speed_rpm"] / 60.0)
-            if sim._noise > 0.0:
-                accel = accel + sim._rng.normal(0.0, sim._noise, n)
-            sim.samples_emitted += n
-            result[name] = accel
+            result[name] = sim.finish_output(outs[i])  # as BearingSimulator.advance: gain, chain, noise
         if failure is not None:
             raise failure
         return result
 
     # ------------------------------------------------------------------ run-time changes
-    def check(
-        self, name: str, changes: Mapping[str, Any], base: SimConfig | None = None
-    ) -> tuple[SimConfig, DerivedModel]:
-        """Validate run-time ``changes`` of bearing ``name`` as a whole, without touching it: the candidate
-        configuration (``base``, default the bearing's configuration in use, with ``changes``) and its derived
-        model, for :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
-        sim = self.sims[name]
-        runtime = BearingSimulator.RUNTIME_PARAMS
-        fixed = sorted(k for k in changes if k in param_specs() and k not in runtime)
-        if fixed:
-            raise ConfigError(f"{fixed[0]}: cannot change while running (restart the fleet)")
-        config = (sim.config if base is None else base).replace(dict(changes))
-        derived = derive(config)
-        check_step_stability(config, derived)
-        return config, derived
+    def check(self, name: str, changes: Mapping[str, Any], base: SimConfig | None = None) -> CheckedUpdate:
+        """Validate run-time ``changes`` of bearing ``name`` as a whole, without touching it
+        (:meth:`BearingSimulator.check_update` on ``base``, default the bearing's configuration in use), for
+        :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
+        try:
+            return self.sims[name].check_update(changes, base)
+        except ConfigError as exc:
+            raise ConfigError(str(exc).replace("(restart the simulator)", "(restart the fleet)")) from None
 
-    def apply(self, name: str, config: SimConfig, derived: DerivedModel) -> None:
-        """Install a configuration :meth:`check` accepted (no second validation), state and angles continuous."""
-        sim = self.sims[name]
-        sim.config, sim.derived = config, derived
-        sim._fill_params(config, derived)  # rewrites the parameter vector in place (the kernel's list holds it)
+    def apply(self, name: str, checked: CheckedUpdate) -> None:
+        """Install a change :meth:`check` accepted (no second validation), state and angles continuous."""
+        self.sims[name].apply_update(checked)  # rewrites the parameter vector in place (the kernel's list holds it)
         self._lists = None  # the exponential schemes' coefficients are a new array after a change
 
     def update(self, name: str, changes: Mapping[str, Any]) -> None:
         """:meth:`check` then :meth:`apply`: nothing changes on error (:class:`ConfigError`)."""
-        self.apply(name, *self.check(name, changes))
+        self.apply(name, self.check(name, changes))
 
     # ------------------------------------------------------------------ information
     @property
@@ -258,7 +238,7 @@ def _coef_shape(sims: list[BearingSimulator]) -> tuple[int, ...]:
     """The shape of an exponential scheme's coefficient table (a placeholder of it for rk4 bearings: the
     typed list needs one array type)."""
     for s in sims:
-        coef = getattr(s, "_coef", None)
-        if coef is not None and s.config["solver.scheme"] != "rk4":
+        coef = s.kernel_arrays().coef
+        if coef is not None:
             return tuple(coef.shape)
     return (3, 1, 4)

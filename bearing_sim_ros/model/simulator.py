@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -444,6 +444,30 @@ def static_equilibrium(
     return y.copy(), residual
 
 
+class KernelArrays(NamedTuple):
+    """A simulator's own arrays, advanced in place by :func:`kernel.integrate` / :func:`kernel.integrate_exp`
+    (see their docstrings for the layouts); ``coef`` is the exponential scheme's table, None for rk4."""
+
+    y: np.ndarray
+    phase: np.ndarray
+    p: np.ndarray
+    th_base: np.ndarray
+    last_rev: np.ndarray
+    fir: np.ndarray
+    fir_buf: np.ndarray
+    istate: np.ndarray
+    coef: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class CheckedUpdate:
+    """A run-time change validated by :meth:`BearingSimulator.check_update`: the configuration and derived model
+    to install with :meth:`BearingSimulator.apply_update`."""
+
+    config: SimConfig
+    derived: DerivedModel
+
+
 class BearingSimulator:
     """Stateful simulator of the defective bearing; see the module docstring."""
 
@@ -539,12 +563,38 @@ class BearingSimulator:
             status = K.integrate(*args)
         else:
             status = K.integrate_exp(*args, self._coef)
-        self.steps_taken += n_out * self.steps_per_sample
-        self._check_state(status)
+        self.account_steps(n_out, status)
         if trace_stride > 0:
             n = int(self._istate[K.I_REC_N])
             return out, (rec_q[:n], rec_f[:n])
         return out, None
+
+    def kernel_arrays(self) -> KernelArrays:
+        """References to this simulator's own arrays that the compiled integrators advance in place, for a
+        caller that advances several simulators in one compiled call (:mod:`bearing_sim_ros.model.fleet`).
+        Such a caller then calls :meth:`account_steps` and :meth:`finish_output`, as :meth:`advance` does."""
+        coef = None if self.config["solver.scheme"] == "rk4" else self._coef
+        return KernelArrays(
+            self._y, self._phase, self._p, self._th_base, self._last_rev, self._fir, self._fir_buf, self._istate, coef
+        )
+
+    def account_steps(self, n_out: int, status: int) -> None:
+        """Count the internal steps of ``n_out`` output samples just integrated and check the state the kernel
+        left (``status`` from the integrator): raises :class:`SimulationDiverged`."""
+        self.steps_taken += n_out * self.steps_per_sample
+        self._check_state(status)
+
+    def finish_output(self, raw: np.ndarray) -> np.ndarray:
+        """The kernel's housing acceleration of the next samples (m/s^2) as the sensor reads it: transmission
+        gain, then the measurement chain, then the additive noise; counts the samples as emitted."""
+        n = raw.size
+        accel = raw * self._gain
+        if self._chain is not None and n:  # (the chain's filters refuse an empty chunk)
+            accel = self._chain.process(accel, self.config["speed_rpm"] / 60.0)
+        if self._noise > 0.0:
+            accel = accel + self._rng.normal(0.0, self._noise, n)
+        self.samples_emitted += n
+        return accel
 
     def _check_state(self, status: int) -> None:
         nb = self.n_balls
@@ -575,12 +625,7 @@ class BearingSimulator:
             if stride <= 0 or self.steps_per_sample % stride:
                 raise ValueError(f"trace_stride must divide the {self.steps_per_sample} steps per sample")
         raw, rec = self._run(n_samples, stride)
-        accel = raw * self._gain
-        if self._chain is not None:
-            accel = self._chain.process(accel, self.config["speed_rpm"] / 60.0)
-        if self._noise > 0.0:
-            accel = accel + self._rng.normal(0.0, self._noise, n_samples)
-        self.samples_emitted += n_samples
+        accel = self.finish_output(raw)
         if not trace:
             return accel
         rec_q, rec_f = rec
@@ -593,6 +638,13 @@ class BearingSimulator:
         """Apply run-time parameter changes at the next sample, state and angles continuous.
 
         All changes are validated first; on any error nothing changes (:class:`ConfigError`)."""
+        self.apply_update(self.check_update(changes))
+
+    def check_update(self, changes: Mapping[str, Any], base: SimConfig | None = None) -> CheckedUpdate:
+        """Validate run-time ``changes`` as a whole without applying them: names (run-time parameters only),
+        values and cross-field rules (:meth:`SimConfig.replace`), the derived model and the step stability.
+        ``base`` is the configuration they apply to (default: the one in use). Raises :class:`ConfigError`
+        with the reason; the result goes to :meth:`apply_update`, which does not validate again."""
         changes = dict(changes)
         not_runtime = sorted(k for k in changes if k in param_specs() and k not in self.RUNTIME_PARAMS)
         if not_runtime:
@@ -600,13 +652,18 @@ class BearingSimulator:
                 f"{not_runtime[0]}: cannot change while running (restart the simulator); "
                 f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}"
             )
-        new_config = self.config.replace(changes)
-        new_derived = derive(new_config)
+        config = (self.config if base is None else base).replace(changes)
+        derived = derive(config)
+        check_step_stability(config, derived)
+        return CheckedUpdate(config, derived)
+
+    def apply_update(self, checked: CheckedUpdate) -> None:
+        """Install a configuration :meth:`check_update` accepted, at the next sample, state and angles
+        continuous."""
         old = (self.config, self.derived)
         try:
-            self.config, self.derived = new_config, new_derived
-            self._fill_params(new_config, new_derived)
-            self._check_step_stability()
+            self.config, self.derived = checked.config, checked.derived
+            self._fill_params(checked.config, checked.derived)
         except Exception:
             # _fill_params rewrites every parameter (and gain, noise) from the old configuration
             self.config, self.derived = old

@@ -49,7 +49,7 @@ from sensor_msgs.msg import JointState, PointCloud2
 
 from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
 from ..model.fleet import FleetSimulator
-from ..model.simulator import DerivedModel
+from ..model.simulator import CheckedUpdate
 from . import messages as M
 from .params import declare, default_hardware_id, node_spec, validator
 from .sensor import NODE_PARAMS as SENSOR_PARAMS
@@ -174,7 +174,7 @@ class FleetNode(Node):
         self._plock = threading.Lock()
         self._target: dict[str, SimConfig] = dict(configs)  # after every accepted change (applied or pending)
         self._target_values = dict(values)
-        self._pending_sim: dict[str, tuple[SimConfig, DerivedModel]] = {}
+        self._pending_sim: dict[str, CheckedUpdate] = {}
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
@@ -226,7 +226,7 @@ class FleetNode(Node):
         with self._plock:
             bases = {n: self._target[n] for n in per}
             values = {**self._target_values, **shared}
-        accepted: dict[str, tuple[SimConfig, DerivedModel]] = {}
+        accepted: dict[str, CheckedUpdate] = {}
         for name, sim_changes in per.items():
             try:
                 accepted[name] = self.fleet.check(name, sim_changes, base=bases[name])
@@ -246,7 +246,7 @@ class FleetNode(Node):
         with self._plock:
             self.changes_committed += 1
             for name, cd in configs.items():
-                self._target[name] = cd[0]
+                self._target[name] = cd.config
                 self._pending_sim[name] = cd
             self._target_values.update(shared)
             self._pending_node.update(shared)
@@ -257,8 +257,8 @@ class FleetNode(Node):
         with self._plock:
             sims, self._pending_sim = self._pending_sim, {}
             node, self._pending_node = self._pending_node, {}
-        for name, (config, derived) in sims.items():
-            self.fleet.apply(name, config, derived)
+        for name, checked in sims.items():
+            self.fleet.apply(name, checked)
         self._values.update(node)
         if sims or node:
             self.changes_applied += 1
