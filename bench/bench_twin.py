@@ -150,6 +150,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--refine-evals", type=int, default=40, help="stage-2 simulations on the features (0: PSD fit only)"
     )
+    ap.add_argument("--loads", default="50,100,200", help="candidate loads of the nuisance (N)")
+    ap.add_argument("--widths", default="1,0.5", help="candidate factors on the nominal defect width")
+    ap.add_argument(
+        "--housing-masses", default="none", help="candidate outer ring + housing masses (kg; none = the model's)"
+    )
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -163,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
             loads=tuple(float(v) for v in args.loads.split(",")),
             widths=tuple(float(v) for v in args.widths.split(",")),
             refine_evals=args.refine_evals,
+            housing_masses=tuple(None if v == "none" else float(v) for v in args.housing_masses.split(",")),
         )
         profile = {**CONDITIONS, "speed_rpm": base130["speed_rpm"], **fit.params}
         print(

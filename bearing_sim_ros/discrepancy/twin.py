@@ -292,10 +292,13 @@ def fit_twin(
     loads: tuple[float, ...] = LOADS_N,
     widths: tuple[float, ...] = WIDTH_FACTORS,
     refine_evals: int = 0,
+    housing_masses: tuple[float | None, ...] = (None,),
 ) -> TwinFit:
     """Fit the chain and background of the recording ``x`` (m/s^2) at the conditions ``base`` (a
     :class:`SimConfig` with the recording's bearing, speed, sampling rate, defect and anti-alias cut-off);
-    the load (``loads``, N) and the defect width (``widths``, factors on the nominal) are nuisances.
+    the load (``loads``, N), the defect width (``widths``, factors on the nominal) and the outer ring +
+    housing mass (``housing_masses``, kg; None = the baseline's: a motor end bell is heavier than the model's
+    1 kg default) are nuisances.
     ``refine_evals > 0``: then a bounded Nelder-Mead on the discrepancy workflow's chi2 (its features: what
     the PSD cannot see, e.g. kurtosis and the ring-down) over the background level and corner, the strongest
     mode and the high-pass corner, ``refine_evals`` simulations."""
@@ -313,24 +316,23 @@ def fit_twin(
     best: tuple | None = None
     notes: list[str] = []
     nominal_w = float(base["defect.width_mm"])
-    for load in loads:
-        for w_factor in widths:
-            changes: dict[str, Any] = {"load_n": load, "noise_stddev": 0.0}
-            if w_factor != 1.0:
-                changes.update(
-                    {"effects.defect_size.enabled": True, "effects.defect_size.width_mm": w_factor * nominal_w}
-                )
-            cfg = base.replace(changes)
-            a = BearingSimulator(cfg).advance(x.size)
-            _, s = _psd(a, fs)
-            results, bics = _fit_modes(f, m, s, a, kurt_meas, fs, cutoff, sel, (g_lo, g_hi))
-            n_best = 1
-            for n in range(2, MAX_MODES + 1):
-                if bics[n] <= bics[n_best] - BIC_THRESHOLD:
-                    n_best = n
-            th, rss, model = results[n_best]
-            if best is None or bics[n_best] < best[0]:
-                best = (bics[n_best], changes, th, model, bics, n_best, a)
+    for load, w_factor, mass in [(L, w, mk) for L in loads for w in widths for mk in housing_masses]:
+        changes: dict[str, Any] = {"load_n": load, "noise_stddev": 0.0}
+        if mass is not None:
+            changes["structure.outer_mass_kg"] = mass
+        if w_factor != 1.0:
+            changes.update({"effects.defect_size.enabled": True, "effects.defect_size.width_mm": w_factor * nominal_w})
+        cfg = base.replace(changes)
+        a = BearingSimulator(cfg).advance(x.size)
+        _, s = _psd(a, fs)
+        results, bics = _fit_modes(f, m, s, a, kurt_meas, fs, cutoff, sel, (g_lo, g_hi))
+        n_best = 1
+        for n in range(2, MAX_MODES + 1):
+            if bics[n] <= bics[n_best] - BIC_THRESHOLD:
+                n_best = n
+        th, rss, model = results[n_best]
+        if best is None or bics[n_best] < best[0]:
+            best = (bics[n_best], changes, th, model, bics, n_best, a)
     assert best is not None
     _, changes, th, model, bics, n_best, a = best
     load = float(changes["load_n"])
