@@ -2,15 +2,17 @@
 
 Parameters: every simulator parameter of :func:`bearing_sim_ros.model.config.param_specs` under its own name
 (runtime ones -- ``load_n``, ``speed_rpm``, ``grease``, ``temperature_c``, ``damping_ns_per_m``,
-``noise_stddev`` -- change while running, all others need a restart), plus the node-only ones in
+``noise_stddev``, the defect widths; ``bearing_sensor --help`` lists them -- change while running, all others
+need a restart), plus the node-only ones in
 :data:`NODE_PARAMS`. A whole number is accepted for a double parameter and a number for a string one. A
-change is validated as a whole (``SimConfig`` and the simulator's step-stability check on the candidate
-configuration) in the set-parameters callback, which answers at once; the stream thread applies accepted
-changes between two batches (several requests that arrive during one batch take effect together). A bad value
-is refused with the reason and changes nothing; setting a fixed parameter to its current value is a no-op.
+change is validated as a whole (:meth:`BearingSimulator.check_update` on the candidate configuration: values,
+cross-field rules, step stability) in the set-parameters callback, which answers at once; the stream thread
+installs the checked configuration between two batches without validating it again (several requests that
+arrive during one batch take effect together). A bad value is refused with the reason and changes nothing;
+setting a fixed parameter to its current value is a no-op.
 
-Topics (relative, so a namespace ``-r __ns:=/line1/bearing3`` moves them all; encodings in
-:mod:`bearing_sim_ros.nodes.messages`):
+Topics (relative, so a namespace ``-r __ns:=/line1/bearing3`` moves them all; the wire format in
+:mod:`bearing_sim_ros.io.wire`, the messages built by :mod:`bearing_sim_ros.nodes.messages`):
 
 * ``accel/batch`` ``sensor_msgs/PointCloud2`` -- batches of ``samples_per_message`` samples, system-default
   (reliable) QoS per REP 2003.
@@ -50,8 +52,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 
-from ..model.config import ConfigError, SimConfig, param_specs
-from ..model.simulator import BearingSimulator, check_step_stability
+from ..model.config import ConfigError, param_specs
+from ..model.simulator import BearingSimulator, CheckedUpdate
 from . import messages as M
 from .params import declare, declare_config, default_hardware_id, node_spec, validator
 from .scenario_driver import SCENARIO_PARAM, ScenarioDriver
@@ -147,12 +149,6 @@ def check_message_rate(samples_per_message: int, sample_rate_hz: float) -> None:
         )
 
 
-def check_config(config: SimConfig) -> None:
-    """The simulator's own step-stability check on a candidate configuration, without building (or touching)
-    a simulator; raises :class:`ConfigError` (``StepTooLarge``) naming the parameters to change."""
-    check_step_stability(config)
-
-
 class SensorNode(Node):
     """The sensor node: a simulator, a stream thread that paces and publishes its batches, parameters.
 
@@ -180,6 +176,7 @@ class SensorNode(Node):
         self._target = config  # configuration after every accepted change (applied or pending)
         self._target_values = dict(values)
         self._pending_sim: dict[str, Any] = {}
+        self._pending_checked: CheckedUpdate | None = None
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
@@ -222,24 +219,27 @@ class SensorNode(Node):
         if self.scenario is not None:
             self.scenario.check_user_changes(sim_changes)  # the parameters it drives are not the user's
         with self._plock:
-            target = self._target.replace(sim_changes) if sim_changes else self._target
+            base = self._target
             values = {**self._target_values, **node_changes}
-        if sim_changes:
-            check_config(target)
+        # The whole candidate configuration, once: values and cross-field rules, derived model, stable step.
+        # check_update reads only `base` (the stream thread owns the simulator's state).
+        checked = self.sim.check_update(sim_changes, base=base) if sim_changes else None
         check_message_rate(values["samples_per_message"], self.fs)
-        self._accepted = (target, sim_changes, node_changes)
+        self._accepted = (checked, sim_changes, node_changes)
 
     def _commit(self, parameters) -> None:
         """Post-set callback: queue the accepted changes for the stream thread (applied between batches)."""
         accepted, self._accepted = self._accepted, None
         if accepted is None:
             return
-        target, sim_changes, node_changes = accepted
+        checked, sim_changes, node_changes = accepted
         if not sim_changes and not node_changes:
             return
         with self._plock:
             self.changes_committed += 1
-            self._target = target
+            if checked is not None:
+                self._target = checked.config
+                self._pending_checked = checked  # built on every change accepted before: the latest is enough
             self._target_values.update(node_changes)
             self._pending_sim.update(sim_changes)
             self._pending_node.update(node_changes)
@@ -251,9 +251,14 @@ class SensorNode(Node):
         """In the stream thread, between batches: apply every change accepted since the last batch."""
         with self._plock:
             sim_changes, self._pending_sim = self._pending_sim, {}
+            checked, self._pending_checked = self._pending_checked, None
             node_changes, self._pending_node = self._pending_node, {}
-        if sim_changes:
-            self.sim.update(sim_changes)  # validated already; raises ConfigError and changes nothing if not
+        if sim_changes and self.scenario is None:
+            self.sim.apply_update(checked)  # validated as a whole when accepted: installed as it is
+        elif sim_changes:
+            # A scenario has moved the parameters it drives since: the user's changes join its current values
+            # (a configuration not checked yet; ConfigError changes nothing).
+            self.sim.update(sim_changes)
         if node_changes:
             self._values.update(node_changes)
             if "publish_imu" in node_changes:
