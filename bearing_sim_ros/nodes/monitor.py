@@ -62,28 +62,20 @@ from ..analysis.health import (
     stream_health,
 )
 from ..analysis.streaming import RESONANCE, StreamingMonitor
-from ..model.config import ConfigError
-from ..model.geometry import PRESETS, get_bearing
+from ..model.config import ConfigError, param_specs
+from ..model.geometry import get_bearing
 from . import messages as M
 from .params import declare, default_hardware_id, node_spec, validator
 
 NODE_PARAMS = (
-    node_spec(
-        "bearing",
-        str,
-        "6204",
-        "Bearing preset being monitored (geometry for the fault frequencies)",
-        choices=tuple(sorted(PRESETS)),
+    # The model's own specs (type, default, unit, range, choices), with what they mean to the monitor.
+    dataclasses.replace(
+        param_specs()["bearing"],
+        description="Bearing preset being monitored (geometry for the fault frequencies)",
+        runtime=True,  # the monitor re-reads the geometry at once; the simulator needs a restart
     ),
-    node_spec(
-        "speed_rpm",
-        float,
-        1800.0,
-        "Shaft speed used until a tachometer (speed) message arrives",
-        "r/min",
-        0.0,
-        20000.0,
-        min_exclusive=True,
+    dataclasses.replace(
+        param_specs()["speed_rpm"], description="Shaft speed used until a tachometer (speed) message arrives"
     ),
     node_spec("window_s", float, 1.0, "Analysis window length", "s", 0.05, 60.0),
     node_spec(
