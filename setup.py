@@ -22,6 +22,10 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        *[
+            ("share/" + package_name + "/config/" + sub, glob(f"config/{sub}/*.yaml"))
+            for sub in ("datasets", "scenarios", "profiles")
+        ],
     ],
     # ROS wheels stay out of install_requires so that colcon builds on a full ROS install do not pull them.
     # One list of the library's dependencies: requirements.txt (also what `pip install -r` reads on a full ROS
