@@ -163,3 +163,20 @@ def test_cli_workers_must_be_positive(capsys):
     assert main(["calibrate-damping", "--target-zeta", "0.03", "--workers", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--workers: 0 is out of range" in err
+
+
+def _blas_threads(_task) -> list:
+    from threadpoolctl import threadpool_info
+
+    return sorted({int(i["num_threads"]) for i in threadpool_info()})
+
+
+def test_blas_single_threaded_in_workers_and_while_open():
+    pytest.importorskip("threadpoolctl")
+    import numpy  # noqa: F401  (its BLAS is loaded)
+
+    before = _blas_threads(None)
+    with make_executor(2) as ex:
+        assert _blas_threads(None) == [1]
+        assert ex.map(_blas_threads, [0, 1]) == [[1], [1]]
+    assert _blas_threads(None) == before

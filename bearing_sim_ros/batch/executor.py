@@ -25,6 +25,12 @@ in the caller as :class:`TaskError` naming the task's index (the original except
 
 Results do not depend on the back end or the number of workers as long as each task carries its own seeds
 (the simulator seeds both its generators from ``config["seed"]`` when it is built: ``BearingSimulator``).
+
+BLAS runs single-threaded in every worker and, while an executor is open, in this process too (threadpoolctl;
+Dask's nanny also sets ``OPENBLAS_NUM_THREADS=1``): the executor already runs one task per core, and a
+multi-threaded BLAS inside each task only oversubscribes the cores. Measured on this 2-core machine under load:
+the discrepancy features of a 1 s record took 0.77 s CPU with OpenBLAS's two threads and 0.053 s with one
+(bit-identical values), the threads spinning while they wait.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ __all__ = [
     "SchedulerError",
     "TaskError",
     "available_cores",
+    "limit_blas_threads",
     "make_executor",
     "warm_up",
 ]
@@ -68,9 +75,22 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def limit_blas_threads() -> Any:
+    """Limit the BLAS/OpenMP pools of this process to one thread (threadpoolctl); returns the limiter (its
+    ``restore_original_limits()`` undoes it) or ``None`` without threadpoolctl."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it the pools keep their size
+        return None
+    return threadpool_limits(limits=1)
+
+
 def warm_up(schemes: Sequence[str] = ("rk4",)) -> None:
-    """Load (or compile) the numba kernels the simulator uses for ``schemes``: one tiny simulation each."""
+    """Worker set-up: BLAS single-threaded (:func:`limit_blas_threads`), and the numba kernels the simulator
+    uses for ``schemes`` loaded (or compiled): one tiny simulation each."""
     from bearing_sim_ros.model.simulator import BearingSimulator
+
+    limit_blas_threads()
 
     for scheme in schemes:
         BearingSimulator({"solver.scheme": scheme, "solver.settle_s": 0.0}).advance(8)
@@ -96,6 +116,7 @@ class Executor:
 
     def __init__(self) -> None:
         self.n_workers = 1
+        self._blas = limit_blas_threads()  # while open, this process's sequential work too
 
     # ------------------------------------------------------------------ back-end hooks
     def _submit(self, fn: Callable[[Any], Any], task: Any) -> Any:  # pragma: no cover - overridden
@@ -155,7 +176,13 @@ class Executor:
         return out
 
     def close(self) -> None:
-        """Release the workers (idempotent)."""
+        """Release the workers and this process's BLAS thread limit (idempotent)."""
+        self._release_blas()
+
+    def _release_blas(self) -> None:
+        blas, self._blas = getattr(self, "_blas", None), None
+        if blas is not None:
+            blas.restore_original_limits()
 
     def __enter__(self) -> Executor:
         return self
@@ -198,6 +225,7 @@ class ProcessExecutor(Executor):
         pool, self._pool = getattr(self, "_pool", None), None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
+        self._release_blas()
 
 
 class _WarmUpPlugin:
@@ -223,33 +251,37 @@ class DaskExecutor(Executor):
     def __init__(self, scheduler: str, workers: int | None, warm_schemes: Sequence[str] = ("rk4",)):
         super().__init__()
         try:
-            from distributed import Client, LocalCluster
-            from distributed.diagnostics.plugin import WorkerPlugin
-        except ImportError as exc:  # pragma: no cover - dependency missing
-            raise SchedulerError(
-                f"--scheduler needs dask distributed (pip install 'dask[distributed]'): {exc}"
-            ) from exc
-        self._cluster: Any = None
-        self._client: Any = None
-        if scheduler == "local":
-            n = int(workers or available_cores())
-            self._cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
-            )
-            self._client = Client(self._cluster)
-        else:
-            _check_address(scheduler)
             try:
-                self._client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
-            except Exception as exc:
+                from distributed import Client, LocalCluster
+                from distributed.diagnostics.plugin import WorkerPlugin
+            except ImportError as exc:  # pragma: no cover - dependency missing
                 raise SchedulerError(
-                    f"no Dask scheduler answers at {scheduler} ({type(exc).__name__}: {str(exc).splitlines()[0]})"
-                ) from None
-        plugin = type("WarmUp", (_WarmUpPlugin, WorkerPlugin), {})(warm_schemes)
-        self._client.register_plugin(plugin, name=_WarmUpPlugin.name)
-        if self._cluster is not None:
-            self._client.wait_for_workers(n)
-        self.n_workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+                    f"--scheduler needs dask distributed (pip install 'dask[distributed]'): {exc}"
+                ) from exc
+            self._cluster: Any = None
+            self._client: Any = None
+            if scheduler == "local":
+                n = int(workers or available_cores())
+                self._cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
+                )
+                self._client = Client(self._cluster)
+            else:
+                _check_address(scheduler)
+                try:
+                    self._client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
+                except Exception as exc:
+                    raise SchedulerError(
+                        f"no Dask scheduler answers at {scheduler} ({type(exc).__name__}: {str(exc).splitlines()[0]})"
+                    ) from None
+            plugin = type("WarmUp", (_WarmUpPlugin, WorkerPlugin), {})(warm_schemes)
+            self._client.register_plugin(plugin, name=_WarmUpPlugin.name)
+            if self._cluster is not None:
+                self._client.wait_for_workers(n)
+            self.n_workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+        except BaseException:
+            self.close()
+            raise
 
     def _submit(self, fn: Callable[[Any], Any], task: Any) -> Any:
         return self._client.submit(fn, task, pure=False)
@@ -266,6 +298,7 @@ class DaskExecutor(Executor):
             client.close()
         if cluster is not None:
             cluster.close()
+        self._release_blas()
 
 
 def _check_address(address: str) -> None:
