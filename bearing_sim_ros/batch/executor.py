@@ -35,6 +35,7 @@ the discrepancy features of a 1 s record took 0.77 s CPU with OpenBLAS's two thr
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -78,11 +79,11 @@ def available_cores() -> int:
 def limit_blas_threads() -> Any:
     """Limit the BLAS/OpenMP pools of this process to one thread (threadpoolctl); returns the limiter (its
     ``restore_original_limits()`` undoes it) or ``None`` without threadpoolctl."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional: without it the pools keep their size
+    try:  # imported by name: optional, and it ships no type information
+        threadpoolctl = importlib.import_module("threadpoolctl")
+    except ImportError:  # without it the pools keep their size
         return None
-    return threadpool_limits(limits=1)
+    return threadpoolctl.threadpool_limits(limits=1)
 
 
 def warm_up(schemes: Sequence[str] = ("rk4",)) -> None:
