@@ -34,7 +34,8 @@ def reference_runs() -> dict[str, np.ndarray]:
     """The outer-race-only runs stored in :data:`REFERENCE`: 1000 samples of acceleration (m/s^2) and every
     10th sample of the contact forces (N). The file was written by this function with the kernel of commit
     889ab14, before the inner-race and ball defects existed (fastmath code: the comparison holds on the same
-    machine type and numba version)."""
+    machine type and numba version); its krogstad_* entries were re-stored after the faster exponential loop
+    (issue 15), which moved them by rounding only (<= 1.6e-11 relative; the rk4 entries unchanged)."""
     out: dict[str, np.ndarray] = {}
     for tag, cfg in REFERENCE_CONFIGS.items():
         sim = BearingSimulator(SimConfig(cfg))

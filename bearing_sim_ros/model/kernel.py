@@ -11,6 +11,12 @@ State ``y`` (float64, length ``2 * nq``, ``nq = 5 + Z``): positions then velocit
 (ball radial coordinates) and ``y_s`` (sprung sensor mass, the housing-resonance effect; integrated always,
 read only when that effect is on). Units: m, m/s; y is vertical, up.
 
+Both integrators run ONE step loop (:func:`_make_integrator`, compiled once per scheme family). The RK4
+reference loop is bit-for-bit the kernel the discrepancy results were made with; the exponential loop inlines
+its own compile of :func:`rhs` (:func:`_make_rhs`: same equations, rounding-level differences) and spares the
+cage angle's cosine and sine at a step's start (the previous step's end, rotated; exact once per output
+sample), see docs/kernel.md.
+
 Trigonometry is hoisted out of the RK4 stages: the cage angle's cosine and sine are taken once per step
 and rotated to the mid and end points; each ball's angle is the cage angle plus a fixed offset whose
 cosine and sine are precomputed, so a stage costs no trigonometric call unless the defect or waviness
@@ -21,6 +27,7 @@ and cage angles by a floor-based wrap.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit
@@ -229,214 +236,243 @@ def _load_share_to_deformation(share):
     return share ** (2.0 / 3.0)
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
-    """Time derivative ``dy`` of state ``y`` for ball angles with cosines ``cth`` and sines ``sth``.
+def _make_rhs(local_units: bool, inline: Literal["never", "always"]):
+    """:func:`rhs` compiled for its use: ``local_units`` False is the reference (called by the RK4 loop and
+    by the library); True, with ``inline='always'``, the copy numba inlines into the exponential loop (same
+    equations; pass 1 keeps the unit vectors in locals, which changes the rounding, not the model)."""
 
-    ``forces[0, j]`` and ``forces[1, j]`` receive ball j's inner and outer total normal force (N).
-    ``work`` is scratch space of shape (12, Z). The per-ball loops are branch-free so that they vectorise;
-    the defects, which concern at most one or two balls at a time, are handled in scalar passes between them
-    (pass 2: outer race; 2b: inner race, turning with ``phi_s``; 2c: one ball's surface, its spin phase from
-    ``phi_s - phi_c``).
-    """
-    nq = RING_DOFS + nb + SENSOR_DOFS
-    xi = y[0]
-    yi = y[1]
-    xo = y[2]
-    yo = y[3]
-    vxi = y[nq]
-    vyi = y[nq + 1]
-    vxo = y[nq + 2]
-    vyo = y[nq + 3]
-    r_i = p[P_RI]
-    r_o = p[P_RO]
-    r_b = p[P_RB]
-    w_c = p[P_WC]
-    uix = work[0]
-    uiy = work[1]
-    d_in = work[2]
-    dd_in = work[3]
-    uox = work[4]
-    uoy = work[5]
-    d_out = work[6]
-    dd_out = work[7]
-    share = work[8]
+    @njit(cache=True, fastmath=True, error_model="numpy", inline=inline)
+    def rhs(y, dy, cth, sth, th_base, phi_c, phi_s, p, nb, forces, work):
+        """Time derivative ``dy`` of state ``y`` for ball angles with cosines ``cth`` and sines ``sth``.
 
-    # Pass 1: geometry and deformation rates of both contacts of every ball.
-    for j in range(nb):
-        c = cth[j]
-        s = sth[j]
-        rho = y[BALL_DOF0 + j]
-        drho = y[nq + BALL_DOF0 + j]
-        bx = rho * c
-        by = rho * s
-        bvx = drho * c - rho * w_c * s
-        bvy = drho * s + rho * w_c * c
-        dx = bx - xi
-        dyy = by - yi
-        inv = 1.0 / math.sqrt(dx * dx + dyy * dyy)
-        uix[j] = dx * inv
-        uiy[j] = dyy * inv
-        d_in[j] = r_i + r_b - (dx * dx + dyy * dyy) * inv
-        dd_in[j] = -(uix[j] * (bvx - vxi) + uiy[j] * (bvy - vyi))
-        ex = bx - xo
-        ey = by - yo
-        inv_o = 1.0 / math.sqrt(ex * ex + ey * ey)
-        uox[j] = ex * inv_o
-        uoy[j] = ey * inv_o
-        d_out[j] = (ex * ex + ey * ey) * inv_o + r_b - r_o
-        dd_out[j] = uox[j] * (bvx - vxo) + uoy[j] * (bvy - vyo)
-        share[j] = 1.0
+        ``forces[0, j]`` and ``forces[1, j]`` receive ball j's inner and outer total normal force (N).
+        ``work`` is scratch space of shape (12, Z). The per-ball loops are branch-free so that they vectorise;
+        the defects, which concern at most one or two balls at a time, are handled in scalar passes between them
+        (pass 2: outer race; 2b: inner race, turning with ``phi_s``; 2c: one ball's surface, its spin phase from
+        ``phi_s - phi_c``).
+        """
+        nq = RING_DOFS + nb + SENSOR_DOFS
+        xi = y[0]
+        yi = y[1]
+        xo = y[2]
+        yo = y[3]
+        vxi = y[nq]
+        vyi = y[nq + 1]
+        vxo = y[nq + 2]
+        vyo = y[nq + 3]
+        r_i = p[P_RI]
+        r_o = p[P_RO]
+        r_b = p[P_RB]
+        w_c = p[P_WC]
+        uix = work[0]
+        uiy = work[1]
+        d_in = work[2]
+        dd_in = work[3]
+        uox = work[4]
+        uoy = work[5]
+        d_out = work[6]
+        dd_out = work[7]
+        share = work[8]
 
-    wav_amp = p[P_WAV_AMP]
-    if wav_amp != 0.0:
-        order = p[P_WAV_ORDER]
-        rate = wav_amp * order * (w_c - p[P_WS])
-        for j in range(nb):
-            arg = order * (th_base[j] + phi_c - phi_s)
-            d_in[j] += wav_amp * math.cos(arg)
-            dd_in[j] -= rate * math.sin(arg)
-
-    # Pass 2: the defect, for the balls near it.
-    if p[P_DEF_ON] > 0.5:
-        half = p[P_DEF_HALF]
+        # Pass 1: geometry and deformation rates of both contacts of every ball.
         for j in range(nb):
             c = cth[j]
             s = sth[j]
-            cos_d = c * p[P_DEF_COS] + s * p[P_DEF_SIN]
-            if cos_d <= p[P_DEF_COSLIM]:
-                continue
-            # Arc position of the ball from the defect centre along the rolling direction (m).
-            sin_d = s * p[P_DEF_COS] - c * p[P_DEF_SIN]
-            arc = r_o * math.atan2(sin_d, cos_d)
-            abs_arc = abs(arc)
-            if abs_arc < half:
-                # Ball centre over the slot: it rests on the nearer edge, dropped by the difference of the
-                # ball's and the raceway's sagittas over x, its distance to that edge.
-                x = half - abs_arc
-                root_b = math.sqrt(r_b * r_b - x * x)
-                root_r = math.sqrt(r_o * r_o - x * x)
-                drop = (r_b - root_b) - (r_o - root_r)
-                if drop < p[P_DEF_DEPTH]:
-                    # d(drop)/dt = d(drop)/dx * dx/dt with dx/dt = -sign(arc) r_o w_c
-                    sign = 1.0 if arc > 0.0 else -1.0
-                    dd_out[j] += (x / root_b - x / root_r) * sign * r_o * w_c
-                else:
-                    drop = p[P_DEF_DEPTH]
-                d_out[j] -= drop
-                centre = -half if arc < 0.0 else half
-            else:
-                centre = arc
-            # Equation 7: only the part of the contact ellipse on intact raceway carries pressure.
-            if d_out[j] > 0.0:
-                b = p[P_BCOEF] * math.sqrt(d_out[j])
-                if b > 1e-12:
-                    share[j] = 1.0 - (_strip_load((half - centre) / b) - _strip_load((-half - centre) / b))
-                else:
-                    share[j] = 1.0 if abs_arc >= half else 0.5
+            rho = y[BALL_DOF0 + j]
+            drho = y[nq + BALL_DOF0 + j]
+            bx = rho * c
+            by = rho * s
+            bvx = drho * c - rho * w_c * s
+            bvy = drho * s + rho * w_c * c
+            dx = bx - xi
+            dyy = by - yi
+            inv = 1.0 / math.sqrt(dx * dx + dyy * dyy)
+            ex = bx - xo
+            ey = by - yo
+            inv_o = 1.0 / math.sqrt(ex * ex + ey * ey)
+            if local_units:
+                # The unit vectors kept in locals: the same arithmetic, which LLVM reassociates differently
+                # (rounding only) and, inlined in the exponential loop, vectorises without reloads.
+                ux = dx * inv
+                uy = dyy * inv
+                vx = ex * inv_o
+                vy = ey * inv_o
+                uix[j] = ux
+                uiy[j] = uy
+                uox[j] = vx
+                uoy[j] = vy
+                d_in[j] = r_i + r_b - (dx * dx + dyy * dyy) * inv
+                d_out[j] = (ex * ex + ey * ey) * inv_o + r_b - r_o
+                dd_in[j] = -(ux * (bvx - vxi) + uy * (bvy - vyi))
+                dd_out[j] = vx * (bvx - vxo) + vy * (bvy - vyo)
+            else:  # the reference: this order of operations, bit-for-bit the kernel of the discrepancy results
+                uix[j] = dx * inv
+                uiy[j] = dyy * inv
+                d_in[j] = r_i + r_b - (dx * dx + dyy * dyy) * inv
+                dd_in[j] = -(uix[j] * (bvx - vxi) + uiy[j] * (bvy - vyi))
+                uox[j] = ex * inv_o
+                uoy[j] = ey * inv_o
+                d_out[j] = (ex * ex + ey * ey) * inv_o + r_b - r_o
+                dd_out[j] = uox[j] * (bvx - vxo) + uoy[j] * (bvy - vyo)
+            share[j] = 1.0
 
-    # Pass 2b: the inner-race defect, turning with the shaft (angle P_DIN_ANGLE + phi_s).
-    if p[P_DIN_ON] > 0.5:
-        half = p[P_DIN_HALF]
-        reach = p[P_DIN_REACH]
-        # Ball j's angle from the defect centre: th_base[j] + phi_c - (P_DIN_ANGLE + phi_s), wrapped into
-        # [-pi, pi) without a trigonometric call; it changes at w_c - w_s (< 0: the defect overtakes the balls).
-        base = phi_c - phi_s - p[P_DIN_ANGLE]
-        rate = r_i * (w_c - p[P_WS])  # d(arc)/dt (m/s)
-        for j in range(nb):
-            rel = th_base[j] + base
+        wav_amp = p[P_WAV_AMP]
+        if wav_amp != 0.0:
+            order = p[P_WAV_ORDER]
+            rate = wav_amp * order * (w_c - p[P_WS])
+            for j in range(nb):
+                arg = order * (th_base[j] + phi_c - phi_s)
+                d_in[j] += wav_amp * math.cos(arg)
+                dd_in[j] -= rate * math.sin(arg)
+
+        # Pass 2: the defect, for the balls near it.
+        if p[P_DEF_ON] > 0.5:
+            half = p[P_DEF_HALF]
+            for j in range(nb):
+                c = cth[j]
+                s = sth[j]
+                cos_d = c * p[P_DEF_COS] + s * p[P_DEF_SIN]
+                if cos_d <= p[P_DEF_COSLIM]:
+                    continue
+                # Arc position of the ball from the defect centre along the rolling direction (m).
+                sin_d = s * p[P_DEF_COS] - c * p[P_DEF_SIN]
+                arc = r_o * math.atan2(sin_d, cos_d)
+                abs_arc = abs(arc)
+                if abs_arc < half:
+                    # Ball centre over the slot: it rests on the nearer edge, dropped by the difference of the
+                    # ball's and the raceway's sagittas over x, its distance to that edge.
+                    x = half - abs_arc
+                    root_b = math.sqrt(r_b * r_b - x * x)
+                    root_r = math.sqrt(r_o * r_o - x * x)
+                    drop = (r_b - root_b) - (r_o - root_r)
+                    if drop < p[P_DEF_DEPTH]:
+                        # d(drop)/dt = d(drop)/dx * dx/dt with dx/dt = -sign(arc) r_o w_c
+                        sign = 1.0 if arc > 0.0 else -1.0
+                        dd_out[j] += (x / root_b - x / root_r) * sign * r_o * w_c
+                    else:
+                        drop = p[P_DEF_DEPTH]
+                    d_out[j] -= drop
+                    centre = -half if arc < 0.0 else half
+                else:
+                    centre = arc
+                # Equation 7: only the part of the contact ellipse on intact raceway carries pressure.
+                if d_out[j] > 0.0:
+                    b = p[P_BCOEF] * math.sqrt(d_out[j])
+                    if b > 1e-12:
+                        share[j] = 1.0 - (_strip_load((half - centre) / b) - _strip_load((-half - centre) / b))
+                    else:
+                        share[j] = 1.0 if abs_arc >= half else 0.5
+
+        # Pass 2b: the inner-race defect, turning with the shaft (angle P_DIN_ANGLE + phi_s).
+        if p[P_DIN_ON] > 0.5:
+            half = p[P_DIN_HALF]
+            reach = p[P_DIN_REACH]
+            # Ball j's angle from the defect centre: th_base[j] + phi_c - (P_DIN_ANGLE + phi_s), wrapped into
+            # [-pi, pi) without a trigonometric call; it changes at w_c - w_s (< 0: the defect overtakes the balls).
+            base = phi_c - phi_s - p[P_DIN_ANGLE]
+            rate = r_i * (w_c - p[P_WS])  # d(arc)/dt (m/s)
+            for j in range(nb):
+                rel = th_base[j] + base
+                rel -= _TWO_PI * math.floor(rel / _TWO_PI + 0.5)
+                if abs(rel) >= reach:
+                    continue
+                d_in[j], dd_in[j], sh = _slot_contact(
+                    r_i * rel, rate, half, p[P_DIN_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
+                )
+                if sh < 1.0:
+                    d_in[j] *= _load_share_to_deformation(sh)
+
+        # Pass 2c: the ball defect, on ball P_DBALL_INDEX, turning with the ball's spin.
+        if p[P_DBALL_ON] > 0.5:
+            j = int(p[P_DBALL_INDEX])
+            half = p[P_DBALL_HALF]
+            reach = p[P_DBALL_REACH]
+            # Spin phase psi: the defect's angle from the ball's outward radial direction (which turns with the
+            # cage). Rolling without slip on the inner race, seen from the cage: the inner raceway's surface moves
+            # at +(w_s - w_c) r_i and the ball's innermost point at -w_b r_b, so w_b = -(w_s - w_c) r_i / r_b: the
+            # ball spins against the shaft's sense. P_SPIN_RATIO = -(D_p - d cos a) / d (from the kinematic BSF,
+            # |dpsi/dt| = 2 pi BSF exactly), so psi = psi_0 + P_SPIN_RATIO (phi_s - phi_c): no trigonometry.
+            psi = p[P_DBALL_ANGLE] + p[P_SPIN_RATIO] * (phi_s - phi_c)
+            rate = r_b * p[P_SPIN_RATIO] * (p[P_WS] - w_c)  # d(arc)/dt on the ball's surface (m/s)
+            # Facing outward (psi = 0 mod 2 pi) the defect meets the outer race (concave: curvature sign -1) ...
+            rel = psi - _TWO_PI * math.floor(psi / _TWO_PI + 0.5)
+            if abs(rel) < reach:
+                d_out[j], dd_out[j], sh = _slot_contact(
+                    r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_o, -1.0, p[P_BCOEF], d_out[j], dd_out[j]
+                )
+                share[j] *= sh
+            # ... and half a spin later, facing inward (psi = pi mod 2 pi), the inner race (convex: +1).
+            rel = psi - math.pi
             rel -= _TWO_PI * math.floor(rel / _TWO_PI + 0.5)
-            if abs(rel) >= reach:
-                continue
-            d_in[j], dd_in[j], sh = _slot_contact(
-                r_i * rel, rate, half, p[P_DIN_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
-            )
-            if sh < 1.0:
-                d_in[j] *= _load_share_to_deformation(sh)
+            if abs(rel) < reach:
+                d_in[j], dd_in[j], sh = _slot_contact(
+                    r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
+                )
+                if sh < 1.0:
+                    d_in[j] *= _load_share_to_deformation(sh)
 
-    # Pass 2c: the ball defect, on ball P_DBALL_INDEX, turning with the ball's spin.
-    if p[P_DBALL_ON] > 0.5:
-        j = int(p[P_DBALL_INDEX])
-        half = p[P_DBALL_HALF]
-        reach = p[P_DBALL_REACH]
-        # Spin phase psi: the defect's angle from the ball's outward radial direction (which turns with the
-        # cage). Rolling without slip on the inner race, seen from the cage: the inner raceway's surface moves
-        # at +(w_s - w_c) r_i and the ball's innermost point at -w_b r_b, so w_b = -(w_s - w_c) r_i / r_b: the
-        # ball spins against the shaft's sense. P_SPIN_RATIO = -(D_p - d cos a) / d (from the kinematic BSF,
-        # |dpsi/dt| = 2 pi BSF exactly), so psi = psi_0 + P_SPIN_RATIO (phi_s - phi_c): no trigonometry.
-        psi = p[P_DBALL_ANGLE] + p[P_SPIN_RATIO] * (phi_s - phi_c)
-        rate = r_b * p[P_SPIN_RATIO] * (p[P_WS] - w_c)  # d(arc)/dt on the ball's surface (m/s)
-        # Facing outward (psi = 0 mod 2 pi) the defect meets the outer race (concave: curvature sign -1) ...
-        rel = psi - _TWO_PI * math.floor(psi / _TWO_PI + 0.5)
-        if abs(rel) < reach:
-            d_out[j], dd_out[j], sh = _slot_contact(
-                r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_o, -1.0, p[P_BCOEF], d_out[j], dd_out[j]
-            )
-            share[j] *= sh
-        # ... and half a spin later, facing inward (psi = pi mod 2 pi), the inner race (convex: +1).
-        rel = psi - math.pi
-        rel -= _TWO_PI * math.floor(rel / _TWO_PI + 0.5)
-        if abs(rel) < reach:
-            d_in[j], dd_in[j], sh = _slot_contact(
-                r_b * rel, rate, half, p[P_DBALL_DEPTH], r_b, r_i, 1.0, p[P_BCOEF_IN], d_in[j], dd_in[j]
-            )
-            if sh < 1.0:
-                d_in[j] *= _load_share_to_deformation(sh)
+        # Pass 3: Hertz + viscous forces, ball equations, sums on the rings.
+        k_i = p[P_KI]
+        k_o = p[P_KO]
+        c_b = p[P_CB]
+        inv_mb = 1.0 / p[P_MB]
+        g = p[P_G]
+        always = 1.0 if p[P_DAMP_ALWAYS] > 0.5 else 0.0
+        fxi = 0.0
+        fyi = 0.0
+        fxo = 0.0
+        fyo = 0.0
+        for j in range(nb):
+            di = max(d_in[j], 0.0)
+            do = max(d_out[j], 0.0)
+            gate_i = max(always, 1.0 if d_in[j] > 0.0 else 0.0)
+            gate_o = max(always, 1.0 if d_out[j] > 0.0 else 0.0)
+            f_in = max(k_i * di * math.sqrt(di) + gate_i * c_b * dd_in[j], 0.0)
+            f_out = max(share[j] * k_o * do * math.sqrt(do) + gate_o * c_b * dd_out[j], 0.0)
+            forces[0, j] = f_in
+            forces[1, j] = f_out
+            c = cth[j]
+            s = sth[j]
+            radial = f_in * (uix[j] * c + uiy[j] * s) - f_out * (uox[j] * c + uoy[j] * s)
+            dy[BALL_DOF0 + j] = y[nq + BALL_DOF0 + j]
+            dy[nq + BALL_DOF0 + j] = radial * inv_mb + y[BALL_DOF0 + j] * w_c * w_c - g * s
+            fxi -= f_in * uix[j]
+            fyi -= f_in * uiy[j]
+            fxo += f_out * uox[j]
+            fyo += f_out * uoy[j]
 
-    # Pass 3: Hertz + viscous forces, ball equations, sums on the rings.
-    k_i = p[P_KI]
-    k_o = p[P_KO]
-    c_b = p[P_CB]
-    inv_mb = 1.0 / p[P_MB]
-    g = p[P_G]
-    always = 1.0 if p[P_DAMP_ALWAYS] > 0.5 else 0.0
-    fxi = 0.0
-    fyi = 0.0
-    fxo = 0.0
-    fyo = 0.0
-    for j in range(nb):
-        di = max(d_in[j], 0.0)
-        do = max(d_out[j], 0.0)
-        gate_i = max(always, 1.0 if d_in[j] > 0.0 else 0.0)
-        gate_o = max(always, 1.0 if d_out[j] > 0.0 else 0.0)
-        f_in = max(k_i * di * math.sqrt(di) + gate_i * c_b * dd_in[j], 0.0)
-        f_out = max(share[j] * k_o * do * math.sqrt(do) + gate_o * c_b * dd_out[j], 0.0)
-        forces[0, j] = f_in
-        forces[1, j] = f_out
-        c = cth[j]
-        s = sth[j]
-        radial = f_in * (uix[j] * c + uiy[j] * s) - f_out * (uox[j] * c + uoy[j] * s)
-        dy[BALL_DOF0 + j] = y[nq + BALL_DOF0 + j]
-        dy[nq + BALL_DOF0 + j] = radial * inv_mb + y[BALL_DOF0 + j] * w_c * w_c - g * s
-        fxi -= f_in * uix[j]
-        fyi -= f_in * uiy[j]
-        fxo += f_out * uox[j]
-        fyo += f_out * uoy[j]
+        m_in = p[P_MIN]
+        m_out = p[P_MOUT]
+        unb = p[P_UNB] * p[P_WS] * p[P_WS]
+        if unb != 0.0:
+            fxi += unb * math.cos(phi_s)
+            fyi += unb * math.sin(phi_s)
+        fxi += -p[P_KS] * xi - p[P_CS] * vxi
+        fyi += -p[P_KS] * yi - p[P_CS] * vyi - m_in * g
+        fyo += -p[P_FL] - m_out * g - p[P_KH] * yo - p[P_CH] * vyo
+        dy[0] = vxi
+        dy[1] = vyi
+        dy[2] = vxo
+        dy[3] = vyo
+        dy[nq] = fxi / m_in
+        dy[nq + 1] = fyi / m_in
+        dy[nq + 2] = fxo / m_out
+        dy[nq + 3] = fyo / m_out
+        # Sprung sensor mass driven by the housing's vertical motion (base excitation).
+        w_n = p[P_RES_W]
+        zeta = p[P_RES_Z]
+        ys = y[BALL_DOF0 + nb]
+        vys = y[nq + BALL_DOF0 + nb]
+        dy[BALL_DOF0 + nb] = vys
+        dy[nq + BALL_DOF0 + nb] = -2.0 * zeta * w_n * (vys - vyo) - w_n * w_n * (ys - yo)
 
-    m_in = p[P_MIN]
-    m_out = p[P_MOUT]
-    unb = p[P_UNB] * p[P_WS] * p[P_WS]
-    if unb != 0.0:
-        fxi += unb * math.cos(phi_s)
-        fyi += unb * math.sin(phi_s)
-    fxi += -p[P_KS] * xi - p[P_CS] * vxi
-    fyi += -p[P_KS] * yi - p[P_CS] * vyi - m_in * g
-    fyo += -p[P_FL] - m_out * g - p[P_KH] * yo - p[P_CH] * vyo
-    dy[0] = vxi
-    dy[1] = vyi
-    dy[2] = vxo
-    dy[3] = vyo
-    dy[nq] = fxi / m_in
-    dy[nq + 1] = fyi / m_in
-    dy[nq + 2] = fxo / m_out
-    dy[nq + 3] = fyo / m_out
-    # Sprung sensor mass driven by the housing's vertical motion (base excitation).
-    w_n = p[P_RES_W]
-    zeta = p[P_RES_Z]
-    ys = y[BALL_DOF0 + nb]
-    vys = y[nq + BALL_DOF0 + nb]
-    dy[BALL_DOF0 + nb] = vys
-    dy[nq + BALL_DOF0 + nb] = -2.0 * zeta * w_n * (vys - vyo) - w_n * w_n * (ys - yo)
+    return rhs
+
+
+rhs = _make_rhs(False, "never")
+#: rhs() for the exponential loop, inlined there by numba (no call per stage). Never called from Python, so
+#: never compiled or cached on its own.
+_rhs_exp = _make_rhs(True, "always")
 
 
 @njit(cache=True)
@@ -447,14 +483,15 @@ def seed_kernel_rng(seed):
 
 def _make_integrator(exp: bool, fastmath, f):
     """The ONE step loop of both integrators, compiled once per scheme family: classical RK4 (``exp`` False)
-    or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``);
-    ``f`` is the right-hand side it calls (:func:`rhs`, or the same function inlined).
+    or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``).
     ``exp`` is a closure constant, so each compiled loop holds only its own branches (no per-step test) and
     its own floating-point flags (``fastmath``): RK4's loop stays bit-for-bit the reference kernel.
 
-    What the exponential loop spares per step: each ball's coefficients of its level are copied into
-    contiguous rows ``cw`` only when its level changes, so the stages read them without a gather from the
-    level table (the same values in the same expressions: bit-identical to the gathering loop)."""
+    What the exponential loop spares per step (rounding-level changes only, docs/kernel.md): the cage angle's
+    cos/sin at a step's start is the previous step's end, rotated (exact cos/sin again at each output
+    sample's first step); each ball's coefficients of its level are copied into contiguous rows ``cw`` only
+    when its level changes (no per-stage gather from the level table), and the zero lower-left entry of
+    every coefficient (the block is upper triangular) is not multiplied."""
 
     @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy")
     def run(
@@ -495,9 +532,9 @@ def _make_integrator(exp: bool, fastmath, f):
         work = np.zeros((12, nb))
         ld = np.empty(nb)  # exp: n_j c_b / m_b of the step (1/s)
         lvl = np.full(nb, -1, dtype=np.int64)  # exp: the damping level n_j of the step
-        # exp: each ball's coefficients of its level, cw[4 c + e, j] (entry e = E_RR, E_RV, E_VR, E_VV of
-        # coefficient c), copied only when the ball's level changes.
-        cw = np.empty((4 * N_COEF, nb))
+        # exp: each ball's coefficients of its level, cw[3 c + e, j] for the entries e = rr, rv, vv (the block
+        # is upper triangular, so every coefficient's vr entry is zero), copied only when the level changes.
+        cw = np.empty((3 * N_COEF, nb))
         rate = p[P_CB] / p[P_MB]
         r0 = BALL_DOF0
         v0 = nq + BALL_DOF0
@@ -517,12 +554,21 @@ def _make_integrator(exp: bool, fastmath, f):
         sixth_h = h / 6.0
         total_steps = n_out * steps_per_out
         out_i = 0
+        cp_next = 1.0
+        sp_next = 0.0
+        rotated = False
         for _ in range(total_steps):
             phi_c = phase[0]
             phi_s = phase[1]
             # Ball angles' cos/sin at the start, middle and end: the cage angle rotated by half a step's turn.
-            cp = math.cos(phi_c)
-            sp = math.sin(phi_c)
+            if exp and rotated and istate[I_STEP_MOD] != 0:
+                # exp: the previous step's end, rotated from the exact cos/sin taken at each output sample's
+                # first step (so the rounding of the rotations cannot build up over more than one sample).
+                cp = cp_next
+                sp = sp_next
+            else:
+                cp = math.cos(phi_c)
+                sp = math.sin(phi_c)
             cpm = cp * ch - sp * sh
             spm = sp * ch + cp * sh
             cp1 = cpm * ch - spm * sh
@@ -534,6 +580,9 @@ def _make_integrator(exp: bool, fastmath, f):
                 sm[j] = spm * cb[j] + cpm * sb[j]
                 c1[j] = cp1 * cb[j] - sp1 * sb[j]
                 s1[j] = sp1 * cb[j] + cp1 * sb[j]
+            cp_next = cp1
+            sp_next = sp1
+            rotated = True
             half_c = phi_c + 0.5 * h * w_c
             half_s = phi_s + 0.5 * h * w_s
             f(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
@@ -568,15 +617,16 @@ def _make_integrator(exp: bool, fastmath, f):
                         lvl[j] = nd
                         ld[j] = nd * rate
                         for c in range(N_COEF):
-                            for e in range(4):
-                                cw[4 * c + e, j] = coef[nd, c, e]
+                            cw[3 * c, j] = coef[nd, c, E_RR]
+                            cw[3 * c + 1, j] = coef[nd, c, E_RV]
+                            cw[3 * c + 2, j] = coef[nd, c, E_VV]
             # Stage 2: U2 = y + h/2 k1 (exp, balls: y + A G1)
             for i in range(n):
                 tmp[i] = y[i] + half_h * k1[i]
             if exp:
                 for j in range(nb):
-                    tmp[r0 + j] = y[r0 + j] + cw[4 * C_A + E_RR, j] * k1[r0 + j] + cw[4 * C_A + E_RV, j] * k1[v0 + j]
-                    tmp[v0 + j] = y[v0 + j] + cw[4 * C_A + E_VR, j] * k1[r0 + j] + cw[4 * C_A + E_VV, j] * k1[v0 + j]
+                    tmp[r0 + j] = y[r0 + j] + cw[3 * C_A, j] * k1[r0 + j] + cw[3 * C_A + 1, j] * k1[v0 + j]
+                    tmp[v0 + j] = y[v0 + j] + cw[3 * C_A + 2, j] * k1[v0 + j]
             f(tmp, k2, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):  # G = f(U) - L (U - y)
@@ -594,18 +644,12 @@ def _make_integrator(exp: bool, fastmath, f):
                     gv = k2[v0 + j]
                     tmp[r0 + j] = (
                         y[r0 + j]
-                        + cw[4 * C_B1 + E_RR, j] * ar
-                        + cw[4 * C_B1 + E_RV, j] * av
-                        + cw[4 * C_B + E_RR, j] * gr
-                        + cw[4 * C_B + E_RV, j] * gv
+                        + cw[3 * C_B1, j] * ar
+                        + cw[3 * C_B1 + 1, j] * av
+                        + cw[3 * C_B, j] * gr
+                        + cw[3 * C_B + 1, j] * gv
                     )
-                    tmp[v0 + j] = (
-                        y[v0 + j]
-                        + cw[4 * C_B1 + E_VR, j] * ar
-                        + cw[4 * C_B1 + E_VV, j] * av
-                        + cw[4 * C_B + E_VR, j] * gr
-                        + cw[4 * C_B + E_VV, j] * gv
-                    )
+                    tmp[v0 + j] = y[v0 + j] + cw[3 * C_B1 + 2, j] * av + cw[3 * C_B + 2, j] * gv
             f(tmp, k3, cm, sm, th_base, half_c, half_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):
@@ -623,18 +667,12 @@ def _make_integrator(exp: bool, fastmath, f):
                     cv = k3[v0 + j]
                     tmp[r0 + j] = (
                         y[r0 + j]
-                        + cw[4 * C_C1 + E_RR, j] * ar
-                        + cw[4 * C_C1 + E_RV, j] * av
-                        + cw[4 * C_C3 + E_RR, j] * cr
-                        + cw[4 * C_C3 + E_RV, j] * cv
+                        + cw[3 * C_C1, j] * ar
+                        + cw[3 * C_C1 + 1, j] * av
+                        + cw[3 * C_C3, j] * cr
+                        + cw[3 * C_C3 + 1, j] * cv
                     )
-                    tmp[v0 + j] = (
-                        y[v0 + j]
-                        + cw[4 * C_C1 + E_VR, j] * ar
-                        + cw[4 * C_C1 + E_VV, j] * av
-                        + cw[4 * C_C3 + E_VR, j] * cr
-                        + cw[4 * C_C3 + E_VV, j] * cv
-                    )
+                    tmp[v0 + j] = y[v0 + j] + cw[3 * C_C1 + 2, j] * av + cw[3 * C_C3 + 2, j] * cv
             f(tmp, k4, c1, s1, th_base, phi_c + h * w_c, phi_s + h * w_s, p, nb, forces, work)
             if exp:
                 for j in range(nb):
@@ -652,24 +690,20 @@ def _make_integrator(exp: bool, fastmath, f):
                     q4r = k4[r0 + j]
                     q4v = k4[v0 + j]
                     tmp[r0 + j] = y[r0 + j] + (
-                        cw[4 * C_W1 + E_RR, j] * q1r
-                        + cw[4 * C_W1 + E_RV, j] * q1v
-                        + cw[4 * C_W2 + E_RR, j] * q2r
-                        + cw[4 * C_W2 + E_RV, j] * q2v
-                        + cw[4 * C_W3 + E_RR, j] * q3r
-                        + cw[4 * C_W3 + E_RV, j] * q3v
-                        + cw[4 * C_W4 + E_RR, j] * q4r
-                        + cw[4 * C_W4 + E_RV, j] * q4v
+                        cw[3 * C_W1, j] * q1r
+                        + cw[3 * C_W1 + 1, j] * q1v
+                        + cw[3 * C_W2, j] * q2r
+                        + cw[3 * C_W2 + 1, j] * q2v
+                        + cw[3 * C_W3, j] * q3r
+                        + cw[3 * C_W3 + 1, j] * q3v
+                        + cw[3 * C_W4, j] * q4r
+                        + cw[3 * C_W4 + 1, j] * q4v
                     )
                     tmp[v0 + j] = y[v0 + j] + (
-                        cw[4 * C_W1 + E_VR, j] * q1r
-                        + cw[4 * C_W1 + E_VV, j] * q1v
-                        + cw[4 * C_W2 + E_VR, j] * q2r
-                        + cw[4 * C_W2 + E_VV, j] * q2v
-                        + cw[4 * C_W3 + E_VR, j] * q3r
-                        + cw[4 * C_W3 + E_VV, j] * q3v
-                        + cw[4 * C_W4 + E_VR, j] * q4r
-                        + cw[4 * C_W4 + E_VV, j] * q4v
+                        cw[3 * C_W1 + 2, j] * q1v
+                        + cw[3 * C_W2 + 2, j] * q2v
+                        + cw[3 * C_W3 + 2, j] * q3v
+                        + cw[3 * C_W4 + 2, j] * q4v
                     )
             for i in range(n):
                 y[i] += sixth_h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -921,13 +955,8 @@ def exp_stability_limit(
     return limit
 
 
-#: rhs() for the exponential loop: the same function, inlined there by numba (inline="always": the loop then
-#: holds no call per stage, which saves about 50 ns of a 570 ns step; its arithmetic, and so its output, is
-#: unchanged). Never called from Python, so it is never compiled or cached on its own. The RK4 reference
-#: loop keeps the call of rhs() itself.
-_rhs_inline = njit(cache=False, fastmath=True, error_model="numpy", inline="always")(rhs.py_func)
 _rk4_loop = _make_integrator(False, False, rhs)
-_exp_loop = _make_integrator(True, {"nsz", "arcp", "contract", "afn", "reassoc"}, _rhs_inline)
+_exp_loop = _make_integrator(True, {"nsz", "arcp", "contract", "afn", "reassoc"}, _rhs_exp)
 _NO_COEF = np.zeros((3, N_COEF, 4))
 
 
