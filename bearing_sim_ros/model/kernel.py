@@ -30,7 +30,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # Parameter vector layout: ONE ordered table of slots; the P_* indices below are generated from it (module
 # constants, so that numba compiles them in) and the simulator packs the vector by a loop over it.
@@ -1037,3 +1037,68 @@ def integrate_exp(
         rec_f,
         coef,
     )
+
+
+# ---------------------------------------------------------------------- fleet drivers (model/fleet.py)
+#: Scheme codes of the fleet drivers :func:`advance_all` (``solver.scheme`` rk4 -> 0, an exponential scheme -> 1).
+SCHEME_RK4 = 0
+SCHEME_EXP = 1
+
+
+@njit(cache=True, nogil=True)
+def advance_all(
+    n_out, ys, phases, steps, hs, ps, nbs, th_bases, last_revs, firs, fir_bufs, istates, outs, schemes, coefs,
+    rec_q, rec_fs, status,
+):  # fmt: skip
+    """Advance every bearing ``i`` of the fleet by ``n_out`` output samples, in place: one call for all.
+
+    Per bearing (typed lists / arrays indexed by ``i``): state ``ys[i]``, angles ``phases[i]``, internal steps
+    per sample ``steps[i]`` and step ``hs[i]`` (s), parameter vector ``ps[i]``, balls ``nbs[i]``, the kernel's
+    ball angles / revolution counters / FIR / FIR ring buffer / integer state, the output ``outs[i]``
+    (``n_out`` samples, m/s^2 before gain and noise), the scheme (``schemes[i]``: :data:`SCHEME_RK4` or
+    :data:`SCHEME_EXP` with coefficients ``coefs[i]``) and no trace (``rec_q`` / ``rec_fs[i]`` are unused
+    placeholders). Writes each bearing's kernel status to ``status[i]`` and returns how many are not OK.
+    A bearing that fails does not stop the others (its status tells)."""
+    bad = 0
+    for i in range(len(ys)):
+        if schemes[i] == SCHEME_RK4:
+            s = integrate(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i],
+            )  # fmt: skip
+        else:
+            s = integrate_exp(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i], coefs[i],
+            )  # fmt: skip
+        status[i] = s
+        if s != STATUS_OK:
+            bad += 1
+    return bad
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def advance_all_parallel(
+    n_out, ys, phases, steps, hs, ps, nbs, th_bases, last_revs, firs, fir_bufs, istates, outs, schemes, coefs,
+    rec_q, rec_fs, status,
+):  # fmt: skip
+    """:func:`advance_all` with the bearings spread over numba's threads (``prange``; ``NUMBA_NUM_THREADS``,
+    default one per core). Each bearing is still advanced by one thread on its own arrays: the outputs are the
+    same as :func:`advance_all`'s, bit for bit (the slip effect aside: numba's generator is per thread)."""
+    bad = 0
+    for j in prange(len(ys)):
+        i = np.int64(j)  # prange's index is unsigned; the typed lists take a signed one
+        if schemes[i] == SCHEME_RK4:
+            s = integrate(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i],
+            )  # fmt: skip
+        else:
+            s = integrate_exp(
+                ys[i], phases[i], n_out, steps[i], hs[i], ps[i], nbs[i], th_bases[i], last_revs[i], firs[i],
+                fir_bufs[i], istates[i], outs[i], 0, rec_q, rec_fs[i], coefs[i],
+            )  # fmt: skip
+        status[i] = s
+        if s != STATUS_OK:
+            bad += 1
+    return bad
