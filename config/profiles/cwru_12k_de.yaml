@@ -2,7 +2,7 @@
 # measurement chain and machine background fitted to CWRU 12 kHz drive-end record 130 (0 hp, 1796 r/min), output
 # in m/s^2 (the record read as g). Fitted by discrepancy/twin.py (log-PSD over 20 Hz - 0.45 fs, octave-weighted,
 # plus the record's kurtosis; the number of modes by BIC, threshold 10):
-#   python bench/bench_twin.py --loads 50 --widths 0.5 --write-profile config/profiles/cwru_12k_de.yaml
+#   python bench/bench_twin.py --loads 50 --widths 0.5 --refine-evals 0 --write-profile config/profiles/cwru_12k_de.yaml
 # 3 modes (BIC 1: 1884, 2: 1861, 3: 1815, 4: 1808), log-PSD residual 6.5 dB RMS, 70 % of the bins within 6 dB.
 # Nuisances: load 50 N and defect width 0.5 x nominal (0.089 mm) were chosen by the same fit without the
 # kurtosis term over loads 50/100/200 N and widths 1/0.5 x nominal; the transmission gain sits at its lower
