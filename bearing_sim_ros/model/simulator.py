@@ -626,7 +626,7 @@ class BearingSimulator:
                 raise ValueError(f"trace_stride must divide the {self.steps_per_sample} steps per sample")
         raw, rec = self._run(n_samples, stride)
         accel = self.finish_output(raw)
-        if not trace:
+        if rec is None:  # no trace asked for
             return accel
         rec_q, rec_f = rec
         nb = self.n_balls
