@@ -66,18 +66,21 @@ STORED = "docs/bench_discrepancy.json"
 
 def compare_to_stored(r: dict, stored: dict | None) -> str:
     """``"identical"`` when case ``r`` has the stored case's named effects, fitted parameters, gaps and number of
-    simulations (floats to the stored digits: JSON keeps every digit, so equal means equal), else what differs;
-    ``"not stored"`` when there is no stored case with this seed."""
+    simulations (floats to the stored digits: JSON keeps every digit, so equal means equal); ``"same to 1e-8"``
+    when only the gaps differ, by at most 1e-8 relative; else what differs; ``"not stored"`` when there is no
+    stored case with this seed."""
     if stored is None:
         return "not stored"
     if stored["hidden"] != r["hidden"]:
         return f"stored case {stored['seed']} hides {stored['hidden']}, not {r['hidden']}"
     diffs = []
+    close = []  # gaps equal to 1e-8 relative only (the last digits: BLAS summation order, e.g. its thread count)
     if stored["found"] != r["found"]:
         diffs.append(f"found {r['found']} (stored {stored['found']})")
     for k in ("gap_before", "gap_after", "n_sims"):
         if float(stored[k]) != float(r[k]):
-            diffs.append(f"{k} {r[k]:.17g} (stored {stored[k]:.17g})")
+            near = k != "n_sims" and abs(float(r[k]) - float(stored[k])) <= 1e-8 * abs(float(stored[k]))
+            (close if near else diffs).append(f"{k} {r[k]:.17g} (stored {stored[k]:.17g})")
     fits = {k: v["fit"] for k, v in r["param_errors"].items()}
     old = {k: v["fit"] for k, v in stored["param_errors"].items()}
     if fits.keys() != old.keys():
@@ -85,7 +88,9 @@ def compare_to_stored(r: dict, stored: dict | None) -> str:
     for k in fits.keys() & old.keys():
         if float(fits[k]) != float(old[k]):
             diffs.append(f"{k.split('.')[-1]} {fits[k]:.17g} (stored {old[k]:.17g})")
-    return "identical" if not diffs else "differs: " + "; ".join(diffs)
+    if diffs:
+        return "differs: " + "; ".join(diffs + close)
+    return "identical" if not close else "same to 1e-8: " + "; ".join(close)
 
 
 def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_resonance", "slip")) -> dict:
@@ -287,7 +292,11 @@ def main():
     if stored_by_seed:
         compared = [r for r in results if r.get("vs_stored", "not stored") != "not stored"]
         same = sum(r["vs_stored"] == "identical" for r in compared)
-        print(f"{same}/{len(compared)} cases identical to the stored results ({a.compare})")
+        near = sum(r["vs_stored"].startswith("same to 1e-8") for r in compared)
+        print(
+            f"{same}/{len(compared)} cases identical to the stored results ({a.compare}); {near} more with the "
+            "same effects, fitted parameters and simulations and gaps equal to 1e-8 relative"
+        )
     print(f"nothing hidden: concluded none {sum(not r['found'] for r in none)}/{len(none)}")
     print(
         f"two hidden: found both {both}/{len(two)}; gap shrinks by >= half "
