@@ -6,7 +6,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pytest
+# One BLAS thread per process: the suite runs two pytest-xdist workers on a 2-core machine, and OpenBLAS's
+# spinning threads made the discrepancy features of a 1 s record cost 0.77 s CPU instead of 0.053 s
+# (identical values). The environment variable reaches the subprocesses (CLI runs, ROS nodes); threadpoolctl
+# limits the pools of this process, which pytest's plugins may have loaded already.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+_BLAS_LIMIT = threadpool_limits(1)
+
+import pytest  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
