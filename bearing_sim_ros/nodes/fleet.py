@@ -36,13 +36,13 @@ the same sample indices; a batch is late for all bearings at once, and a skip ah
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 import sys
 import threading
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
@@ -51,6 +51,7 @@ from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
 from ..model.fleet import FleetSimulator
 from ..model.simulator import CheckedUpdate
 from . import messages as M
+from .paced_stream import PacedStream
 from .params import declare, default_hardware_id, node_spec, validator
 from .sensor import NODE_PARAMS as SENSOR_PARAMS
 from .sensor import check_message_rate
@@ -130,11 +131,14 @@ def bearing_specs(name: str) -> list[ParamSpec]:
     return [dataclasses.replace(s, name=f"{name}.{s.name}") for s in (*_SIM_PER_BEARING, *BEARING_NODE_PARAMS)]
 
 
-class FleetNode(Node):
+class FleetNode(PacedStream, Node):
     """The fleet node: a :class:`FleetSimulator`, a stream thread that paces and publishes every bearing's
     batches, parameters. As in ``bearing_sensor``, the executor and the stream thread share only the pending
     changes (under ``_plock``, held for microseconds) and counters; the simulators are touched by the stream
     thread alone after construction."""
+
+    SKIP_SCOPE = " of every bearing"
+    MODEL_NAME = "fleet"
 
     def __init__(self, **kwargs: Any):
         super().__init__("bearing_fleet", **kwargs)
@@ -178,7 +182,6 @@ class FleetNode(Node):
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
-        self._fatal = ""
         self.pub_batch = {n: self.create_publisher(PointCloud2, f"{n}/{M.TOPIC_BATCH}", 50) for n in names}
         self.pub_speed = {n: self.create_publisher(JointState, f"{n}/{M.TOPIC_SPEED}", 10) for n in names}
         self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
@@ -186,23 +189,10 @@ class FleetNode(Node):
             validator(self.specs, self._validate, current=lambda p: self.get_parameter(p).value)
         )
         self.add_post_set_parameters_callback(self._commit)
-        self.start_ns = 0
-        self.samples_published = 0  # per bearing (all bearings publish the same indices)
-        self.messages_published = 0  # batches per bearing
-        self.messages_late = 0
-        self.skips = 0
-        self.samples_skipped = 0
-        self.max_lag_s = 0.0
-        self.last_lag_s = 0.0
-        self.compute_s = 0.0
-        self.changes_committed = 0
-        self.changes_applied = 0
-        self.wall_start: float | None = None
-        self._late_in_period = 0
-        self._skips_in_period = 0
+        self.init_stream_counters()  # samples_published, messages_published: per bearing (the same indices)
         self._model_diag = {n: self.fleet.diagnostics(n) for n in names}
         self.create_timer(values["diagnostics_period_s"], self._publish_diagnostics)
-        self._thread = threading.Thread(target=self._run, name="bearing_fleet_stream", daemon=True)
+        self._thread = threading.Thread(target=self.run_stream, name="bearing_fleet_stream", daemon=True)
         self._thread.start()
 
     # ---------------------------------------------------------------- parameters
@@ -264,97 +254,25 @@ class FleetNode(Node):
             self.changes_applied += 1
 
     # ---------------------------------------------------------------- streaming
-    def _run(self) -> None:
-        try:
-            self._stream()
-        except Exception as exc:  # a diverged model etc.: say so loudly, stop streaming
-            self.get_logger().fatal(f"stream stopped: {type(exc).__name__}: {exc}")
-            self._fatal = f"{type(exc).__name__}: {exc}"
-
-    def _subscribers(self) -> int:
+    # ---------------------------------------------------------------- streaming (nodes/paced_stream.py)
+    def _subscriber_count(self) -> int:
+        """The fewest subscribers of any bearing's accel/batch (``wait_for_subscribers`` counts on each)."""
         return min(p.get_subscription_count() for p in self.pub_batch.values())
 
-    def _wait_for_subscribers(self) -> bool:
-        want = self._values["wait_for_subscribers"]
-        if want <= 0:
-            return True
-        deadline = time.monotonic() + self._values["wait_timeout_s"]
-        while self._subscribers() < want and time.monotonic() < deadline:
-            if self._stop.wait(0.05):
-                return False
-        self.get_logger().info(f"{self._subscribers()} subscribers on every accel/batch; streaming")
-        return not self._stop.wait(0.5)
-
-    def _stream(self) -> None:
-        fs = self.fs
-        realtime = self._values["realtime"]
+    def _prepare_stream(self) -> None:
         self.fleet.seed_thread()  # numba's generator (the slip jitter) is per thread: seeded in this one
-        if not self._wait_for_subscribers():
-            return
-        self.start_ns = time.time_ns()
-        self.wall_start = time.monotonic()
-        n_next = 0
-        while not self._stop.is_set():
-            self._apply_pending()
-            v = self._values
-            n = int(v["samples_per_message"])
-            if realtime:
-                n_next = self._skip_if_behind(n_next, n, v["max_lag_s"])
-            c0 = time.perf_counter()
-            accel = self.fleet.advance(n)  # one kernel call for every bearing
-            self.compute_s += time.perf_counter() - c0
-            self._model_diag = {name: self.fleet.diagnostics(name) for name in self.names}
-            first = n_next
-            n_next += n
-            stamp = M.sample_time_ns(self.start_ns, first, fs)
-            due = M.sample_time_ns(self.start_ns, first + n - 1, fs)
-            if realtime:
-                now = time.time_ns()
-                if now < due:
-                    if self._stop.wait((due - now) * 1e-9):
-                        break
-                    now = time.time_ns()
-                lag = (now - due) * 1e-9
-                self.last_lag_s = lag
-                self.max_lag_s = max(self.max_lag_s, lag)
-                if lag > v["late_tolerance_s"]:
-                    self.messages_late += 1
-                    self._late_in_period += 1
-                    self.get_logger().warn(
-                        f"cannot keep up: batch at sample {first} published {lag * 1e3:.1f} ms after its "
-                        f"last sample's time (fleet real-time factor {self.real_time_factor():.2f})",
-                        throttle_duration_sec=5.0,
-                    )
-            for name in self.names:
-                sim = self.fleet.sims[name]
-                frame = self.frame[name]
-                self.pub_speed[name].publish(M.speed_msg(float(sim.config["speed_rpm"]) / 60.0, stamp, frame))
-                self.pub_batch[name].publish(M.batch_msg(accel[name], first, fs, stamp, frame))
-            self.samples_published += n
-            self.messages_published += 1
 
-    def _skip_if_behind(self, n_next: int, n: int, max_lag_s: float) -> int:
-        """``bearing_sensor``'s lag policy, for all bearings at once (see its ``_skip_if_behind``)."""
-        now = time.time_ns()
-        behind_s = (now - M.sample_time_ns(self.start_ns, n_next + n - 1, self.fs)) * 1e-9
-        if behind_s <= max_lag_s:
-            return n_next
-        landing = math.ceil((now - self.start_ns) * 1e-9 * self.fs) - (n - 1)
-        skipped = max(0, landing - n_next)
-        if skipped == 0:
-            return n_next
-        self.skips += 1
-        self._skips_in_period += 1
-        self.samples_skipped += skipped
-        self.get_logger().warn(
-            f"{behind_s:.2f} s behind the wall clock (max_lag_s {max_lag_s:g}): skipped {skipped} samples of "
-            f"every bearing, index {n_next} -> {landing}; {self.skips} skips so far"
-        )
-        return landing
+    def _compute_batch(self, first: int, n: int) -> dict[str, np.ndarray]:
+        accel = self.fleet.advance(n)  # one kernel call for every bearing
+        self._model_diag = {name: self.fleet.diagnostics(name) for name in self.names}
+        return accel
 
-    def real_time_factor(self) -> float:
-        """Simulated seconds of the whole fleet per second of computation (> 1: faster than real time)."""
-        return (self.samples_published / self.fs) / self.compute_s if self.compute_s > 0 else float("nan")
+    def _publish_batch(self, batch: dict[str, np.ndarray], first: int, stamp_ns: int) -> None:
+        for name in self.names:
+            sim = self.fleet.sims[name]
+            frame = self.frame[name]
+            self.pub_speed[name].publish(M.speed_msg(float(sim.config["speed_rpm"]) / 60.0, stamp_ns, frame))
+            self.pub_batch[name].publish(M.batch_msg(batch[name], first, self.fs, stamp_ns, frame))
 
     # ---------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:

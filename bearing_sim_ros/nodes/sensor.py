@@ -48,6 +48,7 @@ import threading
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, PointCloud2
@@ -55,6 +56,7 @@ from sensor_msgs.msg import Imu, JointState, PointCloud2
 from ..model.config import ConfigError, param_specs
 from ..model.simulator import BearingSimulator, CheckedUpdate
 from . import messages as M
+from .paced_stream import PacedStream
 from .params import declare, declare_config, default_hardware_id, node_spec, validator
 from .scenario_driver import SCENARIO_PARAM, ScenarioDriver
 
@@ -149,7 +151,7 @@ def check_message_rate(samples_per_message: int, sample_rate_hz: float) -> None:
         )
 
 
-class SensorNode(Node):
+class SensorNode(PacedStream, Node):
     """The sensor node: a simulator, a stream thread that paces and publishes its batches, parameters.
 
     Threads: the executor (parameter services, diagnostics timer) and the stream thread. They share only
@@ -180,7 +182,6 @@ class SensorNode(Node):
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
-        self._fatal = ""
         self.pub_batch = self.create_publisher(PointCloud2, M.TOPIC_BATCH, 50)
         self.pub_speed = self.create_publisher(JointState, M.TOPIC_SPEED, 10)
         self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000) if values["publish_imu"] else None
@@ -189,24 +190,10 @@ class SensorNode(Node):
             validator(all_specs(), self._validate, current=lambda name: self.get_parameter(name).value)
         )
         self.add_post_set_parameters_callback(self._commit)
-        # statistics (written by the stream thread, read by the diagnostics timer)
-        self.start_ns = 0
-        self.samples_published = 0
-        self.messages_published = 0
-        self.messages_late = 0
-        self.skips = 0
-        self.samples_skipped = 0
-        self.max_lag_s = 0.0
-        self.last_lag_s = 0.0
-        self.compute_s = 0.0
-        self.changes_committed = 0  # accepted parameter requests that changed something
-        self.changes_applied = 0  # batch boundaries at which the stream applied them (coalesced)
-        self.wall_start = None
-        self._late_in_period = 0
-        self._skips_in_period = 0
+        self.init_stream_counters()
         self._model_diag = self.sim.diagnostics()
         self.create_timer(values["diagnostics_period_s"], self._publish_diagnostics)
-        self._thread = threading.Thread(target=self._run, name="bearing_sensor_stream", daemon=True)
+        self._thread = threading.Thread(target=self.run_stream, name="bearing_sensor_stream", daemon=True)
         self._thread.start()
 
     # ---------------------------------------------------------------- parameters
@@ -270,109 +257,32 @@ class SensorNode(Node):
         if sim_changes or node_changes:
             self.changes_applied += 1
 
-    # ---------------------------------------------------------------- streaming
-    def _run(self) -> None:
-        try:
-            self._stream()
-        except Exception as exc:  # a diverged model etc.: say so loudly, stop streaming
-            self.get_logger().fatal(f"stream stopped: {type(exc).__name__}: {exc}")
-            self._fatal = f"{type(exc).__name__}: {exc}"
+    # ---------------------------------------------------------------- streaming (nodes/paced_stream.py)
+    def _subscriber_count(self) -> int:
+        return self.pub_batch.get_subscription_count()
 
-    def _wait_for_subscribers(self) -> bool:
-        """Wait for ``wait_for_subscribers`` subscribers of accel/batch (at most ``wait_timeout_s``); False
-        when stopped meanwhile."""
-        want = self._values["wait_for_subscribers"]
-        if want <= 0:
-            return True
-        deadline = time.monotonic() + self._values["wait_timeout_s"]
-        while self.pub_batch.get_subscription_count() < want and time.monotonic() < deadline:
-            if self._stop.wait(0.05):
-                return False
-        self.get_logger().info(f"{self.pub_batch.get_subscription_count()} subscribers; streaming")
-        return not self._stop.wait(0.5)  # let the subscribers' side of discovery complete as well
-
-    def _stream(self) -> None:
-        fs = self.fs
-        realtime = self._values["realtime"]
+    def _prepare_stream(self) -> None:
         if self.sim.config["effects.slip.enabled"]:
             # numba's random generator (the slip jitter) is per thread, seeded by the simulator's constructor
             # in the thread that builds it: rebuilt here, the stream is the seeded one, the same as offline
             self.sim = BearingSimulator(self.sim.config)
-        if not self._wait_for_subscribers():
-            return
-        self.start_ns = time.time_ns()
-        self.wall_start = time.monotonic()
-        n_next = 0
-        while not self._stop.is_set():
-            self._apply_pending()
-            v = self._values
-            n = int(v["samples_per_message"])
-            if realtime:
-                n_next = self._skip_if_behind(n_next, n, v["max_lag_s"])
-            if self.scenario is not None:
-                self.scenario.apply(self.sim, n_next)  # the scenario's values at this batch's time
-            c0 = time.perf_counter()
-            accel = self.sim.advance(n)
-            self.compute_s += time.perf_counter() - c0
-            shaft_hz = float(self.sim.config["speed_rpm"]) / 60.0
-            noise = float(self.sim.config["noise_stddev"])
-            self._model_diag = self.sim.diagnostics()
-            first = n_next
-            n_next += n
-            stamp = M.sample_time_ns(self.start_ns, first, fs)
-            due = M.sample_time_ns(self.start_ns, first + n - 1, fs)
-            if realtime:
-                now = time.time_ns()
-                if now < due:
-                    if self._stop.wait((due - now) * 1e-9):
-                        break
-                    now = time.time_ns()
-                lag = (now - due) * 1e-9
-                self.last_lag_s = lag
-                self.max_lag_s = max(self.max_lag_s, lag)
-                if lag > v["late_tolerance_s"]:
-                    self.messages_late += 1
-                    self._late_in_period += 1
-                    self.get_logger().warn(
-                        f"cannot keep up: batch at sample {first} published {lag * 1e3:.1f} ms after its "
-                        f"last sample's time (model real-time factor {self.real_time_factor():.2f})",
-                        throttle_duration_sec=5.0,
-                    )
-            msg = M.batch_msg(accel, first, fs, stamp, self.frame_id)
-            self.pub_speed.publish(M.speed_msg(shaft_hz, stamp, self.frame_id))
-            self.pub_batch.publish(msg)
-            pub_imu = self.pub_imu
-            if pub_imu is not None:
-                for m in M.imu_msgs(accel, first, fs, self.start_ns, self.frame_id, noise):
-                    pub_imu.publish(m)
-            self.samples_published += n
-            self.messages_published += 1
 
-    def _skip_if_behind(self, n_next: int, n: int, max_lag_s: float) -> int:
-        """The lag policy: if the batch ``n_next .. n_next + n - 1`` is already more than ``max_lag_s`` behind
-        the wall clock, return the first index of a batch whose last sample is due now (the samples in
-        between are skipped: a gap in the index, counted, logged); else ``n_next``."""
-        now = time.time_ns()
-        behind_s = (now - M.sample_time_ns(self.start_ns, n_next + n - 1, self.fs)) * 1e-9
-        if behind_s <= max_lag_s:
-            return n_next
-        landing = math.ceil((now - self.start_ns) * 1e-9 * self.fs) - (n - 1)
-        skipped = max(0, landing - n_next)
-        if skipped == 0:
-            return n_next
-        self.skips += 1
-        self._skips_in_period += 1
-        self.samples_skipped += skipped
-        self.get_logger().warn(
-            f"{behind_s:.2f} s behind the wall clock (max_lag_s {max_lag_s:g}): skipped {skipped} samples "
-            f"({skipped / self.fs:.3f} s), index {n_next} -> {landing}; {self.skips} skips, "
-            f"{self.samples_skipped} samples skipped so far"
-        )
-        return landing
+    def _compute_batch(self, first: int, n: int) -> tuple[np.ndarray, float, float]:
+        if self.scenario is not None:
+            self.scenario.apply(self.sim, first)  # the scenario's values at this batch's time
+        accel = self.sim.advance(n)
+        self._model_diag = self.sim.diagnostics()
+        return accel, float(self.sim.config["speed_rpm"]) / 60.0, float(self.sim.config["noise_stddev"])
 
-    def real_time_factor(self) -> float:
-        """Simulated seconds per second of model computation (> 1: faster than real time)."""
-        return (self.samples_published / self.fs) / self.compute_s if self.compute_s > 0 else float("nan")
+    def _publish_batch(self, batch: tuple[np.ndarray, float, float], first: int, stamp_ns: int) -> None:
+        accel, shaft_hz, noise = batch
+        msg = M.batch_msg(accel, first, self.fs, stamp_ns, self.frame_id)
+        self.pub_speed.publish(M.speed_msg(shaft_hz, stamp_ns, self.frame_id))
+        self.pub_batch.publish(msg)
+        pub_imu = self.pub_imu
+        if pub_imu is not None:
+            for m in M.imu_msgs(accel, first, self.fs, self.start_ns, self.frame_id, noise):
+                pub_imu.publish(m)
 
     # ---------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
