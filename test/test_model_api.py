@@ -198,3 +198,25 @@ def test_one_static_equilibrium_solver() -> None:
     p = L._params(s2)
     _, res = static_equilibrium(s2.derived, p, s2.ball_angles(lin.cage_phase), p[K.P_CB], start=lin.state)
     assert res < 1e-6
+
+
+def test_check_update_with_values_checked_still_checks_names_cross_fields_and_the_step():
+    """``values_checked`` (a ROS parameter service checked each value by its spec already) skips only the
+    per-value checks: unknown names, cross-field rules and the stable step are still refused; a good change
+    gives the same configuration as the fully checked path."""
+    import pytest
+
+    from bearing_sim_ros.model.config import ConfigError, SimConfig
+    from bearing_sim_ros.model.simulator import BearingSimulator, StepTooLarge
+
+    sim = BearingSimulator(SimConfig({"solver.settle_s": 0.0}))
+    full = sim.check_update({"load_n": 200.0})
+    quick = sim.check_update({"load_n": 200.0}, values_checked=True)
+    assert quick.config.to_dict() == full.config.to_dict()
+    with pytest.raises(ConfigError, match="unknown parameter"):
+        sim.check_update({"lod_n": 200.0}, values_checked=True)
+    with pytest.raises(ConfigError, match="defect.width_mm"):  # cross-field: not narrower than the ball
+        sim.check_update({"defect.width_mm": 9.0}, values_checked=True)
+    with pytest.raises(StepTooLarge):
+        sim.check_update({"damping_ns_per_m": 1e5}, values_checked=True)
+    assert sim.config["load_n"] == SimConfig()["load_n"]  # nothing applied

@@ -496,11 +496,20 @@ class SimConfig(Mapping):
     def __len__(self) -> int:
         return len(self._values)
 
-    def replace(self, changes: Mapping[str, Any] | None = None, **kwargs: Any) -> SimConfig:
+    def replace(
+        self, changes: Mapping[str, Any] | None = None, *, values_checked: bool = False, **kwargs: Any
+    ) -> SimConfig:
         """A new validated config with ``changes`` applied; ``self`` is untouched on error. Only the changed
-        values are checked (the others were checked when ``self`` was made)."""
+        values are checked (the others were checked when ``self`` was made); with ``values_checked`` the caller
+        has checked each of them by its spec already (a ROS parameter service does, to answer with the
+        reason), and only the names and the cross-field rules are checked here."""
         given = dict(changes or {})
         given.update(kwargs)
+        if values_checked:
+            unknown = [k for k in given if k not in self._values]
+            if unknown:
+                raise ConfigError(f"{clip(unknown[0], 80)}: unknown parameter{_suggest(unknown[0], param_specs())}")
+            return SimConfig._from_valid({**self._values, **given})
         # checked in schema order, unknown names last (the first problem reported is the same as for
         # SimConfig(merged))
         ordered = {k: given[k] for k in self._values if k in given}

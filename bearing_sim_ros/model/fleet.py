@@ -148,12 +148,14 @@ class FleetSimulator:
         return result
 
     # ------------------------------------------------------------------ run-time changes
-    def check(self, name: str, changes: Mapping[str, Any], base: SimConfig | None = None) -> CheckedUpdate:
+    def check(
+        self, name: str, changes: Mapping[str, Any], base: SimConfig | None = None, values_checked: bool = False
+    ) -> CheckedUpdate:
         """Validate run-time ``changes`` of bearing ``name`` as a whole, without touching it
         (:meth:`BearingSimulator.check_update` on ``base``, default the bearing's configuration in use), for
         :meth:`apply`. Raises :class:`ConfigError` (the reason)."""
         try:
-            return self.sims[name].check_update(changes, base)
+            return self.sims[name].check_update(changes, base, values_checked=values_checked)
         except ConfigError as exc:
             raise ConfigError(str(exc).replace("(restart the simulator)", "(restart the fleet)")) from None
 

@@ -640,11 +640,14 @@ class BearingSimulator:
         All changes are validated first; on any error nothing changes (:class:`ConfigError`)."""
         self.apply_update(self.check_update(changes))
 
-    def check_update(self, changes: Mapping[str, Any], base: SimConfig | None = None) -> CheckedUpdate:
+    def check_update(
+        self, changes: Mapping[str, Any], base: SimConfig | None = None, values_checked: bool = False
+    ) -> CheckedUpdate:
         """Validate run-time ``changes`` as a whole without applying them: names (run-time parameters only),
-        values and cross-field rules (:meth:`SimConfig.replace`), the derived model and the step stability.
-        ``base`` is the configuration they apply to (default: the one in use). Raises :class:`ConfigError`
-        with the reason; the result goes to :meth:`apply_update`, which does not validate again."""
+        values and cross-field rules (:meth:`SimConfig.replace`; ``values_checked``: each value was checked by
+        its spec already), the derived model and the step stability. ``base`` is the configuration they apply
+        to (default: the one in use). Raises :class:`ConfigError` with the reason; the result goes to
+        :meth:`apply_update`, which does not validate again."""
         changes = dict(changes)
         not_runtime = sorted(k for k in changes if k in param_specs() and k not in self.RUNTIME_PARAMS)
         if not_runtime:
@@ -652,7 +655,7 @@ class BearingSimulator:
                 f"{not_runtime[0]}: cannot change while running (restart the simulator); "
                 f"run-time parameters are {', '.join(sorted(self.RUNTIME_PARAMS))}"
             )
-        config = (self.config if base is None else base).replace(changes)
+        config = (self.config if base is None else base).replace(changes, values_checked=values_checked)
         derived = derive(config)
         check_step_stability(config, derived)
         return CheckedUpdate(config, derived)

@@ -219,7 +219,8 @@ class FleetNode(PacedStream, Node):
         accepted: dict[str, CheckedUpdate] = {}
         for name, sim_changes in per.items():
             try:
-                accepted[name] = self.fleet.check(name, sim_changes, base=bases[name])
+                # each value checked by its spec in params.validator already: the whole configuration here
+                accepted[name] = self.fleet.check(name, sim_changes, base=bases[name], values_checked=True)
             except ConfigError as exc:
                 raise ConfigError(f"{name}.{exc}") from None
         check_message_rate(values["samples_per_message"], self.fs)

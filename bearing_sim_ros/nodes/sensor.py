@@ -208,9 +208,10 @@ class SensorNode(PacedStream, Node):
         with self._plock:
             base = self._target
             values = {**self._target_values, **node_changes}
-        # The whole candidate configuration, once: values and cross-field rules, derived model, stable step.
-        # check_update reads only `base` (the stream thread owns the simulator's state).
-        checked = self.sim.check_update(sim_changes, base=base) if sim_changes else None
+        # Each value was checked by its spec (params.validator, which answers with the reason); here the whole
+        # candidate configuration, once: cross-field rules, derived model, stable step. check_update reads only
+        # `base` (the stream thread owns the simulator's state).
+        checked = self.sim.check_update(sim_changes, base=base, values_checked=True) if sim_changes else None
         check_message_rate(values["samples_per_message"], self.fs)
         self._accepted = (checked, sim_changes, node_changes)
 
