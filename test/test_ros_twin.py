@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -34,7 +35,13 @@ def test_sensor_takes_the_cwru_profile(ros2_ws) -> None:
             ("effects.background.enabled", "Boolean value is: True"),
             ("bearing", "String value is: 6205"),
         ):
-            out = ros2_ws.run(["ros2", "param", "get", "/bearing_sensor", name], DOM)
+            # "simulator ready" is logged in the constructor, before the node spins: the CLI may not see the
+            # node yet ("Node not found"), so ask again as a user would
+            for _ in range(20):
+                out = ros2_ws.run(["ros2", "param", "get", "/bearing_sensor", name], DOM)
+                if expect in out.stdout or "Node not found" not in out.stdout + out.stderr:
+                    break
+                time.sleep(0.5)
             assert expect in out.stdout, (name, out.stdout, out.stderr)
         assert proc.alive()
     finally:
