@@ -55,7 +55,7 @@ def ros2_ws(tmp_path_factory):
 # Test lanes (markers registered in setup.cfg). `ros`: the module starts ROS nodes or the ros2 CLI; `real_data`:
 # the test reads ../shared/data; `slow`: the modules below, each taking more than about 20 s alone on this
 # 2-core machine (from the durations report of a full run). The fast lane for a developer's loop:
-#     .venv/bin/python -m pytest -q -m "not slow and not ros"
+#     .venv/bin/python -m pytest -q -n 2 --dist loadgroup -m "not slow and not ros"
 ROS_MODULES = ("test_ros_", "test_bag_crash", "test_bag_format", "test_launch_testing", "test_readme_ros_commands")
 SLOW_MODULES = ("test_discrepancy",)
 
