@@ -277,40 +277,8 @@ class FleetNode(PacedStream, Node):
 
     # ---------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        rtf = self.real_time_factor()
-        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
-        shared = {
-            "bearings": len(self.names),
-            "samples_published": self.samples_published,
-            "messages_published": self.messages_published,
-            "messages_late": self.messages_late,
-            "skips": self.skips,
-            "samples_skipped": self.samples_skipped,
-            "sample_rate_hz": self.fs,
-            "samples_per_message": self._values["samples_per_message"],
-            "real_time_factor": rtf,
-            "stream_rate_ratio": (self.samples_published / self.fs) / wall if wall > 0 else float("nan"),
-            "last_lag_s": self.last_lag_s,
-            "max_lag_s": self.max_lag_s,
-            "max_lag_bound_s": self._values["max_lag_s"],
-            "parameter_changes": self.changes_committed,
-            "parameter_change_batches": self.changes_applied,
-            "realtime": self._values["realtime"],
-            "stream_start_ns": self.start_ns,
-        }
-        if self._fatal:
-            level, text = 2, "stream stopped: " + self._fatal
-        elif self._skips_in_period:
-            level, text = (
-                1,
-                f"fell behind: {self._skips_in_period} skips ahead this period (real-time factor {rtf:.2f})",
-            )
-        elif self._late_in_period:
-            level, text = 1, f"cannot keep up: {self._late_in_period} late batches (real-time factor {rtf:.2f})"
-        else:
-            level, text = 0, "streaming"
-        self._late_in_period = 0
-        self._skips_in_period = 0
+        shared = {"bearings": len(self.names), **self.stream_statistics()}
+        level, text = self.stream_health()
         fqn = self.get_fully_qualified_name()
         model = self._model_diag
         statuses = []

@@ -152,6 +152,48 @@ class PacedStream:
         )
         return landing
 
+    def stream_statistics(self) -> dict[str, Any]:
+        """The stream's figures for ``/diagnostics`` key-values (counts, rates, lags, parameter changes)."""
+        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        return {
+            "samples_published": self.samples_published,
+            "messages_published": self.messages_published,
+            "messages_late": self.messages_late,
+            "skips": self.skips,
+            "samples_skipped": self.samples_skipped,
+            "sample_rate_hz": self.fs,
+            "samples_per_message": self._values["samples_per_message"],
+            "real_time_factor": self.real_time_factor(),
+            "stream_rate_ratio": (self.samples_published / self.fs) / wall if wall > 0 else float("nan"),
+            "last_lag_s": self.last_lag_s,
+            "max_lag_s": self.max_lag_s,
+            "max_lag_bound_s": self._values["max_lag_s"],
+            "parameter_changes": self.changes_committed,
+            "parameter_change_batches": self.changes_applied,
+            "realtime": self._values["realtime"],
+            "stream_start_ns": self.start_ns,
+        }
+
+    def stream_health(self) -> tuple[int, str]:
+        """The diagnostic level (0 OK, 1 WARN, 2 ERROR) and message of the period since the last call (which
+        it starts anew): stopped, fell behind (skips), late batches, or streaming."""
+        rtf = self.real_time_factor()
+        if self._fatal:
+            level, text = 2, "stream stopped: " + self._fatal
+        elif self._skips_in_period:
+            level, text = (
+                1,
+                f"fell behind: {self._skips_in_period} skips ahead this period{self.SKIP_SCOPE}, "
+                f"{self.samples_skipped} samples skipped in all (real-time factor {rtf:.2f})",
+            )
+        elif self._late_in_period:
+            level, text = 1, f"cannot keep up: {self._late_in_period} late batches (real-time factor {rtf:.2f})"
+        else:
+            level, text = 0, "streaming"
+        self._late_in_period = 0
+        self._skips_in_period = 0
+        return level, text
+
     def real_time_factor(self) -> float:
         """Simulated seconds per second of model computation (> 1: faster than real time)."""
         return (self.samples_published / self.fs) / self.compute_s if self.compute_s > 0 else float("nan")
