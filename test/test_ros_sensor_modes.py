@@ -124,3 +124,60 @@ def test_param_tool_sets_gets_and_refuses(run, tmp_path):
     assert "load_n: 23.0" in tool("get", "/bearing_sensor", "load_n").stdout  # unchanged
     described = tool("describe", "/bearing_sensor", "load_n")
     assert "[0, 5000]" in described.stdout
+
+
+BURST_WRITER = """
+import sys, time
+import numpy as np
+import rclpy
+from sensor_msgs.msg import PointCloud2
+from bearing_sim_ros.nodes import messages as M
+rclpy.init()
+node = rclpy.create_node("burst_writer")
+pub = node.create_publisher(PointCloud2, M.TOPIC_BATCH, M.batch_qos(realtime=sys.argv[1] == "paced"))
+deadline = time.monotonic() + 30
+while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+    time.sleep(0.05)
+time.sleep(1.0)  # the reader's side of discovery
+accel = np.zeros(int(sys.argv[3]))
+msgs = [M.batch_msg(accel, k * accel.size, 2000.0, k, "burst") for k in range(int(sys.argv[2]))]
+for msg in msgs:  # built first: the burst is as fast as publish() goes
+    pub.publish(msg)
+time.sleep(20.0)  # keep the writer (and its history) alive for the repairs
+"""
+
+
+def test_as_fast_as_possible_batch_qos_loses_nothing_to_a_slow_reader():
+    """The writer QoS of ``realtime:=false`` (keep-all), in a process of its own, against a reader that takes
+    3 ms per batch: a burst of 2000 batches published back to back (faster than the sensor ever writes)
+    arrives complete and in order. The same burst with the paced mode's keep-last 50 (writer argument "paced")
+    lost 446 of the 2000 here, and the sensor once lost 2 batches in CI that way, on a loaded machine."""
+    import subprocess
+
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from ros_harness import REPO, ros_env
+    from sensor_msgs.msg import PointCloud2
+
+    domain = 1 + (pick_domain_id() + 59) % 100
+    reader = Probe(domain, name="burst_reader")
+    n_burst = 2000
+    writer = subprocess.Popen(
+        [sys.executable, "-c", BURST_WRITER, "afap", str(n_burst), str(N_PER)],
+        env=ros_env(domain),
+        cwd=REPO,
+    )
+    try:
+        got: list[int] = []
+
+        def slow(msg):
+            got.append(M.batch_from_msg(msg).first_index)
+            time.sleep(0.003)
+
+        reliable = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        reader.subscribe(PointCloud2, M.TOPIC_BATCH, callback=slow, qos=reliable, keep=False)
+        reader.wait_for(lambda: len(got) >= n_burst, timeout=60)
+        np.testing.assert_array_equal(np.array(got), N_PER * np.arange(n_burst))
+    finally:
+        writer.kill()
+        writer.wait()
+        reader.close()

@@ -182,7 +182,10 @@ class FleetNode(PacedStream, Node):
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
-        self.pub_batch = {n: self.create_publisher(PointCloud2, f"{n}/{M.TOPIC_BATCH}", 50) for n in names}
+        self.pub_batch = {
+            n: self.create_publisher(PointCloud2, f"{n}/{M.TOPIC_BATCH}", M.batch_qos(self._values["realtime"]))
+            for n in names
+        }
         self.pub_speed = {n: self.create_publisher(JointState, f"{n}/{M.TOPIC_SPEED}", 10) for n in names}
         self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
         self.add_on_set_parameters_callback(

@@ -86,6 +86,19 @@ def batch_msg(accel: np.ndarray, first_index: int, sample_rate_hz: float, stamp_
     return _cloud(payload, len(accel), BATCH_FIELDS, stamp_ns_, frame_id)
 
 
+def batch_qos(realtime: bool):
+    """The QoS of the ``accel/batch`` publisher: REP 2003's reliable default, keep-last 50 while paced to the
+    clock (a reader that falls further behind a live sensor loses the oldest), keep-all when streaming as fast
+    as possible (a writer there outruns any Python reader by far, and a keep-last history would overwrite
+    batches before a lost packet's repair, seen as a 2-batch gap with a slow reader: keep-all holds each batch
+    until every reliable reader has acknowledged it, so a recording of an as-fast-as-possible run is complete)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    if realtime:
+        return QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+
 def speed_msg(shaft_hz: float, stamp_ns_: int, frame_id: str = ""):
     """Tachometer: ``sensor_msgs/JointState`` name ['shaft'], velocity [rad/s]."""
     from sensor_msgs.msg import JointState

@@ -33,7 +33,7 @@ time base is re-anchored instead: it continues from its state, so the signal sta
 time runs ``samples_skipped / fs`` ahead of the model time (``model.simulated_time_s`` in ``/diagnostics``).
 ``samples_per_message`` is bounded so that the stream needs at most 500 messages/s (per-message overhead, not
 the model, would otherwise set the pace). ``realtime:=false`` produces as fast as possible (stamps stay on
-the stream's own time base; no skips).
+the stream's own time base; no skips; ``accel/batch`` keep-all, so a slow reliable reader loses nothing).
 
 Scenario: ``scenario_file`` (read-only) makes the stream follow a scenario file in real time (load, speed,
 grease, a growing defect; :mod:`bearing_sim_ros.nodes.scenario_driver`): its current values are in
@@ -182,7 +182,7 @@ class SensorNode(PacedStream, Node):
         self._pending_node: dict[str, Any] = {}
         self._accepted: tuple | None = None
         self._stop = threading.Event()
-        self.pub_batch = self.create_publisher(PointCloud2, M.TOPIC_BATCH, 50)
+        self.pub_batch = self.create_publisher(PointCloud2, M.TOPIC_BATCH, M.batch_qos(values["realtime"]))
         self.pub_speed = self.create_publisher(JointState, M.TOPIC_SPEED, 10)
         self.pub_imu = self.create_publisher(Imu, M.TOPIC_IMU, 1000) if values["publish_imu"] else None
         self.pub_diag = self.create_publisher(DiagnosticArray, M.TOPIC_DIAGNOSTICS, 10)
