@@ -24,7 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bearing_sim_ros.io.recordings import read_recording  # noqa: E402
-from bearing_sim_ros.workflows.fault_kinds import envelope_lines, first_sidebands_db, simulate_like  # noqa: E402
+from bearing_sim_ros.workflows.fault_kinds import (  # noqa: E402
+    CWRU_MOTOR_PRELOAD_N,
+    envelope_lines,
+    first_sidebands_db,
+    simulate_like,
+)
 
 CASES = (
     ("inner race, CWRU 105 (IR007, 0 hp)", "12k_Drive_End_IR007_0_105.mat", "inner", "bpfi"),
@@ -101,14 +106,21 @@ def main(argv: list[str] | None = None) -> int:
         x = rec.signal[: int(args.seconds * rec.sample_rate_hz)]
         meas = envelope_lines(x, rec.sample_rate_hz, rec.rpm)
         t_cpu, t_wall = time.process_time(), time.perf_counter()
-        xs = simulate_like(kind, rec.rpm, x.size / rec.sample_rate_hz, rec.sample_rate_hz)
+        xs = simulate_like(
+            kind, rec.rpm, x.size / rec.sample_rate_hz, rec.sample_rate_hz, axial_preload_n=CWRU_MOTOR_PRELOAD_N
+        )
         cpu, wall = time.process_time() - t_cpu, time.perf_counter() - t_wall
         sim = envelope_lines(xs, rec.sample_rate_hz, rec.rpm)
         print(_describe(f"measured {name[14:-4]}", meas, key))
         print(_describe(f"simulated {kind} 0.178 mm", sim, key))
         print(f"{'':28s} simulation of {xs.size / rec.sample_rate_hz:g} s: CPU {cpu:.1f} s, wall {wall:.1f} s")
         _panel(axes[row, 0], meas, f"measured: {title}, {rec.rpm:g} r/min", kind)
-        _panel(axes[row, 1], sim, f"simulated: 6205, {kind} defect 0.178 mm, {rec.rpm:g} r/min", kind)
+        _panel(
+            axes[row, 1],
+            sim,
+            f"simulated: 6205, {kind} defect 0.178 mm, {rec.rpm:g} r/min, preload {CWRU_MOTOR_PRELOAD_N:g} N",
+            kind,
+        )
     fig.suptitle("CWRU drive end, squared envelope spectra: measured (left) vs simulated (right)")
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

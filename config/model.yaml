@@ -9,6 +9,7 @@ sample_rate_hz: 20000.0
 noise_stddev: 0.0
 seed: 0
 clearance_um: 5.0
+axial_preload_n: 0.0
 defect:
   enabled: true
   width_mm: 0.2

@@ -23,6 +23,8 @@
     seed: 0
     # Radial clearance: gap between ball and raceways at each ball with concentric rings (R_o - R_i - d; half the diametral clearance) [um]; allowed [0, 100] um; fixed while running (restart the node to change)
     clearance_um: 5.0
+    # Axial spring preload (a motor bearing's wave spring; SKF: F = k d, k 0.005-0.01 kN/mm of bore): every ball carries its load; the planar model takes it as the radial interference giving each ball that load (model/preload.py). 0 = none, the paper's bearing [N]; allowed [0, 5000] N; fixed while running (restart the node to change)
+    axial_preload_n: 0.0
     # Localised outer-race defect present; fixed while running (restart the node to change)
     defect.enabled: true
     # Defect width in the rolling direction [mm]; allowed (0, 20] mm

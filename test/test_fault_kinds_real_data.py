@@ -1,7 +1,8 @@
 """Fault kinds against CWRU's real inner-race (105) and ball (118) records, and the 'unclear' rule (issue 13).
 
 The simulation is the 6205 (config/bearings.yaml) at the recording's speed and sampling rate with one 0.178 mm
-(0.007 in) defect, the model's defaults otherwise (workflows/fault_kinds.py). Reduced: 3 s of each record, 2 s
+(0.007 in) defect and the motor bearing's axial spring preload (SKF's rule, the middle of 125-250 N; CWRU does not
+state it), the model's defaults otherwise (workflows/fault_kinds.py). Reduced: 3 s of each record, 2 s
 simulated. The synthetic tests of the decision rule use Rayleigh-distributed SES amplitudes, the noise model of
 the detection statistic (analysis/faults.py).
 """
@@ -16,7 +17,12 @@ import pytest
 from bearing_sim_ros.analysis import faults
 from bearing_sim_ros.analysis.envelope import band_kurtosis
 from bearing_sim_ros.io.recordings import read_recording
-from bearing_sim_ros.workflows.fault_kinds import envelope_lines, first_sidebands_db, simulate_like
+from bearing_sim_ros.workflows.fault_kinds import (
+    CWRU_MOTOR_PRELOAD_N,
+    envelope_lines,
+    first_sidebands_db,
+    simulate_like,
+)
 
 SECONDS_MEASURED = 3.0
 SECONDS_SIMULATED = 2.0
@@ -32,14 +38,22 @@ def _measured(shared_data, name: str):
 @pytest.fixture(scope="module")
 def inner(shared_data):
     rec, meas = _measured(shared_data, "12k_Drive_End_IR007_0_105.mat")
-    sim = envelope_lines(simulate_like("inner", rec.rpm, SECONDS_SIMULATED), rec.sample_rate_hz, rec.rpm)
+    sim = envelope_lines(
+        simulate_like("inner", rec.rpm, SECONDS_SIMULATED, axial_preload_n=CWRU_MOTOR_PRELOAD_N),
+        rec.sample_rate_hz,
+        rec.rpm,
+    )
     return meas, sim
 
 
 @pytest.fixture(scope="module")
 def ball(shared_data):
     rec, meas = _measured(shared_data, "12k_Drive_End_B007_0_118.mat")
-    sim = envelope_lines(simulate_like("ball", rec.rpm, SECONDS_SIMULATED), rec.sample_rate_hz, rec.rpm)
+    sim = envelope_lines(
+        simulate_like("ball", rec.rpm, SECONDS_SIMULATED, axial_preload_n=CWRU_MOTOR_PRELOAD_N),
+        rec.sample_rate_hz,
+        rec.rpm,
+    )
     return meas, sim
 
 
@@ -57,14 +71,9 @@ def test_inner_race_record_and_simulation_share_the_bpfi_family(inner):
         assert sb[0].lower_db < 1.0 and sb[0].upper_db < 1.0, sb[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="model discrepancy (reported): at the model's default load (42.6 N) and clearance (5 um) the simulated "
-    "inner-race strikes are modulated much more deeply at shaft speed than CWRU 105's: first sidebands about -1 dB "
-    "re BPFI against -17 to -19 dB measured. Light loads (about 2 N at zero clearance) reach -15 dB, but that is a "
-    "fit, not the recording's conditions",
-)
 def test_inner_race_first_sidebands_relative_to_carrier_agree_within_factor_2(inner):
+    """The depth of the shaft-speed modulation: with the preload every ball is loaded all round, so the strikes
+    vary with the load zone, not on and off with it (without preload: about -1 dB against -17 to -19 dB)."""
     meas, sim = inner
     m, s = first_sidebands_db(meas, "bpfi")[0], first_sidebands_db(sim, "bpfi")[0]
     assert abs(s.lower_db - m.lower_db) <= FACTOR_2_DB and abs(s.upper_db - m.upper_db) <= FACTOR_2_DB, (m, s)

@@ -213,6 +213,17 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
         0.0,
         100.0,
     ),
+    _p(
+        "axial_preload_n",
+        float,
+        0.0,
+        "Axial spring preload (a motor bearing's wave spring; SKF: F = k d, k 0.005-0.01 kN/mm of bore): every "
+        "ball carries its load; the planar model takes it as the radial interference giving each ball that load "
+        "(model/preload.py). 0 = none, the paper's bearing",
+        "N",
+        0.0,
+        5000.0,
+    ),
     _p("defect.enabled", bool, True, "Localised outer-race defect present"),
     _p(
         "defect.width_mm",
@@ -571,6 +582,11 @@ def _check_cross_fields(v: dict[str, Any]) -> None:
                 f"defect.{kind}.width_mm: {width:g} mm is not narrower than the ball "
                 f"({d_mm:.3f} mm); allowed (0, {d_mm:.3f}) mm for bearing {geom.name}"
             )
+    if v["axial_preload_n"] > 0.0 and v["clearance_um"] <= 0.0 and not v["effects.clearance.enabled"]:
+        raise ConfigError(
+            f"axial_preload_n: {v['axial_preload_n']:g} N needs a radial clearance (clearance_um > 0): "
+            "the preload sets the contact angle by moving the rings apart within the clearance"
+        )
     if v["defect.ball.index"] >= geom.n_balls:
         raise ConfigError(
             f"defect.ball.index: {v['defect.ball.index']} is not a ball of bearing {geom.name} "

@@ -30,6 +30,7 @@ from .defect import OuterRaceDefect
 from .geometry import BearingGeometry, FaultFrequencies, fault_frequencies, get_bearing
 from .grease import ball_raceway_damping, reference_load_n
 from .hertz import raceway_contacts, series_stiffness
+from .preload import thrust_contact
 from .statics import static_approach
 
 FIR_TAPS_PER_PHASE = 48  # Kaiser (beta 8) transition about 0.04 fs wide
@@ -82,6 +83,11 @@ def derive(config: SimConfig) -> DerivedModel:
     clearance = (
         config["effects.clearance.clearance_um"] if config["effects.clearance.enabled"] else config["clearance_um"]
     ) * 1e-6
+    k_series = series_stiffness(inner.stiffness, outer.stiffness)
+    if config["axial_preload_n"] > 0.0:
+        # the planar model's stand-in for an axial preload: the radial interference that loads each ball
+        # as the preload does (model/preload.py)
+        clearance = -thrust_contact(geom, config["axial_preload_n"], clearance, k_series).normal_approach_m
     r_i = 0.5 * geom.pitch_diameter_m - r_b - 0.5 * clearance
     r_o = 0.5 * geom.pitch_diameter_m + r_b + 0.5 * clearance
     m_b = config["material.density_kg_per_m3"] * math.pi / 6.0 * geom.ball_diameter_m**3
@@ -106,7 +112,7 @@ def derive(config: SimConfig) -> DerivedModel:
         geometry=geom,
         k_inner=inner.stiffness,
         k_outer=outer.stiffness,
-        k_series=series_stiffness(inner.stiffness, outer.stiffness),
+        k_series=k_series,
         inner_race_radius=r_i,
         outer_race_radius=r_o,
         ball_radius=r_b,

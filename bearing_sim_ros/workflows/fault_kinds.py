@@ -1,8 +1,12 @@
 """Measured vs simulated envelope spectra of the CWRU inner-race and ball records (issue 13).
 
 The CWRU drive-end bearing is an SKF 6205 (``config/bearings.yaml``); the 0.007 in faults are 0.178 mm wide.
-:func:`simulate_like` simulates a record with one defect kind at a recording's speed and sampling rate (everything
-else the model's defaults, which the module states, not fitted to the record); :func:`envelope_lines` analyses any
+The bearing sits in a 2 hp induction motor; a motor's bearings run under an axial spring preload (the model's
+``axial_preload_n``): CWRU does not state its force, so :data:`CWRU_MOTOR_PRELOAD_N` takes the middle of SKF's
+rule for the 25 mm bore (:func:`~bearing_sim_ros.model.preload.skf_spring_preload_n`: 125-250 N), a fact of the
+bearing's mounting, not a figure fitted to a record. :func:`simulate_like` simulates a record with one defect
+kind at a recording's speed and sampling rate (everything else the model's defaults, which the module states, not
+fitted to the record); :func:`envelope_lines` analyses any
 record the same way (:func:`~bearing_sim_ros.analysis.streaming.analyze_window`, the fault decision included) and
 :func:`first_sidebands_db` reads the first sidebands of a line family relative to their carrier. Used by
 ``test/test_fault_kinds_real_data.py`` and ``bench/plot_fault_envelopes.py``.
@@ -19,11 +23,21 @@ from bearing_sim_ros.analysis.faults import sideband_evidence
 from bearing_sim_ros.analysis.streaming import MonitorResult, analyze_window
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.geometry import get_bearing
+from bearing_sim_ros.model.preload import skf_spring_preload_n
 from bearing_sim_ros.model.simulator import BearingSimulator
 
-__all__ = ["CWRU_FAULT_WIDTH_MM", "KIND_PARAMS", "Sidebands", "simulate_like", "envelope_lines", "first_sidebands_db"]
+__all__ = [
+    "CWRU_FAULT_WIDTH_MM",
+    "CWRU_MOTOR_PRELOAD_N",
+    "KIND_PARAMS",
+    "Sidebands",
+    "simulate_like",
+    "envelope_lines",
+    "first_sidebands_db",
+]
 
 CWRU_FAULT_WIDTH_MM = 0.007 * 25.4  #: the CWRU 0.007 in fault width (0.178 mm)
+CWRU_MOTOR_PRELOAD_N = skf_spring_preload_n(25.0)  #: SKF's spring preload for a 25 mm bore, k = 0.0075 (187.5 N)
 
 #: Model parameters of one defect kind alone (the outer-race defect, on by default, switched off for the others).
 KIND_PARAMS: dict[str, dict[str, object]] = {
