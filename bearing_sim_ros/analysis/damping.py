@@ -40,6 +40,14 @@ __all__ = [
     "fit_damped_sinusoid",
     "estimate_damping",
     "zeta_from_log_decrement",
+    "ring_band",
+    "DampingChoice",
+    "ModeDamping",
+    "find_modes",
+    "mode_bands",
+    "mode_in_band",
+    "damping_of_mode",
+    "damping_by_mode",
 ]
 
 
@@ -450,3 +458,247 @@ def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, fl
         raise ValueError(f"ring_band: sampling rate {fs:g} Hz too low to hold a resonance above {f_min:g} Hz")
     f0 = float(f[ok][np.argmax(p[ok])])
     return (0.55 * f0, min(1.65 * f0, 0.45 * fs))
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Per-mode damping over a set of bands and both estimators (issue 14: an uncertainty that covers the choice)
+
+#: relative half-widths of the bands tried around each mode: ``f0 * (1 -+ h)``, clipped (see :func:`mode_bands`)
+BAND_HALF_WIDTHS = (0.15, 0.25, 0.35)
+#: the two estimators every band is measured with
+METHODS = ("fit", "log_decrement")
+#: a choice measures the mode only if its ringing frequency is within this fraction of the mode's frequency
+RINGING_TOLERANCE = 0.05
+
+
+@dataclass
+class DampingChoice:
+    """One (band, method) measurement of one mode.
+
+    band_hz : band-pass (Hz); method : ``'fit'`` or ``'log_decrement'``; zeta, zeta_std : the estimator's value
+    and its own (statistical, 1 sigma) standard error; ringing_hz : its ringing frequency (Hz); n_events : ring-downs
+    used; accepted : whether it counts for the mode (finite, above the measurable floor of :func:`damping_of_mode`,
+    >= 6 events and ringing within :data:`RINGING_TOLERANCE` of the mode); reason : why not (empty when accepted).
+    """
+
+    band_hz: tuple[float, float]
+    method: str
+    zeta: float
+    zeta_std: float
+    ringing_hz: float
+    n_events: int
+    accepted: bool
+    reason: str = ""
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain values (``bearing-sim analyze --json``)."""
+        return {
+            "band_hz": [float(self.band_hz[0]), float(self.band_hz[1])],
+            "method": self.method,
+            "zeta": float(self.zeta),
+            "zeta_std": float(self.zeta_std),
+            "ringing_hz": float(self.ringing_hz),
+            "n_events": int(self.n_events),
+            "accepted": bool(self.accepted),
+            "reason": self.reason,
+        }
+
+
+@dataclass
+class ModeDamping(DampingEstimate):
+    """Damping ratio of one structural mode with an uncertainty that covers the band and method choice.
+
+    ``zeta`` is the midpoint of the accepted choices' range ``[zeta_low, zeta_high]`` and ``zeta_std`` the total
+    uncertainty ``sqrt(((zeta_high - zeta_low) / 2)**2 + zeta_stat_std**2)`` with ``zeta_stat_std`` the largest
+    statistical standard error of the accepted choices: ``zeta +- zeta_std`` contains every accepted choice's value
+    (a range-type uncertainty, not a Gaussian 1 sigma). ``mode_hz`` : the mode's PSD peak (Hz); ``ringing_hz`` : the
+    median ringing frequency of the accepted choices (Hz); ``band_hz`` : the union of the accepted choices' bands
+    (Hz); ``n_events`` : the most ring-downs any accepted choice used; ``choices`` : every (band, method) tried.
+    """
+
+    mode_hz: float = float("nan")
+    band_hz: tuple[float, float] = (float("nan"), float("nan"))
+    zeta_low: float = float("nan")
+    zeta_high: float = float("nan")
+    zeta_stat_std: float = float("nan")
+    choices: list[DampingChoice] = field(default_factory=list)
+
+    @property
+    def n_accepted(self) -> int:
+        """How many choices count for the mode."""
+        return sum(c.accepted for c in self.choices)
+
+    def to_dict(self) -> dict[str, object]:  # type: ignore[override]
+        """Plain values with the per-choice values (``bearing-sim analyze --json``)."""
+        out: dict[str, object] = dict(super().to_dict())
+        out.update(
+            {
+                "mode_hz": float(self.mode_hz),
+                "band_hz": [float(self.band_hz[0]), float(self.band_hz[1])],
+                "zeta_low": float(self.zeta_low),
+                "zeta_high": float(self.zeta_high),
+                "zeta_stat_std": float(self.zeta_stat_std),
+                "n_accepted": self.n_accepted,
+                "choices": [c.to_dict() for c in self.choices],
+            }
+        )
+        return out
+
+
+def find_modes(
+    x: np.ndarray,
+    fs: float,
+    f_min: float = 1000.0,
+    max_modes: int = 3,
+    prominence_db: float = 6.0,
+    highest_first: bool = False,
+) -> np.ndarray:
+    """Structural modes of ``x`` (shape (n,), ``fs`` Hz): frequencies (Hz, increasing) of the peaks of its Welch PSD.
+
+    The PSD has a resolution of ~47 Hz at 12 kHz (segments of ``fs / 47`` samples, a power of 2), coarse enough to
+    smear the fault-line comb (~100 Hz apart) into the resonance it excites. Peaks above ``f_min`` Hz and below
+    0.45 ``fs`` with ``prominence_db`` dB of prominence, within 20 dB of the highest; at most ``max_modes``, the
+    highest ones, in increasing frequency (``highest_first``: by decreasing PSD). Empty when there is none.
+    """
+    x = np.asarray(x, dtype=float)
+    nper = int(min(x.size, 2 ** max(6, int(round(np.log2(fs / 47.0))))))
+    f, p = ss.welch(x - x.mean(), fs, nperseg=nper)
+    db = 10.0 * np.log10(np.maximum(p, 1e-300))
+    ok = (f >= f_min) & (f <= 0.45 * fs)
+    if not ok.any():
+        return np.zeros(0)
+    sub = np.where(ok, db, db[ok].min() - 100.0)
+    pk, props = ss.find_peaks(sub, prominence=prominence_db)
+    pk = pk[ok[pk]]
+    if pk.size == 0:
+        return np.zeros(0)
+    pk = pk[db[pk] >= db[pk].max() - 20.0]
+    pk = pk[np.argsort(db[pk])[::-1][:max_modes]]
+    return f[pk].astype(float) if highest_first else np.sort(f[pk]).astype(float)
+
+
+def mode_in_band(x: np.ndarray, fs: float, band_hz: tuple[float, float]) -> float:
+    """The frequency (Hz) of the PSD maximum of ``x`` (``fs`` Hz) inside ``band_hz`` (Hz), at the resolution of
+    :func:`find_modes`: the mode that an estimate in that band measures."""
+    x = np.asarray(x, dtype=float)
+    lo, hi = check_band(band_hz, fs)
+    nper = int(min(x.size, 2 ** max(6, int(round(np.log2(fs / 47.0))))))
+    f, p = ss.welch(x - x.mean(), fs, nperseg=nper)
+    ok = (f >= lo) & (f <= min(hi, 0.45 * fs))
+    if not ok.any():
+        raise ValueError(f"mode_in_band: no PSD bin in {lo:g}-{hi:g} Hz")
+    return float(f[ok][np.argmax(p[ok])])
+
+
+def mode_bands(
+    mode_hz: float,
+    fs: float,
+    others_hz: np.ndarray | list[float] | tuple[float, ...] = (),
+    half_widths: tuple[float, ...] = BAND_HALF_WIDTHS,
+) -> list[tuple[float, float]]:
+    """The bands (Hz) tried around the mode at ``mode_hz``: ``mode_hz * (1 -+ h)`` for each ``h`` of ``half_widths``,
+    each edge clipped at the midpoint to the nearest other mode on that side (``others_hz``) and the upper one at
+    0.45 ``fs`` (below the anti-alias roll-off); duplicates after clipping dropped."""
+    lo_lim, hi_lim = 0.0, 0.45 * fs
+    for o in np.asarray(others_hz, dtype=float):
+        if o < mode_hz:
+            lo_lim = max(lo_lim, 0.5 * (o + mode_hz))
+        elif o > mode_hz:
+            hi_lim = min(hi_lim, 0.5 * (o + mode_hz))
+    bands: list[tuple[float, float]] = []
+    for h in half_widths:
+        b = (round(max(mode_hz * (1.0 - h), lo_lim), 1), round(min(mode_hz * (1.0 + h), hi_lim), 1))
+        if b[1] > b[0] and b not in bands:
+            bands.append(b)
+    return bands
+
+
+def damping_of_mode(
+    x: np.ndarray,
+    fs: float,
+    mode_hz: float,
+    period_s: float | None = None,
+    others_hz: np.ndarray | list[float] | tuple[float, ...] = (),
+    max_events: int | None = None,
+    half_widths: tuple[float, ...] = BAND_HALF_WIDTHS,
+    methods: tuple[str, ...] = METHODS,
+) -> ModeDamping:
+    """Damping ratio of the mode at ``mode_hz`` (Hz) of ``x`` (shape (n,), ``fs`` Hz) over the bands of
+    :func:`mode_bands` and both estimators, with the total uncertainty of :class:`ModeDamping`.
+
+    ``period_s``: the expected impact period (s, 1 / fault line); ``max_events``: at most this many (the tallest)
+    impacts per band. A choice counts only if it measured this mode (ringing within :data:`RINGING_TOLERANCE`);
+    nor if it is at most ``ln(1 / 0.8) / (2 pi mode_hz period_s)`` (the ring-down would decay by less than 20 % from
+    one impact to the next: what a fit collapsing onto its zero-damping bound gives). Raises ``ValueError`` when no
+    choice counts.
+    """
+    choices: list[DampingChoice] = []
+    # below this a ring-down decays by less than 20 % before the next impact: not measurable from ring-downs
+    # (a fit that collapses towards its zero-damping bound ends up here)
+    zeta_floor = max(1e-4, np.log(1.0 / 0.8) / (2.0 * np.pi * mode_hz * period_s)) if period_s else 1e-4
+    for band in mode_bands(mode_hz, fs, others_hz, half_widths):
+        try:
+            impacts = find_impacts(x, fs, band, period_s, max_events=max_events)
+        except ValueError as exc:
+            for m in methods:
+                choices.append(DampingChoice(band, m, np.nan, np.nan, np.nan, 0, False, str(exc)))
+            continue
+        for m in methods:
+            try:
+                if len(impacts) < 2:
+                    raise ValueError("fewer than 2 impacts found")
+                d = estimate_damping(x, fs, band, period_s, method=m, impacts=impacts)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                choices.append(DampingChoice(band, m, np.nan, np.nan, np.nan, 0, False, str(exc).splitlines()[0]))
+                continue
+            reason = ""
+            if not (np.isfinite(d.zeta) and d.zeta > zeta_floor):
+                reason = f"no usable estimate (zeta not > {zeta_floor:.2g}: decays < 20 % between impacts)"
+            elif d.n_events < 6:
+                reason = f"{d.n_events} ring-downs (< 6)"
+            elif abs(d.ringing_hz - mode_hz) > RINGING_TOLERANCE * mode_hz:
+                reason = f"rings at {d.ringing_hz:.0f} Hz: not this mode (or a mixture with another)"
+            choices.append(DampingChoice(band, m, d.zeta, d.zeta_std, d.ringing_hz, d.n_events, not reason, reason))
+    acc = [c for c in choices if c.accepted]
+    if not acc:
+        why = "; ".join(sorted({c.reason for c in choices})) or "no band"
+        raise ValueError(f"damping_of_mode: no usable estimate of the mode at {mode_hz:.0f} Hz ({why})")
+    z = np.array([c.zeta for c in acc])
+    se = np.array([c.zeta_std for c in acc])
+    lo, hi = float(z.min()), float(z.max())
+    stat = float(np.nanmax(se)) if np.isfinite(se).any() else 0.0
+    half = 0.5 * (hi - lo)
+    return ModeDamping(
+        zeta=0.5 * (lo + hi),
+        zeta_std=float(np.hypot(half, stat)),
+        ringing_hz=float(np.median([c.ringing_hz for c in acc])),
+        n_events=int(max(c.n_events for c in acc)),
+        method="band_method_spread",
+        mode_hz=float(mode_hz),
+        band_hz=(min(c.band_hz[0] for c in acc), max(c.band_hz[1] for c in acc)),
+        zeta_low=lo,
+        zeta_high=hi,
+        zeta_stat_std=stat,
+        choices=choices,
+    )
+
+
+def damping_by_mode(
+    x: np.ndarray,
+    fs: float,
+    period_s: float | None = None,
+    modes_hz: np.ndarray | list[float] | None = None,
+    max_modes: int = 3,
+    max_events: int | None = None,
+    half_widths: tuple[float, ...] = BAND_HALF_WIDTHS,
+) -> list[ModeDamping]:
+    """:func:`damping_of_mode` for each mode of ``x`` (``modes_hz`` in Hz, default :func:`find_modes`), in order of
+    frequency; modes without a usable estimate are left out. ``period_s``: expected impact period (s)."""
+    modes = find_modes(x, fs, max_modes=max_modes) if modes_hz is None else np.unique(np.asarray(modes_hz, float))
+    out = []
+    for f0 in modes:
+        try:
+            out.append(damping_of_mode(x, fs, float(f0), period_s, modes[modes != f0], max_events, half_widths))
+        except ValueError:
+            continue
+    return out

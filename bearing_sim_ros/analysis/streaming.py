@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping, ring_band
+from bearing_sim_ros.analysis.damping import ModeDamping, damping_of_mode, find_modes, ring_band
 from bearing_sim_ros.analysis.envelope import (
     band_kurtosis,
     cepstrum_prewhiten,
@@ -30,6 +30,7 @@ __all__ = [
     "StreamingMonitor",
     "analyze_window",
     "auto_band_limits",
+    "dominant_mode_damping",
     "select_band",
     "window_statistics",
 ]
@@ -47,7 +48,7 @@ class MonitorResult:
     metrics: dict[str, FaultMetrics]  # per fault line key ('bpfo', 'bpfi', 'bsf', '2bsf', 'ftf')
     decision: str  # a FAULT_KINDS decision ('outer_race', 'inner_race', 'ball', 'cage'), 'none' or 'unclear'
     confidence: float  # 0..1
-    damping: DampingEstimate | None
+    damping: ModeDamping | None  # the dominant mode's damping ratio, its band and the choice-covering uncertainty
     scores: dict[str, float] | None = None  # per-fault decision scores (dB above detection threshold)
     kurtogram: Kurtogram | None = None
     rms: float = float("nan")  # of the window, mean removed (m/s^2)
@@ -98,6 +99,28 @@ def select_band(
     return fast_kurtogram(x, fs, nlevel, min_bandwidth_hz=bw, fmin_hz=fmin)
 
 
+def dominant_mode_damping(
+    x: np.ndarray, fs: float, period_s: float, max_events: int | None = None
+) -> ModeDamping | None:
+    """Damping ratio of the dominant structural mode of ``x`` (shape (n,), ``fs`` Hz): the highest PSD peak of
+    :func:`~bearing_sim_ros.analysis.damping.find_modes`, measured by
+    :func:`~bearing_sim_ros.analysis.damping.damping_of_mode` over its bands (kept clear of the other modes) and
+    both estimators, so that ``zeta_std`` covers the band and method choice. ``period_s``: the expected impact
+    period (s); at most ``max_events`` impacts per band. None when no mode or no usable estimate is found.
+
+    Ring-downs are measured around a structural resonance, not in the kurtogram's band: the latter can sit where
+    only the band-pass filter's own ringing is seen; and one mode at a time, since a band holding two modes makes
+    the single-mode fit lock onto their mixture.
+    """
+    modes = find_modes(x, fs, highest_first=True)
+    for f0 in modes[:2]:  # the dominant mode, or the next one when it gives no usable estimate
+        try:
+            return damping_of_mode(x, fs, float(f0), period_s, modes[modes != f0], max_events)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+    return None
+
+
 def analyze_window(
     x: np.ndarray,
     fs: float,
@@ -146,14 +169,7 @@ def analyze_window(
     kind = fault_kind(decision)
     if damping and kind is not None:
         f1 = metrics[kind.key].harmonics[0].frequency_hz
-        try:
-            # Ring-downs are measured around the dominant structural resonance, not in the kurtogram's
-            # band: the latter can sit where only the band-pass filter's own ringing is seen.
-            damp = estimate_damping(x, fs, ring_band(x, fs), period_s=1.0 / f1, max_events=damping_max_events)
-            if not (np.isfinite(damp.zeta) and damp.zeta > 1e-4):
-                damp = None  # fit collapsed onto the zero-damping bound: no usable estimate
-        except (ValueError, np.linalg.LinAlgError):
-            damp = None
+        damp = dominant_mode_damping(x, fs, 1.0 / f1, damping_max_events)
     rms, kurt, crest = window_statistics(x)
     return MonitorResult(
         window_end_index=int(x.size - 1 if window_end_index is None else window_end_index),

@@ -15,6 +15,7 @@ import json
 import math
 import os
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,9 @@ from .common import (
     read_input_recording,
 )
 from .errors import UserError
+
+if TYPE_CHECKING:
+    from bearing_sim_ros.analysis.damping import ModeDamping
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -191,6 +195,19 @@ def _plot(path, rec, res, kg):
     plt.close(fig)
 
 
+#: at most this many (the tallest) impacts per band for the per-mode damping table (keeps a 10 s record ~ seconds)
+DAMPING_MAX_EVENTS = 150
+
+
+def describe_mode_damping(md: ModeDamping) -> str:
+    """One line for a mode's damping: frequency, band, zeta +- the choice-covering uncertainty, the range."""
+    return (
+        f"damping, mode {md.mode_hz:.0f} Hz (rings at {md.ringing_hz:.0f} Hz, bands within {md.band_hz[0]:.0f}-"
+        f"{md.band_hz[1]:.0f} Hz): zeta {md.zeta:.4f} +- {md.zeta_std:.4f} (covers {md.n_accepted} of "
+        f"{len(md.choices)} band x method choices: {md.zeta_low:.4f}-{md.zeta_high:.4f})"
+    )
+
+
 def check_outputs(args) -> None:
     """Check ``--json`` and ``--plot`` before reading and analysing the recording (UserError)."""
     if args.json_out:
@@ -203,7 +220,14 @@ def check_outputs(args) -> None:
 
 def run(args) -> int:
     """Run the analysis for parsed ``args``; returns 0, or 2 on bad input."""
-    from bearing_sim_ros.analysis.damping import DampingEstimate, estimate_damping
+    from bearing_sim_ros.analysis.damping import (
+        RINGING_TOLERANCE,
+        DampingEstimate,
+        damping_by_mode,
+        estimate_damping,
+        find_modes,
+        mode_in_band,
+    )
     from bearing_sim_ros.analysis.streaming import analyze_window
     from bearing_sim_ros.io.recordings import check_recording
 
@@ -241,6 +265,15 @@ def run(args) -> int:
                 damping[method] = estimate_damping(rec.signal, rec.sample_rate_hz, res.band_hz, 1.0 / f1, method=method)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 damping[method] = str(exc)
+        # per structural mode: both estimators over a few bands, an uncertainty that covers the choice
+        # (and the mode the estimates in the analysis band rang at, so that they have one too)
+        fs, modes_hz = rec.sample_rate_hz, list(find_modes(rec.signal, rec.sample_rate_hz))
+        rings = [d.ringing_hz for d in damping.values() if isinstance(d, DampingEstimate) and d.ringing_hz > 0]
+        if rings and not any(abs(f - rings[0]) <= RINGING_TOLERANCE * f for f in modes_hz):
+            modes_hz.append(mode_in_band(rec.signal, fs, res.band_hz))
+        modes = damping_by_mode(rec.signal, fs, 1.0 / f1, modes_hz=modes_hz, max_events=DAMPING_MAX_EVENTS)
+    else:
+        modes = []
     ff = res.fault_frequencies
     print(f"{rec.source} [{rec.channel}]  fs {rec.sample_rate_hz:g} Hz  {rec.rpm:g} r/min  bearing {geom.name}")
     print(f"  fault frequencies: BPFO {ff.bpfo:.2f}  BPFI {ff.bpfi:.2f}  BSF {ff.bsf:.2f}  FTF {ff.ftf:.2f} Hz")
@@ -260,8 +293,11 @@ def run(args) -> int:
     for m, d in damping.items():
         if isinstance(d, DampingEstimate):
             print(
-                f"  damping ({m}): zeta {d.zeta:.4f} +- {d.zeta_std:.4f} at {d.ringing_hz:.0f} Hz, {d.n_events} events"
+                f"  damping ({m}, band {res.band_hz[0]:.0f}-{res.band_hz[1]:.0f} Hz): zeta {d.zeta:.4f} +- "
+                f"{d.zeta_std:.4f} (statistical) at {d.ringing_hz:.0f} Hz, {d.n_events} events"
             )
+    for md in modes:
+        print("  " + describe_mode_damping(md))
     try:
         if args.json_out:
             out = {
@@ -281,9 +317,14 @@ def run(args) -> int:
                 "unclear_reasons": list(res.unclear_reasons),
                 "band_kurtosis": res.band_kurtosis,
                 "damping": {
-                    method: d.to_dict() if isinstance(d, DampingEstimate) else {"error": d}
+                    method: (
+                        {**d.to_dict(), "band_hz": list(res.band_hz)}
+                        if isinstance(d, DampingEstimate)
+                        else {"error": d}
+                    )
                     for method, d in damping.items()
                 },
+                "damping_modes": [md.to_dict() for md in modes],
             }
             os.makedirs(os.path.dirname(os.path.abspath(args.json_out)), exist_ok=True)
             with open(args.json_out, "w", encoding="utf-8") as fh:

@@ -126,6 +126,9 @@ def indicator_names(n_harmonics: int = 3) -> list[str]:
         "damping_ratio_std",
         "ringing_hz",
         "damping_events",
+        "damping_mode_hz",
+        "damping_band_low_hz",
+        "damping_band_high_hz",
         "rms",
         "kurtosis",
         "crest_factor",
@@ -178,6 +181,9 @@ def indicators_from_result(
                 "damping_events": float(d.n_events),
             }
         )
+        if hasattr(d, "mode_hz"):  # a ModeDamping: the mode measured and the union of its bands (Hz)
+            out["damping_mode_hz"] = float(d.mode_hz)
+            out["damping_band_low_hz"], out["damping_band_high_hz"] = float(d.band_hz[0]), float(d.band_hz[1])
     out["rms"] = float(getattr(result, "rms", nan))
     out["kurtosis"] = float(getattr(result, "kurtosis", nan))
     out["crest_factor"] = float(getattr(result, "crest_factor", nan))

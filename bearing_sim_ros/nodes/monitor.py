@@ -9,8 +9,9 @@ with the time of the analysed window's last sample):
 * ``monitor/indicators`` ``sensor_msgs/JointState`` -- named scalar indicators (``name[i]`` -> ``position[i]``):
   per fault line (BPFO, BPFI, BSF, 2xBSF, FTF) its frequency, harmonic amplitudes and SNR; the decided fault as
   ``decision_<kind>`` = 1 (``decision_unclear`` = 1 when fault lines are there but the kind is unclear, see
-  :mod:`bearing_sim_ros.analysis.faults`; all 0 for no fault); the band's spectral kurtosis; damping ratio and
-  its 1-sigma uncertainty, ringing frequency; RMS, kurtosis and crest factor of the window; health level.
+  :mod:`bearing_sim_ros.analysis.faults`; all 0 for no fault); the band's spectral kurtosis; damping ratio of the
+  dominant structural mode, its uncertainty covering the band and estimator choice (``damping_ratio_std``,
+  docs/damping.md), ringing frequency; RMS, kurtosis and crest factor of the window; health level.
   ``ros2 topic echo`` shows names and values; PlotJuggler plots them by name.
 * ``monitor/envelope_spectrum`` ``sensor_msgs/PointCloud2`` -- the squared-envelope spectrum as a table with
   fields ``frequency_hz``, ``amplitude`` (one row per bin: the frequency axis travels with the values).
@@ -22,7 +23,9 @@ with the time of the analysed window's last sample):
   best candidate's line, the message saying the kind is unclear and why; at least WARN while malformed messages
   arrive (until 10 s after the last one). Key-values: the indicators, the decision by name (``decision``: a
   kind, ``none`` or ``unclear``; ``candidate`` the best-scoring kind, ``unclear_reasons`` why it was not named),
-  stream counters, ``bad_messages`` and ``last_bad_message``.
+  the damping ratio's mode and bands (``damping_mode_hz``, ``damping_band_hz``, ``damping_ratio_range``,
+  ``damping_ratio_stat_std``, ``damping_choices``: :func:`damping_values`), stream counters, ``bad_messages``
+  and ``last_bad_message``.
 
 Input checking: every ``accel/batch`` and ``speed`` message is validated (:class:`~bearing_sim_ros.nodes.
 messages.MessageError`); a malformed one is dropped, counted, logged (throttled) and reported -- it never stops
@@ -377,7 +380,7 @@ class MonitorNode(Node):
         if result.band_hz is not None:
             values["band_hz"] = f"{result.band_hz[0]:.0f}-{result.band_hz[1]:.0f}"
         if result.damping is not None:
-            values["damping_method"] = result.damping.method
+            values.update(damping_values(result.damping))
         latency = (time.time_ns() - end_ns) * 1e-9
         with self._lock:
             self.latency_s = latency
@@ -420,6 +423,29 @@ class MonitorNode(Node):
         values["seconds_since_data"] = idle if idle is not None else float("nan")
         status = M.diagnostic_status(name, int(level), text, hardware_id, values)
         self.pub_diag.publish(M.diagnostic_array([status], time.time_ns()))
+
+
+def damping_values(d: Any) -> dict[str, Any]:
+    """The ``/diagnostics`` key-values of a window's damping estimate (``d`` a
+    :class:`~bearing_sim_ros.analysis.damping.ModeDamping`, or a plain ``DampingEstimate`` which gives only the
+    method): which mode was measured (``damping_mode_hz``, Hz), in which bands (``damping_band_hz``, the union,
+    Hz), the range of the band x method choices (``damping_ratio_range``), how many counted
+    (``damping_choices``) and the largest statistical error of one choice (``damping_ratio_stat_std``); the
+    indicator ``damping_ratio_std`` is the total uncertainty that covers the choices."""
+    out: dict[str, Any] = {"damping_method": d.method}
+    mode_hz = getattr(d, "mode_hz", None)
+    if mode_hz is None:
+        return out
+    out.update(
+        {
+            "damping_mode_hz": float(mode_hz),
+            "damping_band_hz": f"{d.band_hz[0]:.0f}-{d.band_hz[1]:.0f}",
+            "damping_ratio_range": f"{d.zeta_low:.4f}-{d.zeta_high:.4f}",
+            "damping_ratio_stat_std": float(d.zeta_stat_std),
+            "damping_choices": f"{d.n_accepted} of {len(d.choices)}",
+        }
+    )
+    return out
 
 
 def unclear_assessment(result: Any, thresholds: HealthThresholds, data_age_s: float | None = None) -> Assessment:

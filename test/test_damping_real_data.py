@@ -1,0 +1,140 @@
+"""Per-mode damping with an uncertainty that covers the band and estimator choice (issue 14, docs/damping.md).
+
+Real data: 2 s of CWRU 12 kHz drive-end records 132 and 144 (skipped when /work/shared/data is absent); simulated:
+a ring-down train at 12 kHz whose two modes have a known damping ratio.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.analysis.damping import (
+    ModeDamping,
+    damping_by_mode,
+    damping_of_mode,
+    estimate_damping,
+    find_modes,
+    mode_bands,
+    mode_in_band,
+)
+from bearing_sim_ros.analysis.streaming import analyze_window
+from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+
+CWRU = "/work/shared/data/cwru"
+FS = 12000.0
+BPFO_1796 = 107.3  # 6205 at 1796 r/min (Hz)
+TWIN_MODES = [(3394.3, 0.0373, 1.0), (5176.2, 0.0158, 0.5)]  # the fitted twin's two upper modes: Hz, zeta, gain
+
+
+def ringdown_train(modes, duration_s, snr_db, seed):
+    """Impacts at BPFO (+-1 % jitter, amplitude 0.7-1.3), each ringing every mode (Hz, zeta, gain); white noise."""
+    rng = np.random.default_rng(seed)
+    n = int(duration_s * FS)
+    t = np.arange(n) / FS
+    x = np.zeros(n)
+    period = 1.0 / BPFO_1796
+    onsets = np.arange(0.002, duration_s - period, period)
+    onsets = onsets + rng.uniform(-0.01, 0.01, onsets.size) * period
+    m = int(0.03 * FS)
+    for t0 in onsets:
+        i0 = int(np.ceil(t0 * FS))
+        tt = t[i0 : i0 + m] - t0
+        a = rng.uniform(0.7, 1.3)
+        for f, z, g in modes:
+            wn = 2 * np.pi * f
+            x[i0 : i0 + m] += a * g * np.exp(-z * wn * tt) * np.sin(wn * np.sqrt(1 - z * z) * tt)
+    return x + rng.normal(0.0, np.sqrt(np.mean(x**2) / 10 ** (snr_db / 10)), n)
+
+
+def test_mode_bands_stop_halfway_to_the_neighbours_and_below_045_fs():
+    bands = mode_bands(3400.0, FS, [2800.0, 5200.0])
+    assert len(bands) >= 2
+    for lo, hi in bands:
+        assert 3100.0 <= lo < 3400.0 < hi <= 4300.0
+    (lo, hi), *_ = mode_bands(5200.0, FS, [3400.0])
+    assert hi == pytest.approx(0.45 * FS) and lo >= 4300.0
+
+
+def test_interval_covers_every_accepted_choice_and_rejects_other_modes():
+    x = ringdown_train(TWIN_MODES, 1.0, 10.0, seed=11)
+    md = damping_of_mode(x, FS, 3394.3, 1.0 / BPFO_1796, [5176.2], max_events=25)
+    assert isinstance(md, ModeDamping) and md.n_accepted >= 4
+    methods = {c.method for c in md.choices if c.accepted}
+    assert methods == {"fit", "log_decrement"}
+    for c in md.choices:
+        if c.accepted:
+            assert md.zeta - md.zeta_std <= c.zeta <= md.zeta + md.zeta_std
+            assert abs(c.ringing_hz - 3394.3) <= 0.05 * 3394.3
+            assert md.band_hz[0] <= c.band_hz[0] < c.band_hz[1] <= md.band_hz[1]
+    assert md.zeta_std >= md.zeta_stat_std > 0
+    d = md.to_dict()
+    assert d["mode_hz"] == pytest.approx(3394.3) and len(d["choices"]) == len(md.choices)
+
+
+@pytest.mark.parametrize("seed,snr_db", [(1, 10.0), (2, 3.0)])
+def test_simulated_two_modes_found_and_true_zeta_within_reported_uncertainty(seed, snr_db):
+    """Known modes (the twin's 3394 Hz, zeta 0.0373 and 5176 Hz, zeta 0.0158), 1 s at 12 kHz: the modes are found
+    from the PSD, each reported ringing frequency is right to 1 % and the true zeta lies in zeta +- zeta_std."""
+    x = ringdown_train(TWIN_MODES, 1.0, snr_db, seed)
+    found = find_modes(x, FS)
+    res = damping_by_mode(x, FS, 1.0 / BPFO_1796, max_events=25)
+    assert len(res) == 2, found
+    for (f, z, _), md in zip(TWIN_MODES, res, strict=True):
+        assert abs(md.mode_hz - f) <= 0.03 * f
+        assert abs(md.ringing_hz - f) <= 0.01 * f
+        assert abs(md.zeta - z) <= md.zeta_std, (f, md.zeta, md.zeta_std, z)
+        assert md.zeta_std < (0.5 if snr_db >= 10 else 1.0) * md.zeta  # informative: excludes 0 (half at 10 dB)
+
+
+def test_monitor_window_reports_the_dominant_mode_with_its_band():
+    """analyze_window (what the monitor runs on each 1 s window) names the dominant mode, its band and an
+    uncertainty that covers the truth; the indicators carry the mode and band."""
+    from bearing_sim_ros.nodes import messages as M
+
+    x = ringdown_train(TWIN_MODES, 1.0, 10.0, seed=5)
+    res = analyze_window(x, FS, get_bearing("6205"), 1796.0 / 60.0, damping_max_events=25)
+    assert res.decision == "outer_race"
+    d = res.damping
+    assert isinstance(d, ModeDamping)
+    assert abs(d.mode_hz - 3394.3) <= 0.03 * 3394.3  # the taller of the two modes
+    assert d.band_hz[0] < d.ringing_hz < d.band_hz[1] and d.band_hz[1] < 0.5 * (3394.3 + 5176.2) + 50.0
+    assert abs(d.zeta - 0.0373) <= d.zeta_std
+    ind = M.indicators_from_result(res, 1796.0 / 60.0)
+    assert ind["damping_mode_hz"] == pytest.approx(d.mode_hz)
+    assert (ind["damping_band_low_hz"], ind["damping_band_high_hz"]) == pytest.approx(d.band_hz)
+    assert ind["damping_ratio"] == pytest.approx(d.zeta) and ind["damping_ratio_std"] == pytest.approx(d.zeta_std)
+
+
+def _record(number: str):
+    from bearing_sim_ros.io.recordings import read_recording
+
+    names = [f for f in os.listdir(CWRU) if f.endswith(f"_{number}.mat")] if os.path.isdir(CWRU) else []
+    if not names:
+        pytest.skip(f"CWRU record {number} not in {CWRU}")
+    return read_recording(os.path.join(CWRU, names[0]))
+
+
+@pytest.mark.parametrize("number", ["132", "144"])
+def test_cwru_interval_covers_both_estimators_in_the_analysis_band(number):
+    """What `bearing-sim analyze` printed before (fit and log decrement in the kurtogram's 4.5-6 kHz band, each with
+    a statistical error of a few per cent) falls inside the reported interval of the mode it rings at: that band
+    is not one of the mode's own bands, so this is a check, not the construction."""
+    rec = _record(number)
+    x = rec.signal[: int(2.0 * rec.sample_rate_hz)]
+    fs = rec.sample_rate_hz
+    period = 1.0 / fault_frequencies(get_bearing("6205"), rec.rpm / 60.0).bpfo
+    band = (4500.0, 6000.0)
+    old = {m: estimate_damping(x, fs, band, period, method=m) for m in ("fit", "log_decrement")}
+    f0 = mode_in_band(x, fs, band)
+    md = damping_of_mode(x, fs, f0, period, [f for f in find_modes(x, fs) if abs(f - f0) > 0.05 * f0], 150)
+    assert {c.method for c in md.choices if c.accepted} == {"fit", "log_decrement"}
+    assert md.zeta_std < md.zeta
+    for m, d in old.items():
+        assert abs(d.ringing_hz - md.ringing_hz) <= 0.05 * md.ringing_hz, m  # the same mode
+        assert md.zeta - md.zeta_std <= d.zeta <= md.zeta + md.zeta_std, (m, d.zeta, md.zeta, md.zeta_std)
+    # the statistical errors alone do not cover the method choice: neither estimate lies in the other's 1 sigma
+    f, lg = old["fit"], old["log_decrement"]
+    assert abs(f.zeta - lg.zeta) > max(f.zeta_std, lg.zeta_std)
