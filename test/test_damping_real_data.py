@@ -138,3 +138,32 @@ def test_cwru_interval_covers_both_estimators_in_the_analysis_band(number):
     # the statistical errors alone do not cover the method choice: neither estimate lies in the other's 1 sigma
     f, lg = old["fit"], old["log_decrement"]
     assert abs(f.zeta - lg.zeta) > max(f.zeta_std, lg.zeta_std)
+
+
+def test_cli_analyze_names_each_mode_and_covers_its_analysis_band_estimates(tmp_path):
+    """`bearing-sim analyze --json` on CWRU 132 (the whole record): every mode's zeta +- zeta_std with its band and
+    per-choice values; the two estimates in the analysis band fall inside the interval of the mode they ring at."""
+    import json
+    import subprocess
+    import sys
+
+    rec = _record("132")
+    out = tmp_path / "a.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", rec.source, "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    modes = doc["damping_modes"]
+    assert len(modes) >= 2 and all(m["n_accepted"] >= 1 and m["choices"] for m in modes)
+    for m in modes:
+        assert m["band_hz"][0] < m["mode_hz"] < m["band_hz"][1]
+        assert f"mode {m['mode_hz']:.0f} Hz" in proc.stdout and f"+- {m['zeta_std']:.4f}" in proc.stdout
+    for method in ("fit", "log_decrement"):
+        d = doc["damping"][method]
+        mine = [m for m in modes if abs(m["ringing_hz"] - d["ringing_hz"]) <= 0.05 * d["ringing_hz"]]
+        assert mine, (method, d["ringing_hz"])
+        assert abs(d["zeta"] - mine[0]["zeta"]) <= mine[0]["zeta_std"], (method, d, mine[0]["zeta"])

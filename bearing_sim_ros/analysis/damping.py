@@ -20,6 +20,13 @@ Two estimators, both fed with the impacts found by :func:`find_impacts`:
 
 ``zeta = sigma / sqrt(sigma^2 + w^2)`` where ``w`` is the damped angular frequency; the
 returned ``ringing_hz = w / (2 pi)``.
+
+Each estimator's ``zeta_std`` is statistical only. On real records (CWRU at 12 kHz) the two estimators, and the
+same estimator in two defensible bands, differ by far more (up to 2x), and a band holding two modes makes the
+single-mode fit lock onto their mixture. :func:`damping_of_mode` / :func:`damping_by_mode` therefore report per
+structural mode (:func:`find_modes`) the values of both estimators over a few bands around the mode
+(:func:`mode_bands`) and a total uncertainty that covers them (:class:`ModeDamping`); docs/damping.md has the
+measurements behind this.
 """
 
 from __future__ import annotations
@@ -59,7 +66,7 @@ class DampingEstimate:
     zeta_std : standard error of ``zeta`` (1 sigma).
     ringing_hz : damped ringing frequency (Hz).
     n_events : number of ring-downs used.
-    method : ``'log_decrement'`` or ``'damped_sinusoid_fit'``.
+    method : ``'log_decrement'`` or ``'damped_sinusoid_fit'`` (``'band_method_spread'``: a :class:`ModeDamping`).
     per_event : per-ring-down zeta values where the method has them (else empty).
     """
 
@@ -465,7 +472,7 @@ def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, fl
 
 #: relative half-widths of the bands tried around each mode: ``f0 * (1 -+ h)``, clipped (see :func:`mode_bands`)
 BAND_HALF_WIDTHS = (0.15, 0.25, 0.35)
-#: the two estimators every band is measured with
+#: the estimators every band is measured with
 METHODS = ("fit", "log_decrement")
 #: a choice measures the mode only if its ringing frequency is within this fraction of the mode's frequency
 RINGING_TOLERANCE = 0.05
