@@ -605,7 +605,8 @@ def mode_bands(
 ) -> list[tuple[float, float]]:
     """The bands (Hz) tried around the mode at ``mode_hz``: ``mode_hz * (1 -+ h)`` for each ``h`` of ``half_widths``,
     each edge clipped at the midpoint to the nearest other mode on that side (``others_hz``) and the upper one at
-    0.45 ``fs`` (below the anti-alias roll-off); duplicates after clipping dropped."""
+    0.45 ``fs`` (below the anti-alias roll-off); a band whose edges both lie within 2 % of ``mode_hz`` of an earlier
+    one's (as clipping makes them) is dropped."""
     lo_lim, hi_lim = 0.0, 0.45 * fs
     for o in np.asarray(others_hz, dtype=float):
         if o < mode_hz:
@@ -615,7 +616,8 @@ def mode_bands(
     bands: list[tuple[float, float]] = []
     for h in half_widths:
         b = (round(max(mode_hz * (1.0 - h), lo_lim), 1), round(min(mode_hz * (1.0 + h), hi_lim), 1))
-        if b[1] > b[0] and b not in bands:
+        near = any(abs(b[0] - o[0]) <= 0.02 * mode_hz and abs(b[1] - o[1]) <= 0.02 * mode_hz for o in bands)
+        if b[1] > b[0] and not near:
             bands.append(b)
     return bands
 
