@@ -65,10 +65,14 @@ def main(argv: list[str] | None = None) -> int:
             tw = [f"{z:.4f} ({f:.0f} Hz)" for f, z in twin if abs(f - md.mode_hz) <= 0.05 * md.mode_hz]
             rows.append(
                 f"| {name} | {md.mode_hz:.0f} (rings {md.ringing_hz:.0f}) | {rng(fit)} | {rng(lgd)} | "
-                f"{md.zeta:.4f} +- {md.zeta_std:.4f} | {md.n_accepted}/{len(md.choices)} | {', '.join(tw) or '-'} |"
+                f"{md.zeta:.4f} +- {md.zeta_std:.4f} | {md.n_accepted}/{len(md.choices)} | "
+                f"{md.decay_range_db:.1f} | {', '.join(tw) or '-'} |"
             )
-    print("| record | mode Hz | zeta fit (over bands) | zeta log decrement | reported zeta +- u | choices | twin |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| record | mode Hz | zeta fit (over bands) | zeta log decrement | reported zeta +- u | choices "
+        "| decay range dB | twin |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
     print()
     print("| record | band | fit | log decrement |")

@@ -72,6 +72,24 @@ def test_interval_covers_every_accepted_choice_and_rejects_other_modes():
     assert md.zeta_std >= md.zeta_stat_std > 0
     d = md.to_dict()
     assert d["mode_hz"] == pytest.approx(3394.3) and len(d["choices"]) == len(md.choices)
+    # the decay range falls with the SNR: 10 dB more noise, several dB less decay to measure
+    noisy = damping_of_mode(ringdown_train(TWIN_MODES, 1.0, 0.0, seed=11), FS, 3394.3, 1.0 / BPFO_1796, [5176.2], 25)
+    assert md.decay_range_db > noisy.decay_range_db + 3.0 > 3.0
+
+
+def test_monitor_diagnostics_name_the_mode_band_and_range():
+    pytest.importorskip("rclpy")
+    from bearing_sim_ros.nodes.monitor import damping_values
+
+    md = damping_of_mode(ringdown_train(TWIN_MODES, 1.0, 10.0, seed=3), FS, 3394.3, 1.0 / BPFO_1796, [5176.2], 25)
+    v = damping_values(md)
+    assert v["damping_method"] == "band_method_spread" and v["damping_mode_hz"] == pytest.approx(3394.3)
+    lo, hi = (float(p) for p in v["damping_band_hz"].split("-"))
+    assert (lo, hi) == pytest.approx(md.band_hz, abs=0.5)
+    zlo, zhi = (float(p) for p in v["damping_ratio_range"].split("-"))
+    assert md.zeta - md.zeta_std <= zlo <= zhi <= md.zeta + md.zeta_std
+    assert v["damping_choices"] == f"{md.n_accepted} of {len(md.choices)}"
+    assert v["damping_decay_range_db"] == pytest.approx(md.decay_range_db)
 
 
 @pytest.mark.parametrize("seed,snr_db", [(1, 10.0), (2, 3.0)])

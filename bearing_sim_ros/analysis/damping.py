@@ -520,7 +520,13 @@ class ModeDamping(DampingEstimate):
     statistical standard error of the accepted choices: ``zeta +- zeta_std`` contains every accepted choice's value
     (a range-type uncertainty, not a Gaussian 1 sigma). ``mode_hz`` : the mode's PSD peak (Hz); ``ringing_hz`` : the
     median ringing frequency of the accepted choices (Hz); ``band_hz`` : the union of the accepted choices' bands
-    (Hz); ``n_events`` : the most ring-downs any accepted choice used; ``choices`` : every (band, method) tried.
+    (Hz); ``n_events`` : the most ring-downs any accepted choice used; ``choices`` : every (band, method) tried;
+    ``decay_range_db`` : how far (dB, median over the bands) the mean ring-down envelope peak stands above the band's
+    floor (noise, stationary vibration and earlier tails: the envelope's lower tail as in
+    :func:`log_decrement_damping`): how much decay the estimate rests on. On the fitted CWRU twin, whose modes'
+    zeta is known, the interval missed it at 14.0 and 10.9 dB (0.0223 +- 0.0128 for 0.0373, 0.0095 +- 0.0015 for
+    0.0158: both estimators read low) and held it with the twin's noise and background off (27.7 and 14.0 dB);
+    docs/damping.md.
     """
 
     mode_hz: float = float("nan")
@@ -529,6 +535,7 @@ class ModeDamping(DampingEstimate):
     zeta_high: float = float("nan")
     zeta_stat_std: float = float("nan")
     choices: list[DampingChoice] = field(default_factory=list)
+    decay_range_db: float = float("nan")
 
     @property
     def n_accepted(self) -> int:
@@ -545,6 +552,7 @@ class ModeDamping(DampingEstimate):
                 "zeta_low": float(self.zeta_low),
                 "zeta_high": float(self.zeta_high),
                 "zeta_stat_std": float(self.zeta_stat_std),
+                "decay_range_db": float(self.decay_range_db),
                 "n_accepted": self.n_accepted,
                 "choices": [c.to_dict() for c in self.choices],
             }
@@ -642,12 +650,17 @@ def damping_of_mode(
     choice counts.
     """
     choices: list[DampingChoice] = []
+    ranges: list[float] = []  # decay range (dB) per band
     # below this a ring-down decays by less than 20 % before the next impact: not measurable from ring-downs
     # (a fit that collapses towards its zero-damping bound ends up here)
     zeta_floor = max(1e-4, np.log(1.0 / 0.8) / (2.0 * np.pi * mode_hz * period_s)) if period_s else 1e-4
     for band in mode_bands(mode_hz, fs, others_hz, half_widths):
         try:
             impacts = find_impacts(x, fs, band, period_s, max_events=max_events)
+            env = np.abs(analytic_band(x, fs, band))
+            if len(impacts):
+                floor = float(np.quantile(env, 0.10)) / 0.459
+                ranges.append(20.0 * np.log10(float(np.mean(env[impacts])) / max(floor, 1e-300)))
         except ValueError as exc:
             for m in methods:
                 choices.append(DampingChoice(band, m, np.nan, np.nan, np.nan, 0, False, str(exc)))
@@ -688,6 +701,7 @@ def damping_of_mode(
         zeta_low=lo,
         zeta_high=hi,
         zeta_stat_std=stat,
+        decay_range_db=float(np.median(ranges)) if ranges else float("nan"),
         choices=choices,
     )
 

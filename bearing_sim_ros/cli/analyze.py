@@ -204,7 +204,8 @@ def describe_mode_damping(md: ModeDamping) -> str:
     return (
         f"damping, mode {md.mode_hz:.0f} Hz (rings at {md.ringing_hz:.0f} Hz, bands within {md.band_hz[0]:.0f}-"
         f"{md.band_hz[1]:.0f} Hz): zeta {md.zeta:.4f} +- {md.zeta_std:.4f} (covers {md.n_accepted} of "
-        f"{len(md.choices)} band x method choices: {md.zeta_low:.4f}-{md.zeta_high:.4f})"
+        f"{len(md.choices)} band x method choices: {md.zeta_low:.4f}-{md.zeta_high:.4f}; ring-downs "
+        f"{md.decay_range_db:.0f} dB above the floor)"
     )
 
 

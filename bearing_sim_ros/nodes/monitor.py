@@ -24,8 +24,8 @@ with the time of the analysed window's last sample):
   arrive (until 10 s after the last one). Key-values: the indicators, the decision by name (``decision``: a
   kind, ``none`` or ``unclear``; ``candidate`` the best-scoring kind, ``unclear_reasons`` why it was not named),
   the damping ratio's mode and bands (``damping_mode_hz``, ``damping_band_hz``, ``damping_ratio_range``,
-  ``damping_ratio_stat_std``, ``damping_choices``: :func:`damping_values`), stream counters, ``bad_messages``
-  and ``last_bad_message``.
+  ``damping_ratio_stat_std``, ``damping_choices``, ``damping_decay_range_db``: :func:`damping_values`), stream
+  counters, ``bad_messages`` and ``last_bad_message``.
 
 Input checking: every ``accel/batch`` and ``speed`` message is validated (:class:`~bearing_sim_ros.nodes.
 messages.MessageError`); a malformed one is dropped, counted, logged (throttled) and reported -- it never stops
@@ -430,8 +430,9 @@ def damping_values(d: Any) -> dict[str, Any]:
     :class:`~bearing_sim_ros.analysis.damping.ModeDamping`, or a plain ``DampingEstimate`` which gives only the
     method): which mode was measured (``damping_mode_hz``, Hz), in which bands (``damping_band_hz``, the union,
     Hz), the range of the band x method choices (``damping_ratio_range``), how many counted
-    (``damping_choices``) and the largest statistical error of one choice (``damping_ratio_stat_std``); the
-    indicator ``damping_ratio_std`` is the total uncertainty that covers the choices."""
+    (``damping_choices``), the largest statistical error of one choice (``damping_ratio_stat_std``) and how far
+    the ring-downs stand above the band's floor (``damping_decay_range_db``, dB); the indicator
+    ``damping_ratio_std`` is the total uncertainty that covers the choices."""
     out: dict[str, Any] = {"damping_method": d.method}
     mode_hz = getattr(d, "mode_hz", None)
     if mode_hz is None:
@@ -443,6 +444,7 @@ def damping_values(d: Any) -> dict[str, Any]:
             "damping_ratio_range": f"{d.zeta_low:.4f}-{d.zeta_high:.4f}",
             "damping_ratio_stat_std": float(d.zeta_stat_std),
             "damping_choices": f"{d.n_accepted} of {len(d.choices)}",
+            "damping_decay_range_db": float(d.decay_range_db),
         }
     )
     return out
