@@ -35,7 +35,9 @@ def reference_runs() -> dict[str, np.ndarray]:
     10th sample of the contact forces (N). The file was written by this function with the kernel of commit
     889ab14, before the inner-race and ball defects existed (fastmath code: the comparison holds on the same
     machine type and numba version); its krogstad_* entries were re-stored after the faster exponential loop
-    (issue 15), which moved them by rounding only (<= 1.6e-11 relative; the rk4 entries unchanged)."""
+    (issue 15), which moved them by rounding only (<= 1.6e-11 relative; the rk4 entries unchanged), and
+    krogstad_acc again when the exponential schemes' filter took each step's mean acceleration (issue 15: up to
+    2.5 % of the peak per sample; its forces and every rk4 entry unchanged, bit for bit)."""
     out: dict[str, np.ndarray] = {}
     for tag, cfg in REFERENCE_CONFIGS.items():
         sim = BearingSimulator(SimConfig(cfg))

@@ -122,22 +122,42 @@ def test_kernel_converges_at_high_order_on_the_bearing() -> None:
     np.testing.assert_allclose(final("rk4", 256), ref, rtol=0, atol=1e-12)
 
 
+def _lag_s(x: np.ndarray, x_ref: np.ndarray) -> float:
+    """The delay (s) of ``x`` behind ``x_ref`` (both at FS): the energy-weighted slope of the cross-spectrum's
+    phase over 0.5-6 kHz."""
+    f = np.fft.rfftfreq(x.size, 1.0 / FS)
+    cross = np.fft.rfft(x) * np.conj(np.fft.rfft(x_ref))
+    w = np.abs(cross)
+    sel = (f > 500.0) & (f < 6000.0)
+    phase = np.angle(cross[sel])
+    return float(-np.sum(w[sel] * phase * f[sel]) / np.sum(w[sel] * 2.0 * np.pi * f[sel] ** 2))
+
+
 @pytest.mark.parametrize("point", [{}, CORNER], ids=["defaults", "LGEV2-23N-1200"])
 def test_recommended_scheme_agrees_with_fine_rk4(point: dict) -> None:
     """krogstad_rk4 at its default step vs classical RK4 at 1.25 us (8x finer than RK4's default) on 0.5 s:
-    RMS, BPFO envelope line, damping ratio and the band spectrum to 0.45 fs (energy-weighted, and each band
-    within 20 dB of the strongest) agree within 1 %."""
+    RMS, BPFO envelope line, damping ratio and the band spectrum to 0.45 fs agree within 1 % -- every one of
+    the 18 bands, the weak ones 30-41 dB down included (they differed by 5-6 % when the filter took the
+    acceleration at one instant per step; the step's mean removes the alias, docs/kernel.md) -- and the
+    mean-fed filter keeps the output's timing."""
     n = int(0.5 * FS)
     ref = BearingSimulator(SimConfig({**point, "solver.step_s": 1.0 / (FS * 40)}))
     x_ref = ref.advance(n)
     sim = BearingSimulator(SimConfig({**point, "solver.scheme": "krogstad_rk4"}))
     assert sim.step_s == pytest.approx(1.0e-5)
-    a = agreement(sim.advance(n), x_ref, FS, ref.fault_frequencies().bpfo)
+    x = sim.advance(n)
+    a = agreement(x, x_ref, FS, ref.fault_frequencies().bpfo)
     assert a.rms < 0.01
     assert a.bpfo_line < 0.01
     assert a.zeta < 0.01
     assert a.band_weighted < 0.01
     assert a.band_top < 0.01
+    assert a.band_max < 0.01, a.band_levels
+    # Timing: as with the point-fed filter, a sample is the filtered signal one internal step before its time
+    # (both kernels), so the output lags the 1.25 us reference by the difference of the steps, 8.75 us; a
+    # half-step error of the mean-fed filter's delay would show as 3.75 or 13.75 us.
+    assert sim.output_delay_s == ref.output_delay_s
+    assert _lag_s(x, x_ref) == pytest.approx(sim.step_s - ref.step_s, abs=0.3e-6)
 
 
 def test_lawson_is_worse_than_krogstad_at_the_stiff_corner() -> None:
@@ -299,3 +319,46 @@ def test_band_figures_of_the_agreement() -> None:
     share = 10.0 ** (lv / 20.0)
     assert a.band_of_total == pytest.approx(0.02 * share.max() / np.linalg.norm(share), rel=1e-6)
     assert a.band_of_total < a.band_max
+
+
+@pytest.mark.parametrize("steps", [3, 4, 5, 8, 10])
+def test_mean_fed_filter_matches_the_point_fed_one(steps: int) -> None:
+    """The exponential schemes' anti-alias filter, fed each step's mean acceleration (a box of one step,
+    sinc(f h), centred half a step late), has with the box the point-fed filter's gain to 3e-4 up to 0.425 fs
+    and 4e-3 to 0.45 fs, the same delay (symmetric, 48 M + 2 taps: half a step more than the box's advance) and
+    unity DC gain."""
+    from scipy.signal import freqz
+
+    from bearing_sim_ros.model.simulator import antialias_fir
+
+    fs_in = FS * steps
+    point = antialias_fir(FS, steps, 0.4)
+    mean = antialias_fir(FS, steps, 0.4, mean_feed=True)
+    assert mean.size == point.size + 1 and np.allclose(mean, mean[::-1], rtol=0, atol=1e-15)
+    assert math.isclose(mean.sum(), 1.0, rel_tol=1e-12)
+    f = np.linspace(50.0, 0.45 * FS, 400)
+    g_point = np.abs(freqz(point, worN=2 * np.pi * f / fs_in)[1])
+    g_mean = np.abs(freqz(mean, worN=2 * np.pi * f / fs_in)[1]) * np.sinc(f / fs_in)
+    ratio = g_mean / g_point
+    assert np.max(np.abs(ratio[f <= 0.425 * FS] - 1.0)) < 3e-4
+    assert np.max(np.abs(ratio - 1.0)) < 4e-3
+
+
+def test_rk4_keeps_the_point_fed_filter_and_its_output() -> None:
+    """Classical RK4 (the reference) is unchanged: its filter is scipy's firwin, bit for bit, and its output
+    equals the stored outer-race reference run (test_fault_kinds' file, rk4 entry) on this machine type."""
+    from pathlib import Path
+
+    import llvmlite.binding as llvm
+    import numba
+    from scipy.signal import firwin
+
+    from bearing_sim_ros.model.simulator import antialias_fir
+
+    np.testing.assert_array_equal(antialias_fir(FS, 10, 0.4), firwin(481, 0.4 * FS, window=("kaiser", 8.0), fs=FS * 10))
+    stored = np.load(Path(__file__).parent / "data" / "outer_defect_reference.npz")
+    x = BearingSimulator(SimConfig({"solver.settle_s": 0.02})).advance(1000)
+    if str(stored["host_cpu"]) == llvm.get_host_cpu_name() and str(stored["numba_version"]) == numba.__version__:
+        assert np.array_equal(x, stored["rk4_acc"])
+    else:  # another CPU type or numba version: fastmath rounding only
+        np.testing.assert_allclose(x, stored["rk4_acc"], rtol=1e-7, atol=1e-7 * np.abs(stored["rk4_acc"]).max())

@@ -587,16 +587,19 @@ def _make_integrator(exp: bool, fastmath, f):
             half_s = phi_s + 0.5 * h * w_s
             f(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
 
-            # The acceleration at the step's start feeds the anti-alias filter (exp: the rings have no L, so
-            # there k1 = G1 = f).
-            pos = istate[I_FIR_POS]
-            acc = k1[acc_index]
-            fir_buf[pos] = acc
-            fir_buf[pos + n_fir] = acc
-            pos += 1
-            if pos == n_fir:
-                pos = 0
-            istate[I_FIR_POS] = pos
+            if exp:
+                # exp: the anti-alias filter takes the step's mean acceleration at the step's end (below).
+                v_start = y[acc_index]
+            else:
+                # The acceleration at the step's start feeds the anti-alias filter.
+                pos = istate[I_FIR_POS]
+                acc = k1[acc_index]
+                fir_buf[pos] = acc
+                fir_buf[pos + n_fir] = acc
+                pos += 1
+                if pos == n_fir:
+                    pos = 0
+                istate[I_FIR_POS] = pos
             if rec_stride > 0 and istate[I_STEP_MOD] % rec_stride == 0:
                 r = istate[I_REC_N]
                 if r < rec_q.shape[0]:
@@ -711,6 +714,19 @@ def _make_integrator(exp: bool, fastmath, f):
                 for j in range(nb):
                     y[r0 + j] = tmp[r0 + j]
                     y[v0 + j] = tmp[v0 + j]
+                # exp: the step's mean acceleration, its velocity change / h (the rings and the sensor mass take
+                # the classical RK4 arithmetic: (k1 + 2 k2 + 2 k3 + k4) / 6), feeds the anti-alias filter: the
+                # acceleration through a box of one step before it is sampled, not its value at one instant, so
+                # that the non-smooth forces' content near multiples of the internal rate does not alias into
+                # the band (the simulator's filter undoes the box's droop and half-step advance; docs/kernel.md).
+                pos = istate[I_FIR_POS]
+                acc = (y[acc_index] - v_start) / h
+                fir_buf[pos] = acc
+                fir_buf[pos + n_fir] = acc
+                pos += 1
+                if pos == n_fir:
+                    pos = 0
+                istate[I_FIR_POS] = pos
             phase[0] = phi_c + h * w_c
             phase[1] = phi_s + h * w_s
 

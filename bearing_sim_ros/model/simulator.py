@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import firwin
+from scipy.special import i0
 
 from . import kernel as K
 from . import measurement_chain
@@ -34,6 +35,37 @@ from .preload import thrust_contact
 from .statics import static_approach
 
 FIR_TAPS_PER_PHASE = 48  # Kaiser (beta 8) transition about 0.04 fs wide
+FIR_KAISER_BETA = 8.0
+
+
+def antialias_fir(sample_rate_hz: float, steps: int, cutoff: float, mean_feed: bool = False) -> np.ndarray:
+    """Taps of the anti-alias low-pass at the internal rate ``sample_rate_hz * steps`` (Hz), cut-off ``cutoff``
+    x sample_rate_hz, unity gain at DC, symmetric.
+
+    ``mean_feed`` False (classical RK4): a Kaiser-windowed sinc (beta 8) of ``48 steps + 1`` taps
+    (``scipy.signal.firwin``), fed with the acceleration at each step's start. True (the exponential schemes):
+    fed with each step's mean acceleration, which is the signal through a box of one step (gain
+    ``sinc(f h)``, centred half a step later). The same windowed sinc is then sampled half a step off and
+    passed through a 5-tap correction of the box's droop (``1 / sinc`` to fourth order in ``f h``): ``48 steps
+    + 2`` taps, whose delay is half a step longer than the point-fed filter's, so that the output's timing is
+    the same. With the box, its gain is within 3e-4 of the point-fed filter's up to 0.425 fs for 3 or more
+    steps per sample (4e-5 at 5), within 4e-3 up to 0.45 fs (docs/kernel.md)."""
+    fs_internal = sample_rate_hz * steps
+    if not mean_feed:
+        return firwin(
+            FIR_TAPS_PER_PHASE * steps + 1, cutoff * sample_rate_hz, window=("kaiser", FIR_KAISER_BETA), fs=fs_internal
+        )
+    half_width = 0.5 * FIR_TAPS_PER_PHASE * steps  # the Kaiser window's half-width (steps), as firwin's above
+    # Half-step offsets about the centre; the correction adds 2 steps of delay, so the window's outermost
+    # sample on each side (weight < 1e-4 of the centre's) is left out.
+    t = np.arange(FIR_TAPS_PER_PHASE * steps - 2) + 0.5 - (half_width - 1.0)
+    fc = cutoff * sample_rate_hz / fs_internal  # cycles per step
+    window = i0(FIR_KAISER_BETA * np.sqrt(np.clip(1.0 - (t / half_width) ** 2, 0.0, None))) / i0(FIR_KAISER_BETA)
+    proto = 2.0 * fc * np.sinc(2.0 * fc * t) * window
+    proto /= np.sum(proto)
+    # Symmetric [c2, c1, c0, c1, c2], sum 1, gain 1 + w^2 / 24 + 7 w^4 / 5760 = 1 / sinc to O(w^6) (w = 2 pi f h).
+    c1, c2 = np.linalg.solve(np.array([[1.0, 4.0], [1.0 / 12.0, 16.0 / 12.0]]), [-1.0 / 24.0, 7.0 / 5760.0])
+    return np.convolve(proto, [c2, c1, 1.0 - 2.0 * (c1 + c2), c1, c2])
 
 
 class SimulationDiverged(RuntimeError):
@@ -493,12 +525,16 @@ class BearingSimulator:
         self._fill_params(config, self.derived)
         self._check_step_stability()
         self._chain = measurement_chain.from_config(config)  # background, transfer path, acquisition (or None)
-        n_taps = FIR_TAPS_PER_PHASE * self.steps_per_sample + 1
         fs_internal = self.sample_rate_hz * self.steps_per_sample
-        self._fir = firwin(
-            n_taps, config["solver.antialias_cutoff"] * self.sample_rate_hz, window=("kaiser", 8.0), fs=fs_internal
+        # exp: the kernel feeds the filter each step's mean acceleration (antialias_fir)
+        self._fir = antialias_fir(
+            self.sample_rate_hz,
+            self.steps_per_sample,
+            config["solver.antialias_cutoff"],
+            mean_feed=config["solver.scheme"] != "rk4",
         )
-        self.output_delay_s = 0.5 * (n_taps - 1) / fs_internal
+        n_taps = self._fir.size
+        self.output_delay_s = 0.5 * FIR_TAPS_PER_PHASE * self.steps_per_sample / fs_internal
         self._fir_buf = np.zeros(2 * n_taps)
         self._istate = np.zeros(K.N_ISTATE, dtype=np.int64)
         self._phase = np.zeros(2)
