@@ -39,13 +39,15 @@ from bearing_sim_ros.discrepancy.twin import fit_twin, psd_within_db
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.geometry import get_bearing
 from bearing_sim_ros.model.simulator import BearingSimulator
+from bearing_sim_ros.workflows.fault_kinds import CWRU_MOTOR_PRELOAD_N
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("BEARING_DATA_DIR") or REPO.parent / "shared" / "data")
 G = 9.80665
 IN_MM = 25.4
 
-#: The README's conditions (CWRU 12 kHz drive end): 6205, defect in our (top) load zone, cut-off 0.47 fs.
+#: The README's conditions (CWRU 12 kHz drive end): 6205, defect in our (top) load zone, cut-off 0.47 fs
+#: (``--preload`` adds the motor bearing's axial spring preload).
 CONDITIONS: dict[str, Any] = {
     "bearing": "6205",
     "sample_rate_hz": 12000.0,
@@ -155,8 +157,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--housing-masses", default="none", help="candidate outer ring + housing masses (kg; none = the model's)"
     )
+    ap.add_argument(
+        "--preload",
+        type=float,
+        default=0.0,
+        help=f"axial spring preload of the motor bearing (N; SKF's rule: {CWRU_MOTOR_PRELOAD_N:g}; default 0, "
+        "the stored profile's model)",
+    )
     ap.add_argument("--json")
     args = ap.parse_args(argv)
+    if args.preload:
+        CONDITIONS["axial_preload_n"] = args.preload
     t0, c0 = time.perf_counter(), time.process_time()
     x130, base130 = load_record("130", args.duration)
     if args.profile:
