@@ -36,8 +36,9 @@ def reference_runs() -> dict[str, np.ndarray]:
     889ab14, before the inner-race and ball defects existed (fastmath code: the comparison holds on the same
     machine type and numba version); its krogstad_* entries were re-stored after the faster exponential loop
     (issue 15), which moved them by rounding only (<= 1.6e-11 relative; the rk4 entries unchanged), and
-    krogstad_acc again when the exponential schemes' filter took each step's mean acceleration (issue 15: up to
-    2.5 % of the peak per sample; its forces and every rk4 entry unchanged, bit for bit)."""
+    krogstad_* again when the exponential schemes' filter took each step's mean acceleration and their steps
+    across a defect edge or centre were sub-stepped (issue 15: the acceleration by up to 2.4 % of its peak per
+    sample, the forces by up to 0.1 %; every rk4 entry unchanged, bit for bit)."""
     out: dict[str, np.ndarray] = {}
     for tag, cfg in REFERENCE_CONFIGS.items():
         sim = BearingSimulator(SimConfig(cfg))

@@ -362,3 +362,21 @@ def test_rk4_keeps_the_point_fed_filter_and_its_output() -> None:
         assert np.array_equal(x, stored["rk4_acc"])
     else:  # another CPU type or numba version: fastmath rounding only
         np.testing.assert_allclose(x, stored["rk4_acc"], rtol=1e-7, atol=1e-7 * np.abs(stored["rk4_acc"]).max())
+
+
+def test_defect_crossings_are_sub_stepped() -> None:
+    """A step in which a ball crosses the outer-race defect's edge or centre (the drop's slope changes sign
+    there: the viscous force jumps) is redone as sub-steps: at the stiff corner and 8 steps per sample the
+    4.5-5 kHz band (29 dB down) is within 1 % of the fine reference (1.37 % without the sub-steps, a first-order
+    error that depended on where the crossings fell in the step), and under 0.5 % of the steps are redone; RK4
+    redoes none."""
+    n = int(0.5 * FS)
+    ref = BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0 / (FS * 40)}))
+    x_ref = ref.advance(n)
+    sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "krogstad_rk4", "solver.exp_step_s": 1.0 / (FS * 8)}))
+    done, steps = sim.refined_steps, sim.steps_taken
+    a = agreement(sim.advance(n), x_ref, FS, ref.fault_frequencies().bpfo)
+    assert a.band_max < 0.01, a.band_levels
+    share = (sim.refined_steps - done) / (sim.steps_taken - steps)
+    assert 0.0 < share < 0.005, share
+    assert ref.refined_steps == 0

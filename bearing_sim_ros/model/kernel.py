@@ -164,7 +164,11 @@ def sensor_index(nb: int) -> int:
 I_FIR_POS = 0
 I_STEP_MOD = 1
 I_REC_N = 2
-N_ISTATE = 3
+#: exp: how many steps were redone as sub-steps at a defect crossing (cumulative).
+I_REFINED = 3
+N_ISTATE = 4
+#: exp: sub-steps of a step in which a ball crosses the outer-race defect's edge or centre.
+EXP_EVENT_SUBSTEPS = 8
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -491,7 +495,119 @@ def _make_integrator(exp: bool, fastmath, f):
     cos/sin at a step's start is the previous step's end, rotated (exact cos/sin again at each output
     sample's first step); each ball's coefficients of its level are copied into contiguous rows ``cw`` only
     when its level changes (no per-stage gather from the level table), and the zero lower-left entry of
-    every coefficient (the block is upper triangular) is not multiplied."""
+    every coefficient (the block is upper triangular) is not multiplied.
+
+    exp, outer-race defect: a step in which a ball crosses the defect's edge or its centre (where the drop's
+    slope, so the contact's deformation rate, changes sign: a jump of the viscous force) is redone from its start
+    as :data:`EXP_EVENT_SUBSTEPS` sub-steps of ``h / EXP_EVENT_SUBSTEPS`` (coefficients ``coef[3:6]``). The
+    crossings follow from the balls' angles alone (kinematics), so they are known before the step."""
+
+    @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy", inline="always")
+    def substeps(y, m, h, phi_c, phi_s, cb, sb, p, nb, th_base, coef, forces, work, k1, k2, k3, k4, tmp, c0, s0,
+                 cm, sm, c1, s1, lv, ld):  # fmt: skip
+        # m exponential RK4 sub-steps of h / m from (y, phi_c, phi_s), the balls' coefficients gathered from the
+        # level table coef[3 + n] (the step h / m) per sub-step: rare, so plainly written.
+        n = y.shape[0]
+        nq = RING_DOFS + nb + SENSOR_DOFS
+        r0 = BALL_DOF0
+        v0 = nq + BALL_DOF0
+        hf = h / m
+        w_c = p[P_WC]
+        w_s = p[P_WS]
+        chf = math.cos(0.5 * hf * w_c)
+        shf = math.sin(0.5 * hf * w_c)
+        rate = p[P_CB] / p[P_MB]
+        half_h = 0.5 * hf
+        sixth_h = hf / 6.0
+        for k in range(m):
+            pc = phi_c + k * hf * w_c
+            ps = phi_s + k * hf * w_s
+            cp = math.cos(pc)
+            sp = math.sin(pc)
+            cpm = cp * chf - sp * shf
+            spm = sp * chf + cp * shf
+            cp1 = cpm * chf - spm * shf
+            sp1 = spm * chf + cpm * shf
+            for j in range(nb):
+                c0[j] = cp * cb[j] - sp * sb[j]
+                s0[j] = sp * cb[j] + cp * sb[j]
+                cm[j] = cpm * cb[j] - spm * sb[j]
+                sm[j] = spm * cb[j] + cpm * sb[j]
+                c1[j] = cp1 * cb[j] - sp1 * sb[j]
+                s1[j] = sp1 * cb[j] + cp1 * sb[j]
+            f(y, k1, c0, s0, th_base, pc, ps, p, nb, forces, work)
+            for j in range(nb):
+                nd = (1 if forces[0, j] > 0.0 else 0) + (1 if forces[1, j] > 0.0 else 0)
+                lv[j] = 3 + nd
+                ld[j] = nd * rate
+            for i in range(n):
+                tmp[i] = y[i] + half_h * k1[i]
+            for j in range(nb):
+                q = coef[lv[j]]
+                tmp[r0 + j] = y[r0 + j] + q[C_A, E_RR] * k1[r0 + j] + q[C_A, E_RV] * k1[v0 + j]
+                tmp[v0 + j] = y[v0 + j] + q[C_A, E_VV] * k1[v0 + j]
+            f(tmp, k2, cm, sm, th_base, pc + half_h * w_c, ps + half_h * w_s, p, nb, forces, work)
+            for j in range(nb):
+                dv = tmp[v0 + j] - y[v0 + j]
+                k2[r0 + j] -= dv
+                k2[v0 + j] += ld[j] * dv
+            for i in range(n):
+                tmp[i] = y[i] + half_h * k2[i]
+            for j in range(nb):
+                q = coef[lv[j]]
+                tmp[r0 + j] = (
+                    y[r0 + j]
+                    + q[C_B1, E_RR] * k1[r0 + j]
+                    + q[C_B1, E_RV] * k1[v0 + j]
+                    + q[C_B, E_RR] * k2[r0 + j]
+                    + q[C_B, E_RV] * k2[v0 + j]
+                )
+                tmp[v0 + j] = y[v0 + j] + q[C_B1, E_VV] * k1[v0 + j] + q[C_B, E_VV] * k2[v0 + j]
+            f(tmp, k3, cm, sm, th_base, pc + half_h * w_c, ps + half_h * w_s, p, nb, forces, work)
+            for j in range(nb):
+                dv = tmp[v0 + j] - y[v0 + j]
+                k3[r0 + j] -= dv
+                k3[v0 + j] += ld[j] * dv
+            for i in range(n):
+                tmp[i] = y[i] + hf * k3[i]
+            for j in range(nb):
+                q = coef[lv[j]]
+                tmp[r0 + j] = (
+                    y[r0 + j]
+                    + q[C_C1, E_RR] * k1[r0 + j]
+                    + q[C_C1, E_RV] * k1[v0 + j]
+                    + q[C_C3, E_RR] * k3[r0 + j]
+                    + q[C_C3, E_RV] * k3[v0 + j]
+                )
+                tmp[v0 + j] = y[v0 + j] + q[C_C1, E_VV] * k1[v0 + j] + q[C_C3, E_VV] * k3[v0 + j]
+            f(tmp, k4, c1, s1, th_base, pc + hf * w_c, ps + hf * w_s, p, nb, forces, work)
+            for j in range(nb):
+                dv = tmp[v0 + j] - y[v0 + j]
+                k4[r0 + j] -= dv
+                k4[v0 + j] += ld[j] * dv
+            for j in range(nb):
+                q = coef[lv[j]]
+                tmp[r0 + j] = y[r0 + j] + (
+                    q[C_W1, E_RR] * k1[r0 + j]
+                    + q[C_W1, E_RV] * k1[v0 + j]
+                    + q[C_W2, E_RR] * k2[r0 + j]
+                    + q[C_W2, E_RV] * k2[v0 + j]
+                    + q[C_W3, E_RR] * k3[r0 + j]
+                    + q[C_W3, E_RV] * k3[v0 + j]
+                    + q[C_W4, E_RR] * k4[r0 + j]
+                    + q[C_W4, E_RV] * k4[v0 + j]
+                )
+                tmp[v0 + j] = y[v0 + j] + (
+                    q[C_W1, E_VV] * k1[v0 + j]
+                    + q[C_W2, E_VV] * k2[v0 + j]
+                    + q[C_W3, E_VV] * k3[v0 + j]
+                    + q[C_W4, E_VV] * k4[v0 + j]
+                )
+            for i in range(n):
+                y[i] += sixth_h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            for j in range(nb):
+                y[r0 + j] = tmp[r0 + j]
+                y[v0 + j] = tmp[v0 + j]
 
     @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy")
     def run(
@@ -536,6 +652,13 @@ def _make_integrator(exp: bool, fastmath, f):
         # is upper triangular, so every coefficient's vr entry is zero), copied only when the level changes.
         cw = np.empty((3 * N_COEF, nb))
         rate = p[P_CB] / p[P_MB]
+        # exp: the outer-race defect's crossings (edge: cos of the angle from its centre = cos_in; centre: the
+        # sine's sign), each step redone as EXP_EVENT_SUBSTEPS sub-steps
+        refine_def = exp and p[P_DEF_ON] > 0.5 and coef.shape[0] > 3
+        cos_in = math.cos(p[P_DEF_HALF] / p[P_RO])
+        y_start = np.empty(n)
+        lv_f = np.empty(nb, dtype=np.int64)
+        ld_f = np.empty(nb)
         r0 = BALL_DOF0
         v0 = nq + BALL_DOF0
         for j in range(nb):
@@ -583,6 +706,22 @@ def _make_integrator(exp: bool, fastmath, f):
             cp_next = cp1
             sp_next = sp1
             rotated = True
+            event = False
+            if refine_def:
+                dc = p[P_DEF_COS]
+                ds = p[P_DEF_SIN]
+                lim = p[P_DEF_COSLIM]
+                for j in range(nb):
+                    ca = c0[j] * dc + s0[j] * ds
+                    ce = c1[j] * dc + s1[j] * ds
+                    if ca > lim or ce > lim:
+                        sa = s0[j] * dc - c0[j] * ds
+                        se = s1[j] * dc - c1[j] * ds
+                        if (ca > cos_in) != (ce > cos_in) or (sa > 0.0) != (se > 0.0):
+                            event = True
+                if event:
+                    for i in range(n):
+                        y_start[i] = y[i]
             half_c = phi_c + 0.5 * h * w_c
             half_s = phi_s + 0.5 * h * w_s
             f(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)
@@ -714,6 +853,12 @@ def _make_integrator(exp: bool, fastmath, f):
                 for j in range(nb):
                     y[r0 + j] = tmp[r0 + j]
                     y[v0 + j] = tmp[v0 + j]
+                if event:  # a defect crossing in the step: redo it as EXP_EVENT_SUBSTEPS sub-steps
+                    for i in range(n):
+                        y[i] = y_start[i]
+                    substeps(y, EXP_EVENT_SUBSTEPS, h, phi_c, phi_s, cb, sb, p, nb, th_base, coef, forces, work, k1,
+                             k2, k3, k4, tmp, c0, s0, cm, sm, c1, s1, lv_f, ld_f)  # fmt: skip
+                    istate[I_REFINED] += 1
                 # exp: the step's mean acceleration, its velocity change / h (the rings and the sensor mass take
                 # the classical RK4 arithmetic: (k1 + 2 k2 + 2 k3 + k4) / 6), feeds the anti-alias filter: the
                 # acceleration through a box of one step before it is sampled, not its value at one instant, so

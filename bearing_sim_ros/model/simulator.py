@@ -558,7 +558,14 @@ class BearingSimulator:
             p[index] = SLOT_VALUES[name](config, d)
         self._gain = config["effects.transmission.gain"] if config["effects.transmission.enabled"] else 1.0
         if config["solver.scheme"] != "rk4":  # exponential RK4: L and its step coefficients, once per change
-            self._coef = K.exp_coefficients(d.ball_damping, d.ball_mass, self.step_s, config["solver.scheme"])
+            # rows 0-2: the step h; rows 3-5: the sub-step of a step redone at a defect crossing
+            scheme = config["solver.scheme"]
+            self._coef = np.concatenate(
+                [
+                    K.exp_coefficients(d.ball_damping, d.ball_mass, self.step_s, scheme),
+                    K.exp_coefficients(d.ball_damping, d.ball_mass, self.step_s / K.EXP_EVENT_SUBSTEPS, scheme),
+                ]
+            )
         extra = config["effects.transmission.noise_stddev"] if config["effects.transmission.enabled"] else 0.0
         self._noise = math.hypot(config["noise_stddev"], extra)
 
@@ -750,7 +757,13 @@ class BearingSimulator:
     def step_coefficients(self) -> np.ndarray | None:
         """A copy of the exponential scheme's step-coefficient table in use (:func:`kernel.exp_coefficients`,
         shape (3, N_COEF, 4), s), or None with ``solver.scheme = rk4``."""
-        return None if self.config["solver.scheme"] == "rk4" else self._coef.copy()
+        return None if self.config["solver.scheme"] == "rk4" else self._coef[:3].copy()
+
+    @property
+    def refined_steps(self) -> int:
+        """Exponential schemes: internal steps redone as sub-steps at an outer-race defect crossing since the
+        start (settling included); 0 for rk4."""
+        return int(self._istate[K.I_REFINED])
 
     @property
     def cage_angle_rad(self) -> float:
