@@ -120,7 +120,7 @@ def _read(path: str, channel, cond: dict, duration: float, holdout: bool = False
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..discrepancy.conditions import InputError, baseline_config, read_conditions
+    from ..discrepancy.conditions import InputError, baseline_config, load_range_of, read_conditions
     from ..discrepancy.report import evaluate_holdout, run_discrepancy, write_outputs
 
     log = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
@@ -137,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
                 cond["speed_rpm"] = rec.rpm
             if "bearing" not in cond and rec.bearing_hint:
                 cond["bearing"] = rec.bearing_hint
-            fit_load = "load_n" not in cond
+            load_range = load_range_of(cond, "--conditions")  # load_n +- load_tolerance_n: a held nuisance
+            fit_load = "load_n" not in cond or load_range is not None
             base = baseline_config(args.baseline_config, cond)
             # every held-out record is read and checked before the fit, not after it
             holdouts = []
@@ -158,10 +159,17 @@ def run(args: argparse.Namespace) -> int:
                 )
                 if hrec.rpm is not None and "speed_rpm" not in own:
                     hcond["speed_rpm"] = hrec.rpm
-                holdouts.append((path, hx, baseline_config(args.baseline_config, hcond)))
+                holdouts.append((path, hx, baseline_config(args.baseline_config, hcond), load_range_of(hcond)))
             log(
                 f"baseline: {base['bearing']} at {base['speed_rpm']:g} r/min, fs {base['sample_rate_hz']:g} Hz, "
-                "load " + ("fitted (nuisance)" if fit_load else f"{base['load_n']:g} N")
+                "load "
+                + (
+                    "fitted (nuisance)"
+                    if load_range is None and fit_load
+                    else f"fitted (nuisance) in {load_range[0]:g}-{load_range[1]:g} N"
+                    if load_range
+                    else f"{base['load_n']:g} N"
+                )
             )
             log(f"simulations: {executor.kind}, {executor.n_workers} worker(s)")
             result = run_discrepancy(
@@ -172,9 +180,18 @@ def run(args: argparse.Namespace) -> int:
                 progress=not args.quiet,
                 log=log,
                 executor=executor,
+                load_range=load_range,
             )
-            for path, hx, hbase in holdouts:
-                h = evaluate_holdout(result, hx, hbase, Path(path).name, fit_load_nuisance=fit_load, executor=executor)
+            for path, hx, hbase, h_range in holdouts:
+                h = evaluate_holdout(
+                    result,
+                    hx,
+                    hbase,
+                    Path(path).name,
+                    fit_load_nuisance=fit_load,
+                    executor=executor,
+                    load_range=h_range,
+                )
                 log(f"holdout {Path(path).name}: gap {h['before'].gap:.2f} -> {h['after'].gap:.2f}")
                 result.holdouts.append(h)
             rep = write_outputs(result, args.out, source=str(args.measured))

@@ -80,6 +80,7 @@ def read_conditions(path: str | None) -> dict:
             )
         flat = flatten(data)
         fault = flat.pop("fault", None)
+        tolerance = flat.pop(LOAD_TOLERANCE_KEY, None)
         unknown = [k for k in flat if k not in param_specs()]
         if unknown:
             raise InputError(
@@ -90,9 +91,39 @@ def read_conditions(path: str | None) -> dict:
         out = {k: checked.get(k) for k in flat}
         if fault is not None:
             out = {**fault_conditions(fault, clip(path, 120)), **out}
+        if tolerance is not None:
+            out[LOAD_TOLERANCE_KEY] = tolerance
+            load_range_of(out, clip(path, 120))  # checked here: one line naming the file
         return out
     except ConfigError as exc:
         raise InputError(str(exc)) from None
+
+
+#: The conditions' key of the rig's radial-load tolerance (N): with ``load_n`` it makes the load a nuisance
+#: fitted inside ``load_n +- load_tolerance_n`` (the rig's real radial load, known roughly).
+LOAD_TOLERANCE_KEY = "load_tolerance_n"
+
+
+def load_range_of(conditions: dict, where: str = "conditions") -> tuple[float, float] | None:
+    """The radial load's range (N) ``(load_n - tol, load_n + tol)`` when the conditions give ``load_n`` and
+    ``load_tolerance_n`` (tol >= 0 and below ``load_n``; a zero tolerance is the load given exactly: ``None``);
+    ``None`` without a tolerance. Bad values raise :class:`InputError` with one line ``WHERE: what is wrong``."""
+    tol = conditions.get(LOAD_TOLERANCE_KEY)
+    if tol is None:
+        return None
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(float(tol)) or tol < 0:
+        raise InputError(f"{where}: {LOAD_TOLERANCE_KEY}: expected a number of newtons >= 0, got {clip(repr(tol), 60)}")
+    load = conditions.get("load_n")
+    if load is None:
+        raise InputError(f"{where}: {LOAD_TOLERANCE_KEY} needs load_n (the rig's radial load it is a tolerance of)")
+    load, tol = float(load), float(tol)
+    if tol >= load:
+        raise InputError(
+            f"{where}: {LOAD_TOLERANCE_KEY} {tol:g} N must be below load_n {load:g} N (the load stays positive)"
+        )
+    if tol == 0.0:
+        return None
+    return (load - tol, load + tol)
 
 
 def fault_conditions(fault: object, where: str = "fault") -> dict[str, bool]:
@@ -117,7 +148,7 @@ def fault_of(config: SimConfig) -> str:
 def baseline_config(baseline_yaml: str | None, conditions: dict) -> SimConfig:
     """Baseline model (``--baseline-config``, default: the schema defaults) at the given conditions (a ``fault``
     entry is replaced by its defect switches, :func:`fault_conditions`)."""
-    conditions = dict(conditions)
+    conditions = {k: v for k, v in conditions.items() if k != LOAD_TOLERANCE_KEY}  # a range, not a parameter
     if "fault" in conditions:  # explicit defect.* conditions win
         conditions = {**fault_conditions(conditions.pop("fault")), **conditions}
     try:

@@ -16,7 +16,7 @@ from bearing_sim_ros.model.config import SimConfig, nest
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 
 from .conditions import check_fault_line, check_signal
-from .search import Evaluation, Problem, fit_load, select_effects
+from .search import LOAD_RANGE_N, NOISE_GRID, Evaluation, Problem, fit_load, select_effects
 
 __all__ = ["DiscrepancyResult", "run_discrepancy", "evaluate_holdout", "write_outputs"]
 
@@ -57,18 +57,73 @@ class DiscrepancyResult:
         return out
 
     def model_config(self) -> SimConfig:
-        """The extended model: baseline + fitted effects + fitted nuisances (load, gain, noise)."""
+        """The extended model: baseline + fitted effects + fitted nuisances (load, gain, noise).
+
+        The search simulates at gain 1 and adds the background there; the simulator adds it after the
+        transmission gain (:mod:`bearing_sim_ros.model.measurement_chain`), so its amplitudes are written times
+        the gain (clipped to their bounds)."""
         ev = self.final
-        gain = float(np.clip(ev.gain, 0.1, 10.0)) if np.isfinite(ev.gain) else 1.0
+        gain = float(np.clip(ev.gain, GAIN_BOUNDS[0], GAIN_BOUNDS[1])) if np.isfinite(ev.gain) else 1.0
         noise = self.problem.noise_fraction * float(np.std(self.problem.x))
+        effects = dict(self.effect_params)
+        for q in ("broadband_rms", "shaft_amplitude", "mains_amplitude"):
+            key = f"effects.background.{q}"
+            if key in effects:
+                hi = next(p.high for p in EFFECTS_BY_NAME["background"].params if p.name == q)
+                effects[key] = float(min(float(effects[key]) * gain, hi))
         changes = {
-            **self.fixed,
-            **self.effect_params,
+            **{k: v for k, v in self.fixed.items() if not k.startswith("_")},
+            **effects,
             "effects.transmission.enabled": True,
             "effects.transmission.gain": gain,
             "effects.transmission.noise_stddev": float(min(noise, 100.0)),
         }
         return self.base.replace(changes)
+
+    def implausible_nuisances(self) -> list:
+        """One line per nuisance the fit left outside physics: the load at a bound of its range, the transmission
+        gain outside the catalogue's bounds, the fitted broadband level at its grid's top."""
+        return implausible_nuisances(
+            self.fixed.get("load_n"),
+            self.problem.load_range if self.load_baseline_n is not None else None,
+            self.final.gain,
+            None if self.problem.noise_observable else self.problem.noise_fraction,
+        )
+
+
+GAIN_BOUNDS = tuple(next((p.low, p.high) for p in EFFECTS_BY_NAME["transmission"].params if p.name == "gain"))
+#: A fitted load within this fraction of its log range of an end counts as "at the bound".
+AT_BOUND = 0.02
+
+
+def implausible_nuisances(
+    load_n: float | None, load_range: tuple | None, gain: float, noise_fraction: float | None = None
+) -> list:
+    """The nuisances a fit needs outside physics, one line each (empty when all are plausible): ``load_n`` (N)
+    at a bound of ``load_range`` (N; ``None``: the load was not fitted), ``gain`` outside the transmission gain's
+    bounds :data:`GAIN_BOUNDS`, a fitted broadband level ``noise_fraction`` (of the RMS) at the top of
+    :data:`~.search.NOISE_GRID`."""
+    out = []
+    if load_n is not None and load_range is not None:
+        lo, hi = (float(v) for v in load_range)
+        u = (math.log(float(load_n)) - math.log(lo)) / (math.log(hi) - math.log(lo))
+        if u <= AT_BOUND or u >= 1.0 - AT_BOUND:
+            side = "lower" if u <= AT_BOUND else "upper"
+            out.append(
+                f"the fit needs an implausible nuisance: load at the {side} bound ({float(load_n):.0f} N of the "
+                f"range {lo:.0f}-{hi:.0f} N)"
+            )
+    if np.isfinite(gain) and not GAIN_BOUNDS[0] <= gain <= GAIN_BOUNDS[1]:
+        out.append(
+            f"the fit needs an implausible nuisance: transmission gain {gain:.3g} outside its bounds "
+            f"{GAIN_BOUNDS[0]:g}-{GAIN_BOUNDS[1]:g} (model.yaml holds it clipped at the bound)"
+        )
+    if noise_fraction is not None and noise_fraction >= max(NOISE_GRID) - 1e-9:
+        out.append(
+            f"the fit needs an implausible nuisance: broadband level {noise_fraction:.2f} of the RMS, at the top "
+            "of its grid"
+        )
+    return out
 
 
 def run_discrepancy(
@@ -81,8 +136,14 @@ def run_discrepancy(
     progress: bool = True,
     log=None,
     executor=None,
+    load_range: tuple | None = None,
+    candidates: tuple | None = None,
 ) -> DiscrepancyResult:
     """Steps 1-5 on one measured record ``x`` (m/s^2) at the conditions in ``base``.
+
+    ``load_range``: the radial load's range (N) when it is a nuisance with a tolerance (the conditions'
+    ``load_n +- load_tolerance_n``): fitted inside it (default :data:`~.search.LOAD_RANGE_N`).
+    ``candidates``: the effects the search may add (default :data:`~.search.CANDIDATES`).
 
     ``executor``: a :mod:`bearing_sim_ros.batch` executor whose workers run the simulations known in advance
     (``search`` module docstring); ``None``: serial. The result does not depend on it."""
@@ -96,13 +157,21 @@ def run_discrepancy(
     warnings += w2
     bar = tqdm(desc="discrepancy: simulations", unit="sim", disable=not progress, leave=False)
     problem = Problem.build(x, base, n_segments=n_segments, progress=lambda: bar.update(1), executor=executor)
+    problem.load_range = tuple(load_range) if load_range is not None else LOAD_RANGE_N
     fixed: dict = {}
     if fit_load_nuisance:
         load, ev = fit_load(problem)
         fixed["load_n"] = load
         log(f"load (nuisance) fitted: {load:.0f} N (gap {ev.gap:.2f})")
+    extra = {"candidates": tuple(candidates)} if candidates is not None else {}
     baseline, steps, table, branches = select_effects(
-        problem, fixed, max_effects=max_effects, min_delta_bic=min_delta_bic, log=log, free_load=fit_load_nuisance
+        problem,
+        fixed,
+        max_effects=max_effects,
+        min_delta_bic=min_delta_bic,
+        log=log,
+        free_load=fit_load_nuisance,
+        **extra,
     )
     bar.close()
     problem.executor = None  # the caller's: later evaluations (figures, reports) run here
@@ -110,6 +179,14 @@ def run_discrepancy(
     if fit_load_nuisance and steps and "load_n" in steps[-1].fit.evaluation.params:
         fixed["load_n"] = float(steps[-1].fit.evaluation.params["load_n"])
         log(f"load refitted jointly with the effects: {fixed['load_n']:.0f} N")
+    for line in implausible_nuisances(
+        fixed.get("load_n") if fit_load_nuisance else None,
+        problem.load_range,
+        (steps[-1].fit.evaluation if steps else baseline).gain,
+        None if problem.noise_observable else problem.noise_fraction,
+    ):
+        warnings.append(line)
+        log(line)
     if baseline.gap > 3 and not steps:
         warnings.append(
             f"the baseline disagrees (gap {baseline.gap:.1f}) but no candidate effect explains it "
@@ -137,30 +214,42 @@ def evaluate_holdout(
     name: str,
     fit_load_nuisance: bool = False,
     executor=None,
+    load_range: tuple | None = None,
 ) -> dict:
     """Gap of the baseline and of the extended model on a held-out record at its own conditions: the effect
     parameters are kept, only the operating conditions (and the nuisances) change (``executor``: as in
-    :func:`run_discrepancy`)."""
+    :func:`run_discrepancy`; ``load_range``: the held-out record's load range, N, when its load is a nuisance
+    with a tolerance)."""
     warnings = check_signal(x, float(base["sample_rate_hz"]), result.problem.spec.n_segments)
     w2, _ = check_fault_line(x, base)
     p = Problem.build(x, base, n_segments=result.problem.spec.n_segments, executor=executor)
+    lr = tuple(load_range) if load_range is not None else LOAD_RANGE_N
+    p.load_range = lr
     fixed_b: dict = {}
     fixed_a: dict = dict(result.effect_params)
     if fit_load_nuisance:
         fixed_b["load_n"], _ = fit_load(p)
         nf_b = p.noise_fraction
         p_load = Problem.build(x, base.replace(result.effect_params), n_segments=p.spec.n_segments, executor=executor)
+        p_load.load_range = lr
         fixed_a["load_n"], _ = fit_load(p_load)
         fixed_b["_noise_fraction"] = nf_b
         fixed_a["_noise_fraction"] = p_load.noise_fraction
     before, after = p.evaluate_many([fixed_b, fixed_a], keep_signal=True)
     p.executor = None
+    implausible = implausible_nuisances(
+        fixed_a.get("load_n") if fit_load_nuisance else None,
+        lr,
+        after.gain,
+        None if p.noise_observable else fixed_a.get("_noise_fraction", p.noise_fraction),
+    )
     return {
         "name": name,
         "problem": p,
         "before": before,
         "after": after,
-        "warnings": warnings + w2,
+        "warnings": warnings + w2 + implausible,
+        "implausible_nuisances": implausible,
         "load_n": {"baseline": fixed_b.get("load_n"), "extended": fixed_a.get("load_n")},
         "noise_fraction": {
             "baseline": fixed_b.get("_noise_fraction", p.noise_fraction),
@@ -236,8 +325,11 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
             "load_n_fitted_baseline": result.load_baseline_n,
             "noise_fitted": not p.noise_observable,
             "gain": final.gain,
+            "gain_bounds": list(GAIN_BOUNDS),
+            "load_range_n": list(p.load_range) if result.load_baseline_n is not None else None,
             "noise_fraction_of_rms": p.noise_fraction,
         },
+        "implausible_nuisances": result.implausible_nuisances(),
         "gap_before": result.baseline.gap,
         "gap_after": final.gap,
         "conclusion": result.conclusion,
@@ -259,6 +351,7 @@ def report_dict(result: DiscrepancyResult, source: str = "") -> dict:
                 "gap_after": h["after"].gap,
                 "load_n": h["load_n"],
                 "noise_fraction": h.get("noise_fraction"),
+                "implausible_nuisances": h.get("implausible_nuisances", []),
                 "warnings": h["warnings"],
                 "largest_disagreements": _table(h["problem"], h["before"], h["after"], 8),
             }
@@ -379,6 +472,9 @@ def _markdown(rep: dict, figures: list) -> str:
     concl = rep["conclusion"]
     named = "no effect explains the residual with strong evidence (none)" if concl == "none" else ", ".join(concl)
     L.append(f"**Conclusion:** {named}")
+    for line in rep.get("implausible_nuisances", []):
+        L.append("")
+        L.append(f"**Implausible:** {line}; the conclusion holds only with it.")
     L.append(
         f"**Gap** (RMS normalised residual over {rep['n_features']} features): "
         f"{rep['gap_before']:.2f} -> {rep['gap_after']:.2f}"
@@ -400,8 +496,9 @@ def _markdown(rep: dict, figures: list) -> str:
         L.append("| parameter | value | 1-sigma range |")
         L.append("|---|---|---|")
         for k, v in s["parameters"].items():
-            r = s["parameter_uncertainty"].get(k, [None, None])
-            L.append(f"| `{k}` | {v:.4g} | {r[0]:.4g} - {r[1]:.4g} |")
+            r = s["parameter_uncertainty"].get(k)
+            rng = f"{_num(r[0], '.4g')} - {_num(r[1], '.4g')}" if r else "held (not fitted)"
+            L.append(f"| `{k}` | {_num(v, '.4g')} | {rng} |")
         L.append("")
         ev = s["evidence"]
         if s.get("jointly_refitted"):
@@ -453,6 +550,9 @@ def _markdown(rep: dict, figures: list) -> str:
             f"Effect parameters kept, only the operating conditions changed: gap {_num(h['gap_before'], '.2f')} -> "
             f"{_num(h['gap_after'], '.2f')}."
         )
+        for line in h.get("implausible_nuisances", []):
+            L.append("")
+            L.append(f"**Implausible:** {line}.")
         L.append("")
     if rep["warnings"]:
         L.append("## Warnings")
@@ -494,7 +594,9 @@ def _write_model(result: DiscrepancyResult, out: Path) -> None:
         for k, v in cfg.to_dict().items()
         if k in cfg.changed_from_default() or k in ("bearing", "speed_rpm", "load_n", "sample_rate_hz")
     }
+    flags = "".join(f"# IMPLAUSIBLE: {line}\n" for line in result.implausible_nuisances())
     (out / "model.yaml").write_text(
         "# extended model written by bearing-sim discrepancy\n"
+        + flags
         + yaml.safe_dump(nest(to_jsonable(changed)), sort_keys=True)
     )

@@ -46,6 +46,7 @@ from scipy.optimize import minimize, minimize_scalar
 from bearing_sim_ros.model.config import ConfigError, SimConfig
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+from bearing_sim_ros.model.measurement_chain import CHAIN_EFFECTS, MeasurementChain
 from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, StepTooLarge
 
 from .conditions import fault_of
@@ -60,9 +61,97 @@ from .features import (
     line_frequencies,
 )
 
-CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
+CANDIDATES = (
+    "housing_resonance",
+    "slip",
+    "unbalance",
+    "clearance",
+    "damping",
+    "waviness",
+    "transfer_path",
+    "background",
+    "defect_size",
+    "acquisition",
+)
 SOFT = 10.0
 CRN_SEED = 12345
+#: Most structural modes of the transfer path (the catalogue's ``n_modes`` bound); one mode per step.
+MAX_MODES = 4
+#: The background's parameters the search fits (the coloured broadband part) and the ones it holds: a
+#: Butterworth order 2 on each edge and no discrete lines (a shaft line is the unbalance's signature, the
+#: mains lines are not fitted by the search: the twin fit reads them off the record).
+BACKGROUND_SEARCHED = ("broadband_rms", "low_hz", "high_hz")
+BACKGROUND_HELD = {
+    "effects.background.order": 2,
+    "effects.background.shaft_amplitude": 0.0,
+    "effects.background.mains_amplitude": 0.0,
+}
+#: The acquisition's fitted corners (sensor high-pass, anti-alias low-pass) and held orders (a 2nd-order
+#: high-pass, an 8th-order Butterworth anti-alias, the twin fit's); screened only where the measured roll-off
+#: shows them (:func:`acquisition_plausible`).
+ACQUISITION_SEARCHED = ("highpass_hz", "antialias_fraction")
+ACQUISITION_HELD = {"effects.acquisition.highpass_order": 2, "effects.acquisition.antialias_order": 8}
+#: Search bounds that differ from the catalogue's (value range, log scale): the broadband RMS in m/s^2 at the
+#: housing (the simulation's own scale, gain 1), from far below to above the bearing's own 5-50 m/s^2.
+_SEARCH_OVERRIDES: dict = {
+    ("background", "broadband_rms"): (0.1, 100.0, True),
+    ("background", "low_hz"): (10.0, 1000.0, True),
+    ("background", "high_hz"): (300.0, 9500.0, True),
+    ("acquisition", "highpass_hz"): (3.0, 100.0, True),
+}
+
+
+def is_chain_param(key: str) -> bool:
+    """True for a parameter of an output-side effect (:data:`CHAIN_EFFECTS`: a filter or an addition on the
+    simulated housing acceleration, no new bearing simulation needed)."""
+    return any(key.startswith(f"effects.{e}.") for e in CHAIN_EFFECTS)
+
+
+def searched_params(effect: str, fixed: dict) -> list:
+    """The parameter names a new step of ``effect`` fits, given the parameters ``fixed`` so far: the transfer
+    path adds one mode (``mode{m+1}_hz/_zeta/_gain`` after ``m`` modes), the background its broadband part,
+    every other effect all its parameters."""
+    if effect == "transfer_path":
+        m = int(fixed.get("effects.transfer_path.n_modes", 0))
+        return [f"mode{m + 1}_hz", f"mode{m + 1}_zeta", f"mode{m + 1}_gain"]
+    if effect == "background":
+        return list(BACKGROUND_SEARCHED)
+    if effect == "acquisition":
+        return list(ACQUISITION_SEARCHED)
+    return [p.name for p in EFFECTS_BY_NAME[effect].params]
+
+
+def held_params(effect: str, fixed: dict) -> dict:
+    """The values a new step of ``effect`` sets without fitting them (the transfer path's mode count, the
+    background's held shape)."""
+    if effect == "transfer_path":
+        return {"effects.transfer_path.n_modes": int(fixed.get("effects.transfer_path.n_modes", 0)) + 1}
+    if effect == "background":
+        return dict(BACKGROUND_HELD)
+    if effect == "acquisition":
+        return dict(ACQUISITION_HELD)
+    return {}
+
+
+def fitted_params_of(effect: str, fixed: dict) -> list:
+    """The continuous parameter names of ``effect`` already fitted in ``fixed`` (all modes of the transfer path
+    so far; the background's broadband part)."""
+    if effect == "transfer_path":
+        m = int(fixed.get("effects.transfer_path.n_modes", 0))
+        return [f"mode{k}_{q}" for k in range(1, m + 1) for q in ("hz", "zeta", "gain")]
+    if effect == "background":
+        return list(BACKGROUND_SEARCHED)
+    if effect == "acquisition":
+        return list(ACQUISITION_SEARCHED)
+    return [p.name for p in EFFECTS_BY_NAME[effect].params if not p.integer]
+
+
+def candidate_available(effect: str, effects_so_far: list, fixed: dict) -> bool:
+    """An effect is added once, except the transfer path, which adds one more mode per step up to
+    :data:`MAX_MODES`."""
+    if effect == "transfer_path":
+        return int(fixed.get("effects.transfer_path.n_modes", 0)) < MAX_MODES
+    return effect not in effects_so_far
 
 
 def soft(r: np.ndarray) -> np.ndarray:
@@ -75,15 +164,30 @@ def search_bounds(effect: str, pname: str, fs: float, cutoff: float = 0.4) -> tu
     ``(cutoff - 0.01) fs``)."""
     p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
     lo, hi = p.low, p.high
+    if (effect, pname) in _SEARCH_OVERRIDES:
+        lo, hi, _ = _SEARCH_OVERRIDES[(effect, pname)]
     if effect == "housing_resonance" and pname == "natural_frequency_hz":
         hi = min(hi, (cutoff - 0.01) * fs)
+    if effect == "transfer_path" and pname.endswith("_hz"):
+        # a mode the features can see: above the lowest band edge's octave, below the anti-alias cut-off
+        lo, hi = max(lo, 200.0), min(hi, (cutoff - 0.01) * fs)
+    if effect == "background" and pname == "high_hz":
+        hi = min(hi, 0.48 * fs)
+    if effect == "acquisition" and pname == "antialias_fraction":
+        # a corner the band features can see: from 0.12 fs below the cut-off up to the catalogue's 0.49
+        lo = max(lo, cutoff - 0.12)
     return lo, hi
 
 
+def _log_scale(effect: str, pname: str) -> bool:
+    if (effect, pname) in _SEARCH_OVERRIDES:
+        return bool(_SEARCH_OVERRIDES[(effect, pname)][2])
+    return next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname).log_scale
+
+
 def to_unit(effect: str, pname: str, value: float, fs: float, cutoff: float = 0.4) -> float:
-    p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
     lo, hi = search_bounds(effect, pname, fs, cutoff)
-    if p.log_scale:
+    if _log_scale(effect, pname):
         return (math.log(value) - math.log(lo)) / (math.log(hi) - math.log(lo))
     return (value - lo) / (hi - lo)
 
@@ -92,7 +196,7 @@ def from_unit(effect: str, pname: str, u: float, fs: float, cutoff: float = 0.4)
     p = next(q for q in EFFECTS_BY_NAME[effect].params if q.name == pname)
     lo, hi = search_bounds(effect, pname, fs, cutoff)
     u = min(max(float(u), 0.0), 1.0)
-    if p.log_scale:
+    if _log_scale(effect, pname):
         v = math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
     else:
         v = lo + u * (hi - lo)
@@ -142,6 +246,12 @@ class Problem:
     # simulations run in parallel batches / inside the refines run side by side (the rest: sequential)
     n_batched: int = 0
     n_side_by_side: int = 0
+    # the bearing simulations' raw output (before the output-side effects), by kernel parameters: a candidate
+    # whose parameters only act on the output (transfer path, background, acquisition) reuses it
+    _raw: dict = field(default=None, repr=False)
+    n_raw_reused: int = 0
+    #: the radial load's range when it is a nuisance (N): the conditions' load +- tolerance, or LOAD_RANGE_N
+    load_range: tuple = (30.0, 4900.0)
 
     @classmethod
     def build(
@@ -239,7 +349,16 @@ class Problem:
         evaluation cache ``cache`` (signals dropped; default empty)."""
         light = {k: replace(v, signal=None) if v.signal is not None else v for k, v in (cache or {}).items()}
         return replace(
-            self, progress=None, executor=None, _cache=light, n_evals=0, sim_time_s=0.0, n_batched=0, n_side_by_side=0
+            self,
+            progress=None,
+            executor=None,
+            _cache=light,
+            n_evals=0,
+            sim_time_s=0.0,
+            n_batched=0,
+            n_side_by_side=0,
+            _raw={},
+            n_raw_reused=0,
         )
 
     def merge(self, entries: dict, n_evals: int, sim_time_s: float) -> None:
@@ -269,18 +388,78 @@ class Problem:
                     todo[key] = p
             if len(todo) > 1:
                 light = self.worker_copy()
-                tasks = [(light, p, keep_signal) for p in todo.values()]
+                # output-side points: their bearing simulations first (once each, in one batch), then every
+                # point is sent with its simulation's raw output
+                kernels: dict = {}
+                for p in todo.values():
+                    kp = _kernel_part(p)
+                    if len(kp) < len(p) and self.cache_key(kp) not in (self._raw or {}):
+                        kernels.setdefault(self.cache_key(kp), kp)
+                if len(kernels) > 1:
+                    raws = self.executor.map(_raw_task, [(light, kp) for kp in kernels.values()])
+                    for k, raw in zip(kernels, raws, strict=True):
+                        self._store_raw(k, raw)
+                else:
+                    for kp in kernels.values():
+                        self.raw_signal(kp)
+                tasks = [
+                    (light, p, keep_signal, self._raw_for(p) if len(_kernel_part(p)) < len(p) else False)
+                    for p in todo.values()
+                ]
                 for key, (ev, n, dt) in zip(todo, self.executor.map(_evaluate_task, tasks), strict=True):
                     self._cache[key] = ev
                     self.merge({}, n, dt)
                     self.n_batched += n
         return [self.evaluate(p, keep_signal) for p in params_list]
 
-    def _evaluate(self, params: dict, keep_signal: bool = False) -> Evaluation:
+    RAW_CACHE_SIZE = 48
+
+    def _store_raw(self, key: tuple, raw: np.ndarray | None) -> None:
+        if self._raw is None:
+            self._raw = {}
+        if raw is not None:
+            while len(self._raw) >= self.RAW_CACHE_SIZE:
+                self._raw.pop(next(iter(self._raw)))
+        self._raw[key] = raw
+
+    def _raw_for(self, params: dict) -> np.ndarray | None | bool:
+        """The cached raw simulation of ``params``' kernel part (``False`` when not cached)."""
+        key = self.cache_key(_kernel_part(params))
+        return (self._raw or {}).get(key, False)
+
+    def raw_signal(self, kernel_params: dict) -> np.ndarray | None:
+        """The bearing simulation (m/s^2, housing acceleration, gain 1, no output-side effect, no noise) of
+        ``kernel_params`` (no output-side parameter), cached; ``None`` when it diverges or is refused."""
+        key = self.cache_key(kernel_params)
+        if self._raw is not None and key in self._raw:
+            self.n_raw_reused += 1
+            return self._raw[key]
         t0 = time.perf_counter()
-        cfg = self.config_for(params)
         try:
-            xs = run_simulation(cfg, self.n_samples)
+            raw = run_simulation(self.config_for(kernel_params), self.n_samples)
+        except (SimulationDiverged, ConfigError):
+            raw = None
+        self.sim_time_s += time.perf_counter() - t0
+        self._store_raw(key, raw)
+        return raw
+
+    def _evaluate(self, params: dict, keep_signal: bool = False, raw: Any = False) -> Evaluation:
+        t0 = time.perf_counter()
+        kernel = _kernel_part(params)
+        try:
+            cfg = self.config_for(params)
+            if len(kernel) == len(params):
+                xs = run_simulation(cfg, self.n_samples)  # no output-side effect: one simulation, as before
+            else:
+                if raw is False:
+                    raw = self.raw_signal(kernel)
+                else:
+                    self.n_raw_reused += 1
+                if raw is None:
+                    raise SimulationDiverged("the bearing simulation diverged")
+                xs = MeasurementChain(cfg).process(raw, float(cfg["speed_rpm"]) / 60.0)
+                if not np.all(np.isfinite(xs)):
+                    raise SimulationDiverged("the output-side effect is unstable")
         except (SimulationDiverged, ConfigError):
             self.n_evals += 1
             return Evaluation(
@@ -302,12 +481,25 @@ class Problem:
         )
 
 
+def _kernel_part(params: dict) -> dict:
+    """``params`` without the output-side effects' parameters (those of :data:`CHAIN_EFFECTS`)."""
+    return {k: v for k, v in params.items() if not is_chain_param(k)}
+
+
 def _evaluate_task(task: tuple) -> tuple[Evaluation, int, float]:
-    """Worker side of :meth:`Problem.evaluate_many`: ``(problem copy, params, keep_signal)`` ->
-    ``(evaluation, simulations run, simulation seconds)``."""
-    problem, params, keep_signal = task
-    ev = problem._evaluate(params, keep_signal)
+    """Worker side of :meth:`Problem.evaluate_many`: ``(problem copy, params, keep_signal, raw)`` ->
+    ``(evaluation, simulations run, simulation seconds)`` (``raw``: the bearing simulation of an output-side
+    point, ``False`` when there is none to reuse)."""
+    problem, params, keep_signal, raw = task
+    problem.n_evals, problem.sim_time_s = 0, 0.0
+    ev = problem._evaluate(params, keep_signal, raw)
     return ev, problem.n_evals, problem.sim_time_s
+
+
+def _raw_task(task: tuple) -> np.ndarray | None:
+    """Worker side of the output-side points' bearing simulations (:meth:`Problem.evaluate_many`)."""
+    problem, kernel_params = task
+    return problem.raw_signal(kernel_params)
 
 
 # -------------------------------------------------------------------- fitting one candidate
@@ -333,23 +525,31 @@ def _params_of(effect: str, u: np.ndarray, names: list, fs: float, fixed: dict, 
 
 
 def grid_for(effect: str) -> list:
+    """The coarse screening grid of ``effect`` in the unit box of :func:`searched_params` (output-side effects:
+    each point is a filter on one cached simulation, about half a simulated point's cost)."""
     if effect == "housing_resonance":
         return [(a, b) for a in np.linspace(0.04, 0.96, 9) for b in (0.2, 0.5, 0.8)]
     if effect == "waviness":
         return []  # handled by fit_waviness
+    if effect == "transfer_path":  # one mode: frequency x damping ratio x modal gain
+        return [(a, b, c) for a in np.linspace(0.04, 0.96, 8) for b in (0.2, 0.5, 0.8) for c in (0.3, 0.5, 0.7)]
+    if effect == "acquisition":  # high-pass corner x anti-alias corner
+        return [(a, b) for a in (0.15, 0.5, 0.85) for b in (0.2, 0.6, 0.95)]
+    if effect == "background":  # broadband RMS x (lower, upper corner)
+        return [(a, b, c) for a in (0.2, 0.4, 0.6, 0.8) for b, c in ((0.15, 0.9), (0.6, 0.9), (0.15, 0.45))]
     return [(a,) for a in np.linspace(0.04, 0.96, 7)]
 
 
 LOAD_RANGE_N = (30.0, 4900.0)
 
 
-def _load_to_unit(L: float) -> float:
-    a, b = (math.log(v) for v in LOAD_RANGE_N)
+def _load_to_unit(L: float, load_range: tuple = LOAD_RANGE_N) -> float:
+    a, b = (math.log(v) for v in load_range)
     return (math.log(L) - a) / (b - a)
 
 
-def _load_from_unit(u: float) -> float:
-    a, b = (math.log(v) for v in LOAD_RANGE_N)
+def _load_from_unit(u: float, load_range: tuple = LOAD_RANGE_N) -> float:
+    a, b = (math.log(v) for v in load_range)
     return float(math.exp(a + min(max(float(u), 0.0), 1.0) * (b - a)))
 
 
@@ -432,13 +632,14 @@ def fit_candidate(
     unc = _uncertainty([(effect, name) for name in names] + prior, cache, ev, fs, cutoff, delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     prior_values = {f"effects.{e}.{q}": ev.params[f"effects.{e}.{q}"] for e, q in prior}
+    own = {f"effects.{effect}.{q}" for q in names} | set(held_params(effect, fixed))
     return Fit(
         effect,
-        {k: v for k, v in ev.params.items() if k.startswith(f"effects.{effect}.")},
+        {k: v for k, v in ev.params.items() if k in own},
         ev,
         len(names),
         0.0,
-        {k: v for k, v in unc.items() if k.startswith(f"effects.{effect}.")},
+        {k: v for k, v in unc.items() if k in own},
         len(cache),
         nuis,
         prior_values,
@@ -452,23 +653,25 @@ def _candidate_space(
     """The unit-box search space of :func:`fit_candidate` (not waviness): ``(names, prior, free_load,
     params_of(u), coarse grid)``; the grid points carry the current prior effects' and load's coordinates."""
     fs, cutoff = problem.spec.fs, problem.spec.cutoff
-    names = [p.name for p in EFFECTS_BY_NAME[effect].params]
+    names = searched_params(effect, fixed)
+    held = held_params(effect, fixed)
     free_load = free_load and "load_n" in fixed
     nd = len(names)
     prior = [(e, q) for e, q in free_prior if f"effects.{e}.{q}" in fixed] if refine_evals > 0 else []
     npr = len(prior)
+    lr = problem.load_range
 
     def params(u):
-        out = _params_of(effect, u[:nd], names, fs, fixed, cutoff)
+        out = _params_of(effect, u[:nd], names, fs, {**fixed, **held}, cutoff)
         for (e, q), ui in zip(prior, u[nd : nd + npr], strict=False):
             out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
         if free_load and len(u) > nd + npr:
-            out["load_n"] = _load_from_unit(u[nd + npr])
+            out["load_n"] = _load_from_unit(u[nd + npr], lr)
         return out
 
     tail = tuple(to_unit(e, q, float(fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in prior)
     if free_load:
-        tail += (_load_to_unit(float(fixed["load_n"])),)
+        tail += (_load_to_unit(float(fixed["load_n"]), lr),)
     grid = [tuple(g) + tail for g in grid_for(effect)]
     return names, prior, free_load, params, grid
 
@@ -666,6 +869,18 @@ def _profiled_line_chi2(
     return float(chi2[j]), float(us[j])
 
 
+def acquisition_plausible(problem: Problem, baseline: Evaluation) -> bool:
+    """The acquisition's filters leave a roll-off: only worth screening when the measurement has clearly less
+    power than the model in the lowest band (a sensor high-pass) or in the top band below the cut-off (an
+    anti-alias corner lower than the conditions' ``solver.antialias_cutoff``): residual below -3."""
+    bands = [i for i, n in enumerate(problem.meas.names) if n.startswith("band[")]
+    if not bands:
+        return False
+    ends = [bands[0], bands[-1]]
+    r = baseline.residuals[ends]
+    return bool(np.any(np.isfinite(r) & (r < -3.0)))
+
+
 def waviness_plausible(problem: Problem, baseline: Evaluation) -> bool:
     """Waviness leaves deterministic lines: only worth screening when a measured line is unexplained."""
     idx = [i for i, n in enumerate(problem.meas.names) if n.startswith("line@")]
@@ -695,6 +910,7 @@ class Path:
     table: dict = field(default_factory=dict)  # the screening that ended it (or accepted its last effect)
     done: bool = False
     qbic: float = float("nan")
+    refitted: int = 0  # the number of steps at the last joint refit (0: none)
 
     @property
     def effects(self) -> list:
@@ -713,9 +929,15 @@ def _own(fit: Fit) -> Fit:
     )
 
 
-def continuous_params(effects) -> list:
-    """``(effect, parameter)`` of every non-integer parameter of ``effects`` (the waviness order stays put)."""
-    return [(e, p.name) for e in effects for p in EFFECTS_BY_NAME[e].params if not p.integer]
+def continuous_params(effects, fixed: dict | None = None) -> list:
+    """``(effect, parameter)`` of every fitted non-integer parameter of ``effects`` (the waviness order stays
+    put; the transfer path's modes so far and the background's broadband part, by ``fixed``), each once."""
+    out: list = []
+    for e in effects:
+        for q in fitted_params_of(e, fixed or {}):
+            if (e, q) not in out:
+                out.append((e, q))
+    return out
 
 
 def screen_candidates(
@@ -736,10 +958,13 @@ def screen_candidates(
     screened = {}
     todo = []
     for eff in candidates:
-        if eff in path.effects:
+        if not candidate_available(eff, path.effects, path.fixed):
             continue
         if eff == "waviness" and not waviness_plausible(problem, path.current):
             table[eff] = {"skipped": "no unexplained tonal line in the measurement"}
+            continue
+        if eff == "acquisition" and not acquisition_plausible(problem, path.current):
+            table[eff] = {"skipped": "no roll-off at the band edges in the measurement"}
             continue
         todo.append(eff)
     # every candidate's coarse grid in one batch (parallel with an executor), then the screenings find them
@@ -747,7 +972,11 @@ def screen_candidates(
     for eff in todo:
         screened[eff] = fit_candidate(problem, eff, path.fixed, refine_evals=0)
     top = sorted(screened, key=lambda e: screened[e].evaluation.chi2)[:refine_top]
-    kwargs = {"refine_evals": refine_evals, "free_load": free_load, "free_prior": continuous_params(path.effects)}
+    kwargs = {
+        "refine_evals": refine_evals,
+        "free_load": free_load,
+        "free_prior": continuous_params(path.effects, path.fixed),
+    }
     if problem.parallel and len(top) > 1:
         # the refine grids (the coarse grid at the prior effects' and the load's current values) in one
         # batch, then one refine per worker, each with the evaluations of its effect found so far
@@ -790,11 +1019,12 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     refine that added the last effect started from its coarse grid with a budget of its own). Integer
     parameters (waviness order) stay. Updates the steps' parameters, uncertainty ranges and final evaluation."""
     fs, cutoff = problem.spec.fs, problem.spec.cutoff
-    names = continuous_params(path.effects)
+    names = continuous_params(path.effects, path.fixed)
     use_load = free_load and "load_n" in path.fixed
+    lr = problem.load_range
     u0 = [to_unit(e, q, float(path.fixed[f"effects.{e}.{q}"]), fs, cutoff) for e, q in names]
     if use_load:
-        u0.append(_load_to_unit(float(path.fixed["load_n"])))
+        u0.append(_load_to_unit(float(path.fixed["load_n"]), lr))
     u0 = np.clip(np.array(u0, float), 0.0, 1.0)
 
     def params(u):
@@ -802,7 +1032,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
         for (e, q), ui in zip(names, u, strict=False):
             out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
         if use_load:
-            out["load_n"] = _load_from_unit(u[-1])
+            out["load_n"] = _load_from_unit(u[-1], lr)
         return out
 
     f, visited = _unit_objective(problem, params)
@@ -826,7 +1056,7 @@ def refit_jointly(problem: Problem, path: Path, free_load: bool, max_evals: int 
     new = ev.params
     for s in path.steps:
         for key in unc:
-            if key.startswith(f"effects.{s.fit.effect}."):
+            if key in s.fit.params:
                 s.fit.params[key] = new[key]
                 s.fit.uncertainty[key] = unc[key]
         s.jointly_refitted = True
@@ -873,6 +1103,18 @@ def select_effects(
             if path.done:
                 grown.append(path)
                 continue
+            if len(path.steps) >= 2 and joint_evals > 0 and path.refitted != len(path.steps):
+                # a third effect is judged against the pair refitted jointly, not against the greedy pair (whose
+                # second effect, fitted with the first nearly held, can leave a residual a third one mops up)
+                before = path.current.gap
+                n_par = len(continuous_params(path.effects, path.fixed)) + int(free_load)
+                for _ in range(3):  # restarted from its own result while it still gains (a narrow valley)
+                    chi2_0 = path.current.chi2
+                    refit_jointly(problem, path, free_load, max(joint_evals, 25 * n_par))
+                    if path.current.chi2 > 0.9 * chi2_0:
+                        break
+                path.refitted = len(path.steps)
+                log(f"joint refit of {' + '.join(path.effects)}: gap {before:.2f} -> {path.current.gap:.2f}")
             if path.steps:
                 log(f"after {' + '.join(path.effects)}:")
             table = screen_candidates(problem, path, candidates, refine_top, refine_evals, free_load, log)
@@ -903,7 +1145,7 @@ def select_effects(
                 )
                 steps = [replace(s, fit=_own(s.fit)) for s in path.steps] + [step]
                 for s in steps[:-1]:  # earlier effects moved in this step's refine
-                    moved = {k: v for k, v in fit.prior.items() if k.startswith(f"effects.{s.fit.effect}.")}
+                    moved = {k: v for k, v in fit.prior.items() if k in s.fit.params}
                     if moved:
                         s.fit.params.update(moved)
                         s.fit.uncertainty.update({k: fit.prior_uncertainty[k] for k in moved})
@@ -919,12 +1161,12 @@ def select_effects(
     # the same set of effects reached in two orders: keep the better fit
     unique: dict = {}
     for p in paths:
-        key = frozenset(p.effects)
+        key = tuple(sorted(p.effects))
         if key not in unique or p.current.chi2 < unique[key].current.chi2:
             unique[key] = p
     paths = list(unique.values())
     for p in paths:
-        if len(p.steps) >= 2 and joint_evals > 0:
+        if len(p.steps) >= 2 and joint_evals > 0 and p.refitted != len(p.steps):
             before = p.current.gap
             refit_jointly(problem, p, free_load, joint_evals)
             log(f"joint refit of {' + '.join(p.effects)}: gap {before:.2f} -> {p.current.gap:.2f}")
@@ -959,8 +1201,13 @@ def fit_load(
     cut-off close to Nyquist, as in CWRU's acquisition) the broadband noise level (sensor noise plus
     whatever broadband background the bearing model does not simulate, as a fraction of the RMS) cannot
     be read off the spectrum; it is then fitted jointly with the load on the grid ``NOISE_GRID`` and fixed
-    in ``problem`` (``problem.noise_fraction``) for the rest of the run."""
+    in ``problem`` (``problem.noise_fraction``) for the rest of the run.
+
+    With a load range of the rig's own (``problem.load_range`` other than :data:`LOAD_RANGE_N`: the conditions'
+    ``load_n`` +- ``load_tolerance_n``) the grid is 5 loads evenly spaced in log over that range instead."""
     fixed = dict(fixed or {})
+    if tuple(problem.load_range) != LOAD_RANGE_N:
+        loads = tuple(float(v) for v in np.geomspace(problem.load_range[0], problem.load_range[1], 5))
     if not problem.noise_observable:
         problem.evaluate_many([{**fixed, "load_n": L, "_noise_fraction": nf} for L in loads for nf in NOISE_GRID])
         evs = {
