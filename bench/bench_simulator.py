@@ -15,6 +15,7 @@ Prints, in one run:
 - with ``--convergence 2,3,4,5`` (default 4): the same agreement of the exponential scheme at those steps
   per sample; for each run the worst band (its range and reference level re the strongest band) and the
   largest band difference relative to the whole spectrum;
+- the share of the exponential scheme's steps redone as sub-steps at an outer-race defect crossing;
 - time to first sample of a fresh process with the compiled kernels cached;
 - the machine's load average before and after (the CPU may be shared).
 
@@ -218,8 +219,9 @@ def main() -> None:
         rtf_exp = w if i == 0 else rtf_exp
         print(
             f"{args.scheme + (' (default)' if i == 0 else ''):21s} real-time factor {w:6.2f} wall / {c:6.2f} CPU "
-            f"(step {s_exp.step_s * 1e6:.3f} us, {s_exp.steps_per_sample} steps per sample) -> {w / rtf:.2f}x wall, "
-            f"{c / rtf_cpu:.2f}x CPU the reference"
+            f"(step {s_exp.step_s * 1e6:.3f} us, {s_exp.steps_per_sample} steps per sample; "
+            f"{s_exp.refined_steps / s_exp.steps_taken:.2%} of the steps redone as sub-steps at a defect crossing) -> "
+            f"{w / rtf:.2f}x wall, {c / rtf_cpu:.2f}x CPU the reference"
         )
 
     # The plain model from the same state.

@@ -8,7 +8,9 @@ Output is the housing's (outer ring's) vertical acceleration in m/s^2, gravity n
 acquisition chain gives it: the model is integrated with fixed-step RK4 at ``sample_rate_hz * M`` and the
 acceleration passes a linear-phase Kaiser FIR low-pass (cut-off ``solver.antialias_cutoff`` x sample_rate_hz,
 default 0.4) before keeping every
-M-th value. The filter delays the output by ``(taps - 1) / 2`` internal steps (``output_delay_s``).
+M-th value. The filter delays the output by ``(taps - 1) / 2`` internal steps (``output_delay_s``). The
+exponential schemes feed it each step's mean acceleration instead of its value at the step's start (less alias
+of the non-smooth forces; :func:`antialias_fir`, docs/kernel.md), with the same delay.
 """
 
 from __future__ import annotations
