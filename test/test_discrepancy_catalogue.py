@@ -241,3 +241,13 @@ def test_load_held_to_the_rig_range_and_flagged(tmp_path):
     assert "# IMPLAUSIBLE: the fit needs an implausible nuisance: load" in model
     cfg = load_config(tmp_path / "model.yaml")
     assert 0.1 <= cfg["effects.transmission.gain"] <= 10.0 and 100.0 <= cfg["load_n"] <= 300.0
+
+
+def test_bad_load_tolerance_via_the_cli_is_one_line_exit_2(tmp_path, capsys):
+    from bearing_sim_ros.cli.main import main as cli
+
+    cond = tmp_path / "cond.yaml"
+    cond.write_text("bearing: '6205'\nload_tolerance_n: 50\n")
+    rc = cli(["discrepancy", "--measured", str(tmp_path / "m.npz"), "--conditions", str(cond), "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "load_tolerance_n needs load_n" in err
