@@ -15,7 +15,7 @@ Prints, in one run:
 - with ``--convergence 2,3,4,5`` (default 4): the same agreement of the exponential scheme at those steps
   per sample; for each run the worst band (its range and reference level re the strongest band) and the
   largest band difference relative to the whole spectrum;
-- the share of the exponential scheme's steps redone as sub-steps at an outer-race defect crossing;
+- the share of the exponential scheme's steps redone as sub-steps at a defect crossing;
 - time to first sample of a fresh process with the compiled kernels cached;
 - the machine's load average before and after (the CPU may be shared).
 

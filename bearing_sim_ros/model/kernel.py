@@ -167,7 +167,7 @@ I_REC_N = 2
 #: exp: how many steps were redone as sub-steps at a defect crossing (cumulative).
 I_REFINED = 3
 N_ISTATE = 4
-#: exp: sub-steps of a step in which a ball crosses the outer-race defect's edge or centre.
+#: exp: sub-steps of a step in which a ball crosses a defect's edge or centre (outer race, inner race, ball).
 EXP_EVENT_SUBSTEPS = 8
 
 STATUS_OK = 0
@@ -485,6 +485,13 @@ def seed_kernel_rng(seed):
     np.random.seed(seed)
 
 
+@njit(cache=True, inline="always")
+def _slot_crossed(a0, a1, half):
+    # Whether an angle going from a0 to a1 (rad, a0 in [-pi, pi), |a1 - a0| small) crosses a slot's centre (0)
+    # or one of its edges (+- half).
+    return (a0 > 0.0) != (a1 > 0.0) or (a0 > half) != (a1 > half) or (a0 > -half) != (a1 > -half)
+
+
 def _make_integrator(exp: bool, fastmath, f):
     """The ONE step loop of both integrators, compiled once per scheme family: classical RK4 (``exp`` False)
     or the exponential RK4 step of each ball's (rho, rho') pair (``exp`` True, coefficient table ``coef``).
@@ -497,7 +504,7 @@ def _make_integrator(exp: bool, fastmath, f):
     when its level changes (no per-stage gather from the level table), and the zero lower-left entry of
     every coefficient (the block is upper triangular) is not multiplied.
 
-    exp, outer-race defect: a step in which a ball crosses the defect's edge or its centre (where the drop's
+    exp, each defect: a step in which a ball crosses the defect's edge or its centre (where the drop's
     slope, so the contact's deformation rate, changes sign: a jump of the viscous force) is redone from its start
     as :data:`EXP_EVENT_SUBSTEPS` sub-steps of ``h / EXP_EVENT_SUBSTEPS`` (coefficients ``coef[3:6]``). The
     crossings follow from the balls' angles alone (kinematics), so they are known before the step."""
@@ -652,10 +659,17 @@ def _make_integrator(exp: bool, fastmath, f):
         # is upper triangular, so every coefficient's vr entry is zero), copied only when the level changes.
         cw = np.empty((3 * N_COEF, nb))
         rate = p[P_CB] / p[P_MB]
-        # exp: the outer-race defect's crossings (edge: cos of the angle from its centre = cos_in; centre: the
-        # sine's sign), each step redone as EXP_EVENT_SUBSTEPS sub-steps
-        refine_def = exp and p[P_DEF_ON] > 0.5 and coef.shape[0] > 3
+        # exp: the defects' crossings, each step redone as EXP_EVENT_SUBSTEPS sub-steps. Outer race: edge where
+        # the cosine of the ball's angle from its centre is cos_in, centre where the sine changes sign. Inner
+        # race and ball: the angle from the slot's centre (the inner defect turns with the shaft; the ball
+        # defect's spin phase, facing out and in) crosses 0 or +- its half-width.
+        can_refine = exp and coef.shape[0] > 3
+        refine_def = can_refine and p[P_DEF_ON] > 0.5
+        refine_din = can_refine and p[P_DIN_ON] > 0.5
+        refine_dball = can_refine and p[P_DBALL_ON] > 0.5
         cos_in = math.cos(p[P_DEF_HALF] / p[P_RO])
+        half_in = p[P_DIN_HALF] / p[P_RI]  # rad
+        half_ball = p[P_DBALL_HALF] / p[P_RB]  # rad of spin
         y_start = np.empty(n)
         lv_f = np.empty(nb, dtype=np.int64)
         ld_f = np.empty(nb)
@@ -719,9 +733,27 @@ def _make_integrator(exp: bool, fastmath, f):
                         se = s1[j] * dc - c1[j] * ds
                         if (ca > cos_in) != (ce > cos_in) or (sa > 0.0) != (se > 0.0):
                             event = True
-                if event:
-                    for i in range(n):
-                        y_start[i] = y[i]
+            if refine_din:
+                base = phi_c - phi_s - p[P_DIN_ANGLE]
+                turn = h * (w_c - w_s)
+                for j in range(nb):
+                    rel = th_base[j] + base
+                    rel -= two_pi * math.floor(rel / two_pi + 0.5)
+                    if _slot_crossed(rel, rel + turn, half_in):
+                        event = True
+            if refine_dball:
+                psi = p[P_DBALL_ANGLE] + p[P_SPIN_RATIO] * (phi_s - phi_c)
+                turn = p[P_SPIN_RATIO] * h * (w_s - w_c)
+                rel = psi - two_pi * math.floor(psi / two_pi + 0.5)  # facing out
+                if _slot_crossed(rel, rel + turn, half_ball):
+                    event = True
+                rel = psi - math.pi
+                rel -= two_pi * math.floor(rel / two_pi + 0.5)  # facing in
+                if _slot_crossed(rel, rel + turn, half_ball):
+                    event = True
+            if event:
+                for i in range(n):
+                    y_start[i] = y[i]
             half_c = phi_c + 0.5 * h * w_c
             half_s = phi_s + 0.5 * h * w_s
             f(y, k1, c0, s0, th_base, phi_c, phi_s, p, nb, forces, work)

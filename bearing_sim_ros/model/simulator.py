@@ -763,7 +763,7 @@ class BearingSimulator:
 
     @property
     def refined_steps(self) -> int:
-        """Exponential schemes: internal steps redone as sub-steps at an outer-race defect crossing since the
+        """Exponential schemes: internal steps redone as sub-steps at a defect crossing since the
         start (settling included); 0 for rk4."""
         return int(self._istate[K.I_REFINED])
 
