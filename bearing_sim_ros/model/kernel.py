@@ -1208,9 +1208,12 @@ def integrate_exp(
 ):
     """As :func:`integrate`, with an exponential RK4 step for each ball's (rho, rho') pair.
 
-    ``coef`` (:func:`exp_coefficients`) holds the step coefficients of the damping levels n = 0, 1, 2. Each
-    step, each ball takes the level n of its contacts carrying force at the step's start. The rings and the
-    sensor mass take the classical RK4 arithmetic. Returns a status."""
+    ``coef`` (:func:`exp_coefficients`) holds the step coefficients of the damping levels n = 0, 1, 2 (rows
+    0-2) and, below them, those of the sub-step ``h / EXP_EVENT_SUBSTEPS`` (rows 3-5) for the steps redone at a
+    defect crossing (a 3-row table: no sub-steps). Each step, each ball takes the level n of its contacts
+    carrying force at the step's start. The rings and the sensor mass take the classical RK4 arithmetic; the
+    filter ``fir`` takes each step's mean acceleration (``simulator.antialias_fir(..., mean_feed=True)``).
+    Returns a status."""
     return _exp_loop(
         y,
         phase,
