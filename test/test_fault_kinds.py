@@ -38,7 +38,9 @@ def reference_runs() -> dict[str, np.ndarray]:
     (issue 15), which moved them by rounding only (<= 1.6e-11 relative; the rk4 entries unchanged), and
     krogstad_* again when the exponential schemes' filter took each step's mean acceleration and their steps
     across a defect edge or centre were sub-stepped (issue 15: the acceleration by up to 2.4 % of its peak per
-    sample, the forces by up to 0.1 %; every rk4 entry unchanged, bit for bit)."""
+    sample, the forces by up to 0.1 %; every rk4 entry unchanged, bit for bit), and once more (<= 1e-11
+    relative) when the sub-step routine stopped being inlined (inlined, a fresh compile and the cached one
+    differed by 1e-10)."""
     out: dict[str, np.ndarray] = {}
     for tag, cfg in REFERENCE_CONFIGS.items():
         sim = BearingSimulator(SimConfig(cfg))

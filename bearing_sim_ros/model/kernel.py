@@ -509,7 +509,7 @@ def _make_integrator(exp: bool, fastmath, f):
     as :data:`EXP_EVENT_SUBSTEPS` sub-steps of ``h / EXP_EVENT_SUBSTEPS`` (coefficients ``coef[3:6]``). The
     crossings follow from the balls' angles alone (kinematics), so they are known before the step."""
 
-    @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy", inline="always")
+    @njit(cache=True, nogil=True, fastmath=fastmath, error_model="numpy")
     def substeps(y, m, h, phi_c, phi_s, cb, sb, p, nb, th_base, coef, forces, work, k1, k2, k3, k4, tmp, c0, s0,
                  cm, sm, c1, s1, lv, ld):  # fmt: skip
         # m exponential RK4 sub-steps of h / m from (y, phi_c, phi_s), the balls' coefficients gathered from the
