@@ -16,7 +16,7 @@ from bearing_sim_ros.cli.main import main as cli
 from bearing_sim_ros.discrepancy.conditions import InputError, check_fault_line, check_signal
 from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
 from bearing_sim_ros.discrepancy.report import run_discrepancy
-from bearing_sim_ros.discrepancy.search import Problem, fit_candidate
+from bearing_sim_ros.discrepancy.search import CANDIDATES, Problem, fit_candidate
 from bearing_sim_ros.model.config import SimConfig, load_config
 
 
@@ -90,23 +90,33 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     assert "Conclusion" in (out / "report.md").read_text()
 
 
+#: The suite's reduced search: the bearing-physics candidates these hidden-effect tests are about. The whole
+#: catalogue (these six and issue 14's transfer path, background, defect size, acquisition) is judged on the
+#: same hidden cases by bench/bench_discrepancy.py (34 cases; with all ten case by case the same effects,
+#: parameters and gaps as with these six) and the new candidates by test_discrepancy_catalogue.py; screening
+#: all ten here would add about 2 minutes to a suite that must stay under 10.
+PHYSICS_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
+assert set(PHYSICS_CANDIDATES) < set(CANDIDATES)
+
+
 @pytest.mark.parametrize("effect,seed,duration_s", [("unbalance", 3, 2.0), ("damping", 108, 1.0)])
 def test_hidden_effect_found(effect, seed, duration_s):
     # The unbalance draw (1.2e-3 kg m, near the catalogue's lower bound) is tested on a 2 s record, the length
     # the issue sets for the workflow: on 1 s its gap ratio was 0.52, just short of the issue's halving.
     x, truth = generate([effect], np.random.default_rng(seed), duration_s=duration_s)
-    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False, candidates=PHYSICS_CANDIDATES)
     assert res.effects == [effect]
     _ok(truth["parameters"], res.steps[0].fit)
     assert res.final.gap <= 0.5 * res.baseline.gap  # the issue's criterion: the gap shrinks by at least half
 
 
+@pytest.mark.long  # about 2-3 min: the pairs are judged by bench/bench_discrepancy.py (10 pairs, 9/10 found)
 def test_two_hidden_effects_found_jointly():
     # clearance 26 um + damping x0.33: on its own a waviness explains the baseline's residual slightly better
     # than a clearance (delta QBIC 192 vs 181); only the branch that starts with the clearance reaches the
     # pair, and the pair wins on the common-dispersion QBIC.
     x, truth = generate(["clearance", "damping"], np.random.default_rng(117), duration_s=1.0)
-    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False, candidates=PHYSICS_CANDIDATES)
     assert sorted(res.effects) == ["clearance", "damping"]
     # the waviness branch was explored and lost on the QBIC
     assert any("waviness" in b["effects"] and not b["chosen"] for b in res.branches)
@@ -128,7 +138,7 @@ def test_waviness_order_read_from_the_lines():
 
 def test_nothing_hidden_concludes_none():
     x, _ = generate([], np.random.default_rng(11), duration_s=1.0)
-    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False, candidates=PHYSICS_CANDIDATES)
     assert res.conclusion == "none"
 
 

@@ -86,6 +86,7 @@ def test_hidden_transfer_path_mode_named_one_mode():
 
 
 @pytest.mark.slow
+@pytest.mark.long  # about 1 min, three selection rounds; one mode is proven in the suite (the test above)
 def test_hidden_two_mode_path_two_modes_chosen():
     truth = {**_mode(1, 1700.0, 0.05, 5.0), **_mode(2, 3900.0, 0.03, 8.0)}
     x, base = _measured({"effects.transfer_path.enabled": True, "effects.transfer_path.n_modes": 2, **truth})
