@@ -1,12 +1,13 @@
 """Per-mode damping with an uncertainty that covers the band and estimator choice (issue 14, docs/damping.md).
 
-Real data: 2 s of CWRU 12 kHz drive-end records 132 and 144 (skipped when /work/shared/data is absent); simulated:
+Real data: 2 s of CWRU 12 kHz drive-end records 132 and 144 (the ``shared_data`` fixture); simulated:
 a ring-down train at 12 kHz whose two modes have a known damping ratio.
 """
 
 from __future__ import annotations
 
-import os
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,30 +24,18 @@ from bearing_sim_ros.analysis.damping import (
 from bearing_sim_ros.analysis.streaming import analyze_window
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 
-CWRU = "/work/shared/data/cwru"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+import bench_damping_modes  # noqa: E402  (the benchmark's ring-down train)
+
 FS = 12000.0
 BPFO_1796 = 107.3  # 6205 at 1796 r/min (Hz)
 TWIN_MODES = [(3394.3, 0.0373, 1.0), (5176.2, 0.0158, 0.5)]  # the fitted twin's two upper modes: Hz, zeta, gain
 
 
 def ringdown_train(modes, duration_s, snr_db, seed):
-    """Impacts at BPFO (+-1 % jitter, amplitude 0.7-1.3), each ringing every mode (Hz, zeta, gain); white noise."""
-    rng = np.random.default_rng(seed)
-    n = int(duration_s * FS)
-    t = np.arange(n) / FS
-    x = np.zeros(n)
-    period = 1.0 / BPFO_1796
-    onsets = np.arange(0.002, duration_s - period, period)
-    onsets = onsets + rng.uniform(-0.01, 0.01, onsets.size) * period
-    m = int(0.03 * FS)
-    for t0 in onsets:
-        i0 = int(np.ceil(t0 * FS))
-        tt = t[i0 : i0 + m] - t0
-        a = rng.uniform(0.7, 1.3)
-        for f, z, g in modes:
-            wn = 2 * np.pi * f
-            x[i0 : i0 + m] += a * g * np.exp(-z * wn * tt) * np.sin(wn * np.sqrt(1 - z * z) * tt)
-    return x + rng.normal(0.0, np.sqrt(np.mean(x**2) / 10 ** (snr_db / 10)), n)
+    """bench/bench_damping_modes.py's impact train (BPFO 107.3 Hz, 12 kHz), seeded: impacts +-1 % jitter,
+    amplitude 0.7-1.3, each ringing every mode (Hz, zeta, gain); white noise at ``snr_db``."""
+    return bench_damping_modes.ringdown_train(modes, duration_s, snr_db, np.random.default_rng(seed))
 
 
 def test_mode_bands_stop_halfway_to_the_neighbours_and_below_045_fs():
@@ -126,21 +115,19 @@ def test_monitor_window_reports_the_dominant_mode_with_its_band():
     assert ind["damping_ratio"] == pytest.approx(d.zeta) and ind["damping_ratio_std"] == pytest.approx(d.zeta_std)
 
 
-def _record(number: str):
+def _record(shared_data, number: str):
     from bearing_sim_ros.io.recordings import read_recording
 
-    names = [f for f in os.listdir(CWRU) if f.endswith(f"_{number}.mat")] if os.path.isdir(CWRU) else []
-    if not names:
-        pytest.skip(f"CWRU record {number} not in {CWRU}")
-    return read_recording(os.path.join(CWRU, names[0]))
+    (path,) = sorted((shared_data / "cwru").glob(f"*_{number}.mat"))
+    return read_recording(path)
 
 
 @pytest.mark.parametrize("number", ["132", "144"])
-def test_cwru_interval_covers_both_estimators_in_the_analysis_band(number):
+def test_cwru_interval_covers_both_estimators_in_the_analysis_band(shared_data, number):
     """What `bearing-sim analyze` printed before (fit and log decrement in the kurtogram's 4.5-6 kHz band, each with
     a statistical error of a few per cent) falls inside the reported interval of the mode it rings at: that band
     is not one of the mode's own bands, so this is a check, not the construction."""
-    rec = _record(number)
+    rec = _record(shared_data, number)
     x = rec.signal[: int(2.0 * rec.sample_rate_hz)]
     fs = rec.sample_rate_hz
     period = 1.0 / fault_frequencies(get_bearing("6205"), rec.rpm / 60.0).bpfo
@@ -158,14 +145,13 @@ def test_cwru_interval_covers_both_estimators_in_the_analysis_band(number):
     assert abs(f.zeta - lg.zeta) > max(f.zeta_std, lg.zeta_std)
 
 
-def test_cli_analyze_names_each_mode_and_covers_its_analysis_band_estimates(tmp_path):
+def test_cli_analyze_names_each_mode_and_covers_its_analysis_band_estimates(shared_data, tmp_path):
     """`bearing-sim analyze --json` on CWRU 132 (the whole record): every mode's zeta +- zeta_std with its band and
     per-choice values; the two estimates in the analysis band fall inside the interval of the mode they ring at."""
     import json
     import subprocess
-    import sys
 
-    rec = _record("132")
+    rec = _record(shared_data, "132")
     out = tmp_path / "a.json"
     proc = subprocess.run(
         [sys.executable, "-m", "bearing_sim_ros.cli.main", "analyze", rec.source, "--json", str(out)],

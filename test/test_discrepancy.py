@@ -16,7 +16,7 @@ from bearing_sim_ros.cli.main import main as cli
 from bearing_sim_ros.discrepancy.conditions import InputError, check_fault_line, check_signal
 from bearing_sim_ros.discrepancy.generator import cwru_like_base, generate
 from bearing_sim_ros.discrepancy.report import run_discrepancy
-from bearing_sim_ros.discrepancy.search import CANDIDATES, Problem, fit_candidate
+from bearing_sim_ros.discrepancy.search import PHYSICS_CANDIDATES, Problem, fit_candidate
 from bearing_sim_ros.model.config import SimConfig, load_config
 
 
@@ -90,13 +90,11 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     assert "Conclusion" in (out / "report.md").read_text()
 
 
-#: The suite's reduced search: the bearing-physics candidates these hidden-effect tests are about. The whole
-#: catalogue (these six and issue 14's transfer path, background, defect size, acquisition) is judged on the
-#: same hidden cases by bench/bench_discrepancy.py (34 cases; with all ten case by case the same effects,
-#: parameters and gaps as with these six) and the new candidates by test_discrepancy_catalogue.py; screening
-#: all ten here would add about 2 minutes to a suite that must stay under 10.
-PHYSICS_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
-assert set(PHYSICS_CANDIDATES) < set(CANDIDATES)
+# The suite's reduced search: the hidden-effect tests below search the bearing-physics candidates they are
+# about (search.PHYSICS_CANDIDATES). The whole catalogue (with issue 14's MACHINE_CANDIDATES) is judged on the
+# same hidden cases by bench/bench_discrepancy.py (34 cases; with all ten case by case the same effects,
+# parameters and gaps as with these six) and the new candidates by test_discrepancy_catalogue.py; screening
+# all ten here would add about 2 minutes to a suite that must stay under 10.
 
 
 @pytest.mark.parametrize("effect,seed,duration_s", [("unbalance", 3, 2.0), ("damping", 108, 1.0)])

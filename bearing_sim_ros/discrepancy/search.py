@@ -61,18 +61,11 @@ from .features import (
     line_frequencies,
 )
 
-CANDIDATES = (
-    "housing_resonance",
-    "slip",
-    "unbalance",
-    "clearance",
-    "damping",
-    "waviness",
-    "transfer_path",
-    "background",
-    "defect_size",
-    "acquisition",
-)
+#: The candidates of the bearing's own physics (the paper's catalogue) ...
+PHYSICS_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
+#: ... and what a real machine adds between the bearing and the record (issue 14).
+MACHINE_CANDIDATES = ("transfer_path", "background", "defect_size", "acquisition")
+CANDIDATES = PHYSICS_CANDIDATES + MACHINE_CANDIDATES
 SOFT = 10.0
 CRN_SEED = 12345
 #: Most structural modes of the transfer path (the catalogue's ``n_modes`` bound); one mode per step.
