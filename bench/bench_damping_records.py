@@ -6,7 +6,7 @@ structural mode: the range of the joint fit and of the log decrement over the mo
 (config/profiles/cwru_12k_de.yaml). Also the old single-band figures: both estimators in the kurtogram's band
 4.5-6 kHz (what ``bearing-sim analyze`` printed) and in the monitor's old ``ring_band``. Prints Markdown tables.
 
-    python bench/bench_damping_records.py [--data /work/shared/data/cwru] [FILE.npz ...  simulated, rpm in metadata]
+    python bench/bench_damping_records.py [--data ../shared/data/cwru] [FILE.npz ...  simulated, rpm in metadata]
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from pathlib import Path
 
 import yaml
 
@@ -39,7 +40,8 @@ def rng(vals: list[float]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default="/work/shared/data/cwru")
+    default_data = Path(os.environ.get("BEARING_DATA_DIR") or Path(__file__).resolve().parents[2] / "shared" / "data")
+    ap.add_argument("--data", default=str(default_data / "cwru"), help="the CWRU directory (default: %(default)s)")
     ap.add_argument("files", nargs="*", help="more recordings (e.g. simulated twin records)")
     a = ap.parse_args(argv)
     paths = {k: os.path.join(a.data, f"12k_Drive_End_{v}.mat") for k, v in RECORDS.items()}
