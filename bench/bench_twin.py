@@ -110,14 +110,34 @@ def monitor_figures(x: np.ndarray, config: SimConfig) -> dict[str, float]:
     }
 
 
+def twin_params(base: SimConfig, twin: SimConfig) -> dict[str, Any]:
+    """The twin's parameters that differ from the baseline ``base`` (and every effect's), seed excepted."""
+    params = {k: twin[k] for k in twin.to_dict() if twin[k] != base[k] or k.startswith("effects.")}
+    return {k: v for k, v in params.items() if k != "seed"}
+
+
+def evaluations(x: np.ndarray, base: SimConfig, twin: SimConfig, keep_signal: bool = False) -> tuple[Any, Any, Any]:
+    """The discrepancy workflow on the record ``x``: (problem, baseline evaluation with the load and broadband
+    nuisances fitted as ``bearing-sim discrepancy`` does, twin evaluation without added noise: the twin has its
+    own). ``keep_signal``: the evaluations keep their simulated signals (gain 1: scale by ``.gain``)."""
+    problem = Problem.build(x, base)
+    load, before = fit_load(problem)
+    if keep_signal:
+        before = problem.evaluate(before.params, keep_signal=True)
+    after = problem.evaluate({**twin_params(base, twin), "_noise_fraction": 0.0}, keep_signal=keep_signal)
+    return problem, before, after
+
+
 def gaps(x: np.ndarray, base: SimConfig, twin: SimConfig) -> tuple[float, float]:
     """The discrepancy workflow's gap of the baseline (load and broadband nuisances fitted) and of the twin."""
-    problem = Problem.build(x, base)
-    _, before = fit_load(problem)
-    params = {k: twin[k] for k in twin.to_dict() if twin[k] != base[k] or k.startswith("effects.")}
-    params = {k: v for k, v in params.items() if k != "seed"}
-    after = problem.evaluate({**params, "_noise_fraction": 0.0})
+    _, before, after = evaluations(x, base, twin)
     return float(before.gap), float(after.gap)
+
+
+def contributions(problem: Any, ev: Any) -> dict[str, float]:
+    """Each feature's share of an evaluation's gap squared: ``r_i^2 / n`` (they sum to ``gap^2``), by name."""
+    n = max(problem.n_features, 1)
+    return {name: float(r * r / n) for name, r in zip(problem.meas.names, ev.residuals, strict=True)}
 
 
 def write_profile(path: str, params: dict[str, Any], base: SimConfig, fit: Any) -> None:
@@ -164,6 +184,13 @@ def main(argv: list[str] | None = None) -> int:
         help=f"axial spring preload of the motor bearing (N; SKF's rule: {CWRU_MOTOR_PRELOAD_N:g}; default 0, "
         "the stored profile's model)",
     )
+    ap.add_argument(
+        "--contributions",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also print each record's N largest per-feature shares of gap^2, before and after (0: none)",
+    )
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     if args.preload:
@@ -198,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
         x, base = load_record(label, args.duration)
         twin = twin_config(profile, base)
         y = BearingSimulator(twin).advance(x.size)
-        before, after = gaps(x, base, twin)
+        problem, ev_before, ev_after = evaluations(x, base, twin)
+        before, after = float(ev_before.gap), float(ev_after.gap)
         within = psd_within_db(y, x, float(base["sample_rate_hz"]))
         mf_real, mf_twin = monitor_figures(x, base), monitor_figures(y, twin)
         rows[label] = {
@@ -209,12 +237,34 @@ def main(argv: list[str] | None = None) -> int:
             "psd_within_6db": within,
             "monitor_real": mf_real,
             "monitor_twin": mf_twin,
+            "contrib_before": contributions(problem, ev_before),
+            "contrib_after": contributions(problem, ev_after),
+            "features": {
+                name: {"measured": float(m), "before": float(b), "after": float(a)}
+                for name, m, b, a in zip(
+                    problem.meas.names,
+                    problem.meas.values,
+                    ev_before.features.values,
+                    ev_after.features.values,
+                    strict=True,
+                )
+            },
         }
         print(f"{label:6s} {ROLES[label]:34s} {before:10.2f} {after:9.2f} {after / before:6.2f} {100 * within:7.0f}%")
     print(f"\n{'record':6s} {'figure':12s} {'real':>9s} {'twin':>9s}")
     for label, row in rows.items():
         for k in row["monitor_real"]:
             print(f"{label:6s} {k:12s} {row['monitor_real'][k]:9.4g} {row['monitor_twin'][k]:9.4g}")
+    if args.contributions:
+        print(f"\nper-feature share of gap^2 (r^2 / n; sum = gap^2), the {args.contributions} largest before or after")
+        for label, row in rows.items():
+            cb, ca, feats = row["contrib_before"], row["contrib_after"], row["features"]
+            top = sorted(cb, key=lambda k: -max(cb[k], ca[k]))[: args.contributions]
+            print(f"{label}: gap^2 {sum(cb.values()):.1f} -> {sum(ca.values()):.1f}")
+            print(f"  {'feature':16s} {'before':>7s} {'after':>7s} {'measured':>9s} {'baseline':>9s} {'twin':>9s}")
+            for k in top:
+                v = feats[k]
+                print(f"  {k:16s} {cb[k]:7.2f} {ca[k]:7.2f} {v['measured']:9.3g} {v['before']:9.3g} {v['after']:9.3g}")
     print(f"total: {time.process_time() - c0:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall (machine shared)")
     if args.json:
         Path(args.json).write_text(json.dumps({"profile": profile, "rows": rows}, indent=1, default=float))

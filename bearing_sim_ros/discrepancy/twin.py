@@ -32,7 +32,17 @@ from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
 from bearing_sim_ros.model.measurement_chain import mode_sos
 from bearing_sim_ros.model.simulator import BearingSimulator
 
-__all__ = ["TwinFit", "fit_twin", "psd_within_db", "LOADS_N", "MAX_MODES"]
+__all__ = [
+    "TwinFit",
+    "fit_twin",
+    "psd_within_db",
+    "welch_psd",
+    "psd_band",
+    "LOADS_N",
+    "MAX_MODES",
+    "PSD_BAND_LOW_HZ",
+    "PSD_BAND_HIGH_FRACTION",
+]
 
 #: Candidate radial loads (N) of the nuisance: near a small rig's own weight-and-belt radial load.
 LOADS_N = (50.0, 100.0, 200.0)
@@ -62,8 +72,20 @@ def _bounds(effect: str, name: str) -> tuple[float, float]:
     return p.low, p.high
 
 
-def _psd(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+#: The cross-validation's PSD band: ``PSD_BAND_LOW_HZ`` (Hz) to ``PSD_BAND_HIGH_FRACTION`` x fs (issue 14).
+PSD_BAND_LOW_HZ = 100.0
+PSD_BAND_HIGH_FRACTION = 0.45
+
+
+def welch_psd(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Welch PSD of ``x`` (mean removed; ``NPERSEG``-point Hann segments): frequencies (Hz) and one-sided PSD
+    (units of ``x`` squared per Hz, (m/s^2)^2/Hz for an acceleration)."""
     return welch(np.asarray(x, float) - np.mean(x), fs, nperseg=NPERSEG)
+
+
+def psd_band(f: np.ndarray, fs: float) -> np.ndarray:
+    """Mask of the cross-validation's PSD band, ``PSD_BAND_LOW_HZ`` to ``PSD_BAND_HIGH_FRACTION`` fs."""
+    return (f >= PSD_BAND_LOW_HZ) & (f <= PSD_BAND_HIGH_FRACTION * fs)
 
 
 def _bandpass_shape(f: np.ndarray, lo: float, hi: float, order: int, fs: float) -> np.ndarray:
@@ -279,9 +301,9 @@ def _refine_on_features(
 
 def psd_within_db(x_model: np.ndarray, x_meas: np.ndarray, fs: float, tol_db: float = 6.0) -> float:
     """Fraction of the Welch PSD bins in 100 Hz - 0.45 fs where the two records agree within ``tol_db``."""
-    f, pm = _psd(x_model, fs)
-    _, px = _psd(x_meas, fs)
-    sel = (f >= 100.0) & (f <= 0.45 * fs)
+    f, pm = welch_psd(x_model, fs)
+    _, px = welch_psd(x_meas, fs)
+    sel = psd_band(f, fs)
     return float(np.mean(np.abs(10 * np.log10(pm[sel] / px[sel])) <= tol_db))
 
 
@@ -304,7 +326,7 @@ def fit_twin(
     mode and the high-pass corner, ``refine_evals`` simulations."""
     fs = float(base["sample_rate_hz"])
     cutoff = float(base["solver.antialias_cutoff"])
-    f, m = _psd(x, fs)
+    f, m = welch_psd(x, fs)
     shaft = base["speed_rpm"] / 60.0
     line_f = [60.0, 120.0, 180.0, shaft, 2 * shaft, 3 * shaft]
     sel = (f >= f_lo) & (f <= 0.45 * fs)
@@ -324,7 +346,7 @@ def fit_twin(
             changes.update({"effects.defect_size.enabled": True, "effects.defect_size.width_mm": w_factor * nominal_w})
         cfg = base.replace(changes)
         a = BearingSimulator(cfg).advance(x.size)
-        _, s = _psd(a, fs)
+        _, s = welch_psd(a, fs)
         results, bics = _fit_modes(f, m, s, a, kurt_meas, fs, cutoff, sel, (g_lo, g_hi))
         n_best = 1
         for n in range(2, MAX_MODES + 1):
