@@ -110,7 +110,13 @@ def find_impacts(
     ``0.6 * period_s`` apart (``period_s``: expected fault period, e.g. 1/BPFO; default 1 ms). Returns int
     array, increasing, at most ``max_events`` (the tallest ones).
     """
-    env = np.abs(analytic_band(x, fs, band_hz))
+    return _impacts_in_envelope(np.abs(analytic_band(x, fs, band_hz)), fs, period_s, threshold, max_events)
+
+
+def _impacts_in_envelope(
+    env: np.ndarray, fs: float, period_s: float | None, threshold: float = 3.5, max_events: int | None = None
+) -> np.ndarray:
+    """:func:`find_impacts` given the envelope ``env`` (its band's ``|analytic_band|``)."""
     dist = max(1, int(0.6 * (period_s if period_s else 1e-3) * fs))
     med = float(np.median(env))
     pk, props = ss.find_peaks(env, height=threshold * med, distance=dist)
@@ -121,6 +127,24 @@ def find_impacts(
         keep = np.sort(np.argsort(props["peak_heights"])[::-1][:max_events])
         pk = pk[keep]
     return pk.astype(int)
+
+
+def _welch_psd(x: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.welch(x, fs, nperseg=nperseg)`` at its defaults (periodic Hann window, 50 % overlap,
+    constant detrend, one-sided density in x^2/Hz, mean over segments; ``nperseg <= x.size``), computed with one
+    batched FFT: the same numbers without scipy's per-call overhead (the monitor calls it several times per
+    window). Returns ``(f Hz, psd)``."""
+    x = np.asarray(x, dtype=float)
+    step = nperseg - nperseg // 2
+    segs = np.lib.stride_tricks.sliding_window_view(x, nperseg)[::step]
+    win = ss.get_window("hann", nperseg)
+    spec = np.fft.rfft((segs - segs.mean(axis=1, keepdims=True)) * win, axis=1)
+    p = np.mean(spec.real**2 + spec.imag**2, axis=0) / (fs * float(win @ win))
+    if nperseg % 2:
+        p[1:] *= 2.0
+    else:
+        p[1:-1] *= 2.0
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), p
 
 
 def matrix_pencil(segments: list[np.ndarray], order: int = 2, pencil: int | None = None) -> np.ndarray:
@@ -173,17 +197,8 @@ def _stack(y: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndar
 
 
 def _varpro_residual(theta: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Residual of the joint fit with per-segment amplitudes projected out (closed-form 2x2 LS)."""
-    sig, w = theta
-    e = np.exp(-sig * t)
-    b1, b2 = e * np.cos(w * t), e * np.sin(w * t)
-    g11, g12, g22 = M @ (b1 * b1), M @ (b1 * b2), M @ (b2 * b2)
-    r1, r2 = Y @ b1, Y @ b2  # Y is already zero outside the mask
-    det = g11 * g22 - g12 * g12
-    det = np.where(np.abs(det) > 1e-300, det, 1e-300)
-    a = (g22 * r1 - g12 * r2) / det
-    b = (g11 * r2 - g12 * r1) / det
-    return ((Y - a[:, None] * b1 - b[:, None] * b2) * M).ravel()
+    """Residual of the joint fit with per-segment amplitudes projected out (closed-form 2x2 LS), raveled."""
+    return _varpro_residuals(np.asarray(theta, dtype=float)[None, :], Y, M, t)[0].ravel()
 
 
 def _fit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float):
@@ -196,50 +211,98 @@ def _fit(theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: fl
     )
 
 
-def _refit(
-    theta0: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, fs: float, max_iter: int = 40, xtol: float = 1e-8
+def _varpro_residuals(
+    thetas: np.ndarray, Y: np.ndarray, M: np.ndarray, t: np.ndarray, W: np.ndarray | None = None
 ) -> np.ndarray:
-    """Minimiser of the same variable-projection cost as :func:`_fit`, by a plain 2-parameter
-    Levenberg-Marquardt (Marquardt-scaled, forward-difference Jacobian, same bounds) started at
-    ``theta0``. Used for the jackknife refits, which start next to their optimum: it reaches the
-    same minimum as ``least_squares`` (agreement to ~1e-6 relative in ``zeta``) at a fraction of
-    its per-call overhead."""
+    """Residuals of the joint fit (segments ``Y`` with mask ``M``, shape (n_seg, L); ``t`` (L,) in s) for ``K``
+    parameter pairs ``(sigma 1/s, w rad/s)`` at once (``thetas`` shape (K, 2)), each segment's amplitudes
+    projected out (closed-form 2x2 least squares). Segment ``i`` counts for pair ``k`` where ``W[k, i]`` is 1 (its
+    residual is 0 elsewhere; None: every segment). Shape (K, n_seg, L)."""
+    sig, w = thetas[:, :1], thetas[:, 1:]
+    e = np.exp(-sig * t)
+    b1, b2 = e * np.cos(w * t), e * np.sin(w * t)  # (K, L)
+    g11, g12, g22 = (b1 * b1) @ M.T, (b1 * b2) @ M.T, (b2 * b2) @ M.T  # (K, n_seg)
+    r1, r2 = b1 @ Y.T, b2 @ Y.T
+    det = g11 * g22 - g12 * g12
+    det = np.where(np.abs(det) > 1e-300, det, 1e-300)
+    a = (g22 * r1 - g12 * r2) / det
+    b = (g11 * r2 - g12 * r1) / det
+    R = (Y[None] - a[:, :, None] * b1[:, None, :] - b[:, :, None] * b2[:, None, :]) * M[None]
+    return R if W is None else np.where(W[:, :, None] > 0, R, 0.0)
+
+
+def _refit(
+    theta0: np.ndarray,
+    Y: np.ndarray,
+    M: np.ndarray,
+    t: np.ndarray,
+    fs: float,
+    W: np.ndarray | None = None,
+    max_iter: int = 40,
+    xtol: float = 1e-8,
+) -> np.ndarray:
+    """Minimisers of the same variable-projection cost as :func:`_fit` over the segments ``W[k] == 1`` (shape
+    (K, n_seg); None: all segments, K = 1), by a plain 2-parameter Levenberg-Marquardt (Marquardt-scaled,
+    forward-difference Jacobian, same bounds) started at ``theta0``. Returns shape (K, 2).
+
+    Used for the jackknife refits, which start next to their optimum: it reaches the same minimum as
+    ``least_squares`` (agreement to ~1e-6 relative in ``zeta``) at a fraction of its per-call overhead. The K
+    minimisations run side by side (each with its own damping ``lam`` and stopping test: the same iterates as K
+    separate runs), so that a jackknife costs about as many array operations as one refit."""
+    W = np.ones((1, Y.shape[0])) if W is None else np.asarray(W, dtype=float)
+    K = W.shape[0]
     lo = np.array([1e-9, 1e-3]) * 1.0001
     hi = np.array([np.inf, np.pi * fs * 0.9999])
-    th = np.clip(np.asarray(theta0, dtype=float), lo, hi)
-    r = _varpro_residual(th, Y, M, t)
-    cost = float(r @ r)
-    lam = 1e-3
+    th = np.tile(np.clip(np.asarray(theta0, dtype=float), lo, hi), (K, 1))
+    R = _varpro_residuals(th, Y, M, t, W)
+    cost = np.einsum("kij,kij->k", R, R)
+    lam = np.full(K, 1e-3)
+    active = np.ones(K, dtype=bool)
     for _ in range(max_iter):
-        J = np.empty((r.size, 2))
-        for j in range(2):
-            h = 1.5e-8 * max(abs(th[j]), 1.0)
-            tp = th.copy()
-            tp[j] += h
-            J[:, j] = (_varpro_residual(tp, Y, M, t) - r) / h
-        A = J.T @ J
-        g = J.T @ r
-        d = np.maximum(np.diag(A), 1e-300)
-        while True:
-            a11, a22, a12 = A[0, 0] + lam * d[0], A[1, 1] + lam * d[1], A[0, 1]
-            det = a11 * a22 - a12 * a12
-            if det > 0:  # closed-form 2x2 solve of (A + lam diag(A)) step = -g
-                step = np.array([-(a22 * g[0] - a12 * g[1]), -(a11 * g[1] - a12 * g[0])]) / det
-            else:
-                step = -g / (d * (1.0 + lam))
-            new = np.clip(th + step, lo, hi)
-            rn = _varpro_residual(new, Y, M, t)
-            cn = float(rn @ rn)
-            if cn <= cost:
-                break
-            lam *= 10.0
-            if lam > 1e10:
-                return th
-        small = np.all(np.abs(new - th) <= xtol * (np.abs(th) + xtol))
-        th, r, cost_old, cost = new, rn, cost, cn
-        lam = max(lam * 0.1, 1e-12)
-        if small or cost_old - cost <= 1e-10 * cost_old:
+        ia = np.flatnonzero(active)
+        if ia.size == 0:
             break
+        tha, Ra, Wa = th[ia], R[ia], W[ia]
+        h = 1.5e-8 * np.maximum(np.abs(tha), 1.0)
+        J = []
+        for j in range(2):
+            tp = tha.copy()
+            tp[:, j] += h[:, j]
+            J.append((_varpro_residuals(tp, Y, M, t, Wa) - Ra) / h[:, j, None, None])
+        A00, A11, A01 = (np.einsum("kij,kij->k", J[u], J[v]) for u, v in ((0, 0), (1, 1), (0, 1)))
+        g0, g1 = np.einsum("kij,kij->k", J[0], Ra), np.einsum("kij,kij->k", J[1], Ra)
+        d0, d1 = np.maximum(A00, 1e-300), np.maximum(A11, 1e-300)
+        la = lam[ia].copy()
+        new, Rn, cn = tha.copy(), Ra.copy(), cost[ia].copy()
+        accepted = np.zeros(ia.size, dtype=bool)
+        gave_up = np.zeros(ia.size, dtype=bool)
+        pend = np.arange(ia.size)
+        while pend.size:
+            lp = la[pend]
+            a11, a22, a12 = A00[pend] + lp * d0[pend], A11[pend] + lp * d1[pend], A01[pend]
+            det = a11 * a22 - a12 * a12
+            pos = det > 0  # closed-form 2x2 solve of (A + lam diag(A)) step = -g, else a scaled gradient step
+            dsafe = np.where(pos, det, 1.0)
+            s0 = np.where(pos, -(a22 * g0[pend] - a12 * g1[pend]) / dsafe, -g0[pend] / (d0[pend] * (1.0 + lp)))
+            s1 = np.where(pos, -(a11 * g1[pend] - a12 * g0[pend]) / dsafe, -g1[pend] / (d1[pend] * (1.0 + lp)))
+            trial = np.clip(tha[pend] + np.stack([s0, s1], axis=1), lo, hi)
+            Rt = _varpro_residuals(trial, Y, M, t, Wa[pend])
+            ct = np.einsum("kij,kij->k", Rt, Rt)
+            ok = ct <= cost[ia[pend]]
+            acc = pend[ok]
+            new[acc], Rn[acc], cn[acc], accepted[acc] = trial[ok], Rt[ok], ct[ok], True
+            rej = pend[~ok]
+            la[rej] *= 10.0
+            gave_up[rej[la[rej] > 1e10]] = True  # no step lowers the cost: stays where it is
+            pend = rej[la[rej] <= 1e10]
+        acc = np.flatnonzero(accepted)
+        small = np.all(np.abs(new[acc] - tha[acc]) <= xtol * (np.abs(tha[acc]) + xtol), axis=1)
+        cost_old = cost[ia[acc]]
+        th[ia[acc]], R[ia[acc]], cost[ia[acc]] = new[acc], Rn[acc], cn[acc]
+        lam[ia[acc]] = np.maximum(la[acc] * 0.1, 1e-12)
+        done = small | (cost_old - cn[acc] <= 1e-10 * cost_old)
+        active[ia[acc[done]]] = False
+        active[ia[gave_up]] = False
     return th
 
 
@@ -300,20 +363,47 @@ def fit_damped_sinusoid(
         the Jacobian standard error is reported). Each delete-group refit is a full
         re-minimisation (not a one-step linearisation), done by :func:`_refit`.
     """
+    return _fit_ringdowns(_band_signal(x, fs, band_hz), fs, impacts, skip_s, max_window_s, n_groups)
+
+
+@dataclass
+class _BandSignal:
+    """What both estimators take from the signal in one band: ``band`` (Hz, checked; None = whole band), the
+    band-passed signal ``y`` (zero-phase Butterworth; without a band the mean-removed signal), its envelope
+    ``env = |analytic_band(y)|`` and that envelope's 10th percentile ``q10`` (noise level: Rayleigh 0.459 sigma).
+    Computed once per band and shared by :func:`fit_damped_sinusoid` and :func:`log_decrement_damping`."""
+
+    band: tuple[float, float] | None
+    y: np.ndarray
+    env: np.ndarray
+    q10: float
+
+
+def _band_signal(x: np.ndarray, fs: float, band_hz: tuple[float, float] | None) -> _BandSignal:
     x = np.asarray(x, dtype=float)
+    band = check_band(band_hz, fs) if band_hz is not None else None
+    y = bandpass(x, fs, band) if band is not None else x - x.mean()
+    env = np.abs(analytic_band(y, fs))
+    return _BandSignal(band, y, env, float(np.quantile(env, 0.10)))
+
+
+def _fit_ringdowns(
+    bs: _BandSignal,
+    fs: float,
+    impacts: np.ndarray,
+    skip_s: float | None = None,
+    max_window_s: float | None = None,
+    n_groups: int = 10,
+) -> DampingEstimate:
+    """:func:`fit_damped_sinusoid` on the band signal ``bs``."""
     idx = np.unique(np.asarray(impacts, dtype=int))
-    if band_hz is not None:
-        band = check_band(band_hz, fs)
-        y = bandpass(x, fs, band)
-        tau_f = 1.0 / (1.2 * max(band[1] - band[0], 1.0))
-    else:
-        band, y, tau_f = None, x - x.mean(), 0.0
+    band, y, env = bs.band, bs.y, bs.env
+    tau_f = 1.0 / (1.2 * max(band[1] - band[0], 1.0)) if band is not None else 0.0
     skip = int(np.ceil((2.0 * tau_f if skip_s is None else skip_s) * fs)) + 1
     guard = int(np.ceil(3.0 * tau_f * fs))
-    spacing = int(np.median(np.diff(idx))) if idx.size > 1 else x.size
+    spacing = int(np.median(np.diff(idx))) if idx.size > 1 else y.size
     min_len = 8
-    env = np.abs(analytic_band(y, fs))
-    floor = 2.0 * float(np.quantile(env, 0.10)) / 0.459  # 2 x Rayleigh sigma of the quietest part
+    floor = 2.0 * bs.q10 / 0.459  # 2 x Rayleigh sigma of the quietest part
     starts, ends = _windows(idx, y.size, skip, guard, spacing, min_len, env, floor)
     if starts.size == 0:
         raise ValueError("fit_damped_sinusoid: no ring-down long enough to fit")
@@ -349,7 +439,8 @@ def fit_damped_sinusoid(
     if n_ev >= 6:
         G = min(n_groups, n_ev)
         groups = np.arange(n_ev) % G
-        zs = np.array([_zeta(*_refit(res.x, Y[groups != gi], M[groups != gi], t, fs)) for gi in range(G)])
+        th = _refit(res.x, Y, M, t, fs, (groups[None, :] != np.arange(G)[:, None]).astype(float))
+        zs = th[:, 0] / np.hypot(th[:, 0], th[:, 1])
         zstd = float(np.sqrt((G - 1) / G * np.sum((zs - zs.mean()) ** 2)))
     return DampingEstimate(
         zeta=zeta, zeta_std=zstd, ringing_hz=float(w / (2 * np.pi)), n_events=n_ev, method="damped_sinusoid_fit"
@@ -377,16 +468,28 @@ def log_decrement_damping(
     ``-ln(peak)`` versus cycle number. ``zeta = L / sqrt(4 pi^2 + L^2)`` per event; the
     estimate is the median over events with ``zeta_std = 1.2533 * 1.4826 * MAD / sqrt(n)``.
     """
-    x = np.asarray(x, dtype=float)
+    return _log_decrement(_band_signal(x, fs, band_hz), fs, impacts, upsample, max_cycles, min_cycles, noise_factor)
+
+
+def _log_decrement(
+    bs: _BandSignal,
+    fs: float,
+    impacts: np.ndarray,
+    upsample: int = 8,
+    max_cycles: int = 12,
+    min_cycles: int = 3,
+    noise_factor: float = 3.0,
+) -> DampingEstimate:
+    """:func:`log_decrement_damping` on the band signal ``bs``."""
     idx = np.unique(np.asarray(impacts, dtype=int))
-    y = bandpass(x, fs, check_band(band_hz, fs)) if band_hz is not None else x - x.mean()
+    y = bs.y
     up = int(max(1, upsample))
     yu = ss.resample_poly(y, up, 1) if up > 1 else y
     fsu = fs * up
     # noise level from the lower tail of the envelope (Rayleigh: 10th percentile = 0.459 sigma),
     # which stays low even when lightly damped ring-downs overlap
-    noise = noise_factor * float(np.quantile(np.abs(analytic_band(y, fs)), 0.10)) / 0.459
-    fr, pxx = ss.welch(y, fs, nperseg=min(y.size, 1024))
+    noise = noise_factor * bs.q10 / 0.459
+    fr, pxx = _welch_psd(y, fs, min(y.size, 1024))
     f_ring = float(fr[1:][np.argmax(pxx[1:])])
     dist = max(1, int(0.7 * fsu / f_ring))
     zetas, periods = [], []
@@ -408,8 +511,9 @@ def log_decrement_damping(
         n_use = min(int(stop[0]) if stop.size else amps.size, max_cycles + 1)
         if n_use < min_cycles + 1:
             continue
-        cyc = np.arange(n_use)
-        slope = np.polyfit(cyc, -np.log(amps[:n_use]), 1)[0]
+        # least-squares slope of -ln(peak) over cycle number (np.polyfit's degree-1 fit, in closed form)
+        cyc = np.arange(n_use) - 0.5 * (n_use - 1)
+        slope = float(cyc @ -np.log(amps[:n_use])) / float(cyc @ cyc)
         if slope <= 0:
             continue
         zetas.append(float(zeta_from_log_decrement(slope)))
@@ -448,18 +552,28 @@ def estimate_damping(
         impacts = find_impacts(x, fs, band_hz, period_s, max_events=max_events)
     if len(impacts) < 2:
         raise ValueError("estimate_damping: fewer than 2 impacts found")
+    _check_method(method)
+    return _estimate(_band_signal(x, fs, band_hz), fs, impacts, method)
+
+
+def _check_method(method: str) -> None:
+    if method not in ("fit", "log_decrement", "logdec"):
+        raise ValueError(f"estimate_damping: unknown method {method!r} (use 'fit' or 'log_decrement')")
+
+
+def _estimate(bs: _BandSignal, fs: float, impacts: np.ndarray, method: str) -> DampingEstimate:
+    """:func:`estimate_damping` with the impacts given, on the band signal ``bs``."""
+    _check_method(method)
     if method == "fit":
-        return fit_damped_sinusoid(x, fs, impacts, band_hz)
-    if method in ("log_decrement", "logdec"):
-        return log_decrement_damping(x, fs, impacts, band_hz)
-    raise ValueError(f"estimate_damping: unknown method {method!r} (use 'fit' or 'log_decrement')")
+        return _fit_ringdowns(bs, fs, impacts)
+    return _log_decrement(bs, fs, impacts)
 
 
 def ring_band(x: np.ndarray, fs: float, f_min: float = 300.0) -> tuple[float, float]:
     """A band around the dominant resonance of ``x`` (Hz): the Welch-PSD peak above ``f_min``,
     from 0.55 to 1.65 times it (clipped below Nyquist)."""
     nper = min(4096, x.size)
-    f, p = ss.welch(x - np.mean(x), fs, nperseg=nper)
+    f, p = _welch_psd(x - np.mean(x), fs, nper)
     ok = f >= f_min
     if not ok.any():
         raise ValueError(f"ring_band: sampling rate {fs:g} Hz too low to hold a resonance above {f_min:g} Hz")
@@ -577,7 +691,7 @@ def find_modes(
     """
     x = np.asarray(x, dtype=float)
     nper = int(min(x.size, 2 ** max(6, int(round(np.log2(fs / 47.0))))))
-    f, p = ss.welch(x - x.mean(), fs, nperseg=nper)
+    f, p = _welch_psd(x - x.mean(), fs, nper)
     db = 10.0 * np.log10(np.maximum(p, 1e-300))
     ok = (f >= f_min) & (f <= 0.45 * fs)
     if not ok.any():
@@ -598,7 +712,7 @@ def mode_in_band(x: np.ndarray, fs: float, band_hz: tuple[float, float]) -> floa
     x = np.asarray(x, dtype=float)
     lo, hi = check_band(band_hz, fs)
     nper = int(min(x.size, 2 ** max(6, int(round(np.log2(fs / 47.0))))))
-    f, p = ss.welch(x - x.mean(), fs, nperseg=nper)
+    f, p = _welch_psd(x - x.mean(), fs, nper)
     ok = (f >= lo) & (f <= min(hi, 0.45 * fs))
     if not ok.any():
         raise ValueError(f"mode_in_band: no PSD bin in {lo:g}-{hi:g} Hz")
@@ -654,10 +768,14 @@ def damping_of_mode(
     # below this a ring-down decays by less than 20 % before the next impact: not measurable from ring-downs
     # (a fit that collapses towards its zero-damping bound ends up here)
     zeta_floor = max(1e-4, np.log(1.0 / 0.8) / (2.0 * np.pi * mode_hz * period_s)) if period_s else 1e-4
+    x = np.asarray(x, dtype=float)
     for band in mode_bands(mode_hz, fs, others_hz, half_widths):
+        # per band, computed once and shared by both estimators: the envelope of x in the band (impacts, decay
+        # range) and the band-passed signal with its envelope (ring-downs)
+        bs: _BandSignal | None = None
         try:
-            impacts = find_impacts(x, fs, band, period_s, max_events=max_events)
             env = np.abs(analytic_band(x, fs, band))
+            impacts = _impacts_in_envelope(env, fs, period_s, max_events=max_events)
             if len(impacts):
                 floor = float(np.quantile(env, 0.10)) / 0.459
                 ranges.append(20.0 * np.log10(float(np.mean(env[impacts])) / max(floor, 1e-300)))
@@ -669,7 +787,9 @@ def damping_of_mode(
             try:
                 if len(impacts) < 2:
                     raise ValueError("fewer than 2 impacts found")
-                d = estimate_damping(x, fs, band, period_s, method=m, impacts=impacts)
+                _check_method(m)
+                bs = _band_signal(x, fs, band) if bs is None else bs
+                d = _estimate(bs, fs, impacts, m)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 choices.append(DampingChoice(band, m, np.nan, np.nan, np.nan, 0, False, str(exc).splitlines()[0]))
                 continue

@@ -6,6 +6,8 @@ consistent unit (the library uses m/s^2); the squared envelope spectrum is then 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import fft as sfft
 from scipy import signal as ss
@@ -67,13 +69,20 @@ def bandpass(x: np.ndarray, fs: float, band_hz: tuple[float, float], order: int 
     nyq = 0.5 * fs
     if lo <= 0 and hi >= nyq:
         return x - x.mean()
+    return ss.sosfiltfilt(_butter_sos(order, lo, hi, float(fs)).copy(), x - x.mean())
+
+
+@functools.lru_cache(maxsize=256)
+def _butter_sos(order: int, lo: float, hi: float, fs: float) -> np.ndarray:
+    """The Butterworth sections of :func:`bandpass` (designed once per order, band and rate: the design costs
+    about as much as the filtering of a 1 s window). Shared between calls: use a copy."""
     if lo <= 0:
         sos = ss.butter(order, hi, btype="lowpass", fs=fs, output="sos")
-    elif hi >= nyq * 0.999:
+    elif hi >= 0.5 * fs * 0.999:
         sos = ss.butter(order, lo, btype="highpass", fs=fs, output="sos")
     else:
         sos = ss.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return ss.sosfiltfilt(sos, x - x.mean())
+    return sos
 
 
 def analytic_band(
