@@ -252,3 +252,84 @@ def test_bad_load_tolerance_via_the_cli_is_one_line_exit_2(tmp_path, capsys):
     rc = cli(["discrepancy", "--measured", str(tmp_path / "m.npz"), "--conditions", str(cond), "--out", str(tmp_path)])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "\n" not in err and "load_tolerance_n needs load_n" in err
+
+
+# ------------------------------------------------------------------------------ the machine's discrete lines
+#: The hidden mains lines: a 50 Hz supply (set in the conditions) so that at the CWRU-like 1796 rpm the lines at
+#: 50 and 100 Hz are resolved in a 1 s record (60 Hz mains: 60 / 120 / 180 Hz lie 0.1-0.4 Hz from the 2x / 4x / 6x
+#: shaft harmonics, unresolvable in 1 s); the 150 Hz line lies 0.3 Hz from 5x shaft and is no feature.
+MAINS = {"effects.background.mains_hz": 50.0}
+LINES_TRUTH = {"effects.background.mains_amplitude": 0.3, "effects.background.mains_rolloff": 0.3}
+LINES_HIDDEN = {
+    "effects.background.enabled": True,
+    "effects.background.broadband_rms": 0.0,
+    "effects.background.shaft_amplitude": 0.0,
+    "effects.background.mains_harmonics": 3,
+    **LINES_TRUTH,
+}
+
+
+def _measured_at_50_hz(hidden: dict, seed: int = 77):
+    x, base = _measured({**MAINS, **hidden}, seed=seed)
+    return x, base.replace(MAINS)  # the conditions name the supply frequency
+
+
+def test_mains_line_features_only_where_the_record_shows_them():
+    """A mains harmonic becomes a ``line@F`` feature when the record shows a prominent line there, not within
+    1.5 bins of a shaft harmonic or a fault line (the bearing makes those), and never otherwise."""
+    from bearing_sim_ros.discrepancy.search import mains_line_frequencies
+    from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+
+    ff = fault_frequencies(get_bearing("6205"), 1796.0 / 60.0)
+    t = np.arange(int(FS)) / FS
+    rng = np.random.default_rng(3)
+    noise = rng.standard_normal(t.size)
+    tones = sum(0.2 * np.cos(2 * np.pi * f * t + 1.0) for f in (50.0, 100.0, 150.0))
+    assert mains_line_frequencies(noise + tones, FS, ff, 50.0) == (50.0, 100.0)  # 150 Hz: 0.33 Hz from 5x shaft
+    assert mains_line_frequencies(noise, FS, ff, 50.0) == ()
+    tones60 = sum(0.2 * np.cos(2 * np.pi * f * t) for f in (60.0, 120.0, 180.0))
+    assert mains_line_frequencies(noise + tones60, FS, ff, 60.0) == ()  # each within 0.4 Hz of a shaft harmonic
+    x, base = _measured_at_50_hz(LINES_HIDDEN)
+    p = Problem.build(x, base)
+    assert p.mains_lines_hz == (50.0, 100.0)
+    assert {"line@50", "line@100"} <= set(p.meas.names)
+
+
+@pytest.mark.slow
+def test_hidden_mains_lines_named():
+    """Hidden mains lines (the simulator's background lines, no broadband part) -> the search names the
+    background's lines (``machine_lines``), not its broadband part, with the 2x line-frequency amplitude and the
+    other harmonics' ratio within 20 % (or inside the reported range); the lines step leaves the 1x shaft line
+    (the unbalance's evidence) where the baseline has it. About 20 s (the workflow's full refine budget: the
+    harmonic ratio needs it)."""
+    from bearing_sim_ros.discrepancy.search import step_name
+
+    x, base = _measured_at_50_hz(LINES_HIDDEN)
+    p = Problem.build(x, base)
+    before, steps, table, _ = select_effects(p, {}, max_effects=1, candidates=("machine_lines", "background"))
+    assert [step_name(s.fit) for s in steps] == ["machine_lines"]
+    assert [s.fit.effect for s in steps] == ["background"]  # reported as the catalogue's background
+    fit = steps[0].fit
+    assert fit.params["effects.background.broadband_rms"] == 0.0
+    _within(LINES_TRUTH, fit.params, fit.uncertainty)
+    assert fit.evaluation.gap <= 0.5 * before.gap
+    i = p.meas.names.index("line_1x")  # the unbalance's line: the lines step adds nothing there
+    assert abs(fit.evaluation.features.values[i] - before.features.values[i]) < 0.5
+    assert table["machine_lines"]["delta_bic"] > table["background"]["delta_bic"]
+
+
+@pytest.mark.slow
+def test_no_mains_lines_not_named_and_a_hidden_unbalance_stays_unbalance():
+    """Nothing hidden, or a hidden unbalance: the record shows no line at the mains harmonics, the lines step is
+    not screened and the unbalance passes the evidence rule (a screening of both at the coarse grid, about 10 s)."""
+    x, base = _measured({}, seed=81)
+    p = Problem.build(x, base.replace(MAINS))
+    assert p.mains_lines_hz == ()
+    table = screen_candidates(p, Path({}, [], 0, p.evaluate({})), ("machine_lines",), 1, 0, False, lambda s: None)
+    assert "skipped" in table["machine_lines"]
+    x, base = _measured({"effects.unbalance.enabled": True, "effects.unbalance.mass_eccentricity_kg_m": 5e-3})
+    p = Problem.build(x, base.replace(MAINS))
+    path = Path({}, [], 0, p.evaluate({}))
+    table = screen_candidates(p, path, ("unbalance", "machine_lines"), 1, 0, False, lambda s: None)
+    assert "skipped" in table["machine_lines"]
+    assert table["unbalance"]["delta_bic"] >= 10.0

@@ -64,7 +64,7 @@ from .features import (
 #: The candidates of the bearing's own physics (the paper's catalogue) ...
 PHYSICS_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
 #: ... and what a real machine adds between the bearing and the record (issue 14).
-MACHINE_CANDIDATES = ("transfer_path", "background", "defect_size", "acquisition")
+MACHINE_CANDIDATES = ("transfer_path", "background", "machine_lines", "defect_size", "acquisition")
 CANDIDATES = PHYSICS_CANDIDATES + MACHINE_CANDIDATES
 SOFT = 10.0
 CRN_SEED = 12345
@@ -79,6 +79,27 @@ BACKGROUND_HELD = {
     "effects.background.shaft_amplitude": 0.0,
     "effects.background.mains_amplitude": 0.0,
 }
+#: The machine's discrete lines, the candidate ``machine_lines``: a second step of the catalogue's
+#: ``background`` (its line parameters; the step is reported as ``background``, like a transfer path's second
+#: mode), screened on its own so that the lines need no broadband part and the broadband part no lines. It fits
+#: the mains family only: the induction motor's line at 2x line frequency (``mains_amplitude``) and the 1x and
+#: 3x line harmonics re that line (``mains_rolloff``), at the conditions' ``effects.background.mains_hz`` (60 Hz
+#: default), judged on the ``line@F`` features at those frequencies (:func:`mains_line_frequencies`). It holds
+#: the shaft lines at 0 and may explain no line the bearing physics makes: the 1x line (and its modulation) is
+#: the unbalance's signature, the other shaft harmonics and the fault family are not mains features.
+LINES_SEARCHED = ("mains_amplitude", "mains_rolloff")
+LINES_HELD = {
+    "effects.background.broadband_rms": 0.0,
+    "effects.background.shaft_amplitude": 0.0,
+    "effects.background.mains_harmonics": 3,
+}
+#: Search candidates that are a step of another catalogue effect (their parameters are that effect's).
+CATALOGUE_OF = {"machine_lines": "background"}
+#: A mains harmonic is a feature when the measured record shows a line there at least this prominent (dB over
+#: the local median, the rule of :func:`~.features.line_frequencies`) and it is at least ``MAINS_MIN_BINS``
+#: whole-record bins away from every shaft harmonic and the fault lines (with their shaft-rate sidebands).
+MAINS_MIN_PROMINENCE_DB = 10.0
+MAINS_MIN_BINS = 1.5
 #: The acquisition's fitted corners (sensor high-pass, anti-alias low-pass) and held orders (a 2nd-order
 #: high-pass, an 8th-order Butterworth anti-alias, the twin fit's); screened only where the measured roll-off
 #: shows them (:func:`acquisition_plausible`).
@@ -91,7 +112,24 @@ _SEARCH_OVERRIDES: dict = {
     ("background", "low_hz"): (10.0, 1000.0, True),
     ("background", "high_hz"): (300.0, 9500.0, True),
     ("acquisition", "highpass_hz"): (3.0, 100.0, True),
+    # the 2x line-frequency line (m/s^2 at gain 1): -80 dB to 0 dB of the bearing's own 10 m/s^2
+    ("background", "mains_amplitude"): (1e-3, 10.0, True),
+    ("background", "mains_rolloff"): (0.01, 1.0, True),
 }
+
+
+def catalogue_of(effect: str) -> str:
+    """The catalogue effect whose parameters the search candidate ``effect`` fits (itself but for
+    :data:`CATALOGUE_OF`)."""
+    return CATALOGUE_OF.get(effect, effect)
+
+
+def _broadband_fitted(fixed: dict) -> bool:
+    return float(fixed.get("effects.background.broadband_rms", 0.0)) > 0.0
+
+
+def _lines_fitted(fixed: dict) -> bool:
+    return float(fixed.get("effects.background.mains_amplitude", 0.0)) > 0.0
 
 
 def is_chain_param(key: str) -> bool:
@@ -109,6 +147,8 @@ def searched_params(effect: str, fixed: dict) -> list:
         return [f"mode{m + 1}_hz", f"mode{m + 1}_zeta", f"mode{m + 1}_gain"]
     if effect == "background":
         return list(BACKGROUND_SEARCHED)
+    if effect == "machine_lines":
+        return list(LINES_SEARCHED)
     if effect == "acquisition":
         return list(ACQUISITION_SEARCHED)
     return [p.name for p in EFFECTS_BY_NAME[effect].params]
@@ -116,11 +156,13 @@ def searched_params(effect: str, fixed: dict) -> list:
 
 def held_params(effect: str, fixed: dict) -> dict:
     """The values a new step of ``effect`` sets without fitting them (the transfer path's mode count, the
-    background's held shape)."""
+    background's held shape; the lines step and the broadband step leave each other's fitted values alone)."""
     if effect == "transfer_path":
         return {"effects.transfer_path.n_modes": int(fixed.get("effects.transfer_path.n_modes", 0)) + 1}
     if effect == "background":
-        return dict(BACKGROUND_HELD)
+        return {k: v for k, v in BACKGROUND_HELD.items() if not (k in fixed and _lines_fitted(fixed))}
+    if effect == "machine_lines":
+        return {k: v for k, v in LINES_HELD.items() if not (k in fixed and _broadband_fitted(fixed))}
     if effect == "acquisition":
         return dict(ACQUISITION_HELD)
     return {}
@@ -128,12 +170,12 @@ def held_params(effect: str, fixed: dict) -> dict:
 
 def fitted_params_of(effect: str, fixed: dict) -> list:
     """The continuous parameter names of ``effect`` already fitted in ``fixed`` (all modes of the transfer path
-    so far; the background's broadband part)."""
+    so far; the background's broadband part and its lines, those of its steps taken)."""
     if effect == "transfer_path":
         m = int(fixed.get("effects.transfer_path.n_modes", 0))
         return [f"mode{k}_{q}" for k in range(1, m + 1) for q in ("hz", "zeta", "gain")]
     if effect == "background":
-        return list(BACKGROUND_SEARCHED)
+        return list(BACKGROUND_SEARCHED) * _broadband_fitted(fixed) + list(LINES_SEARCHED) * _lines_fitted(fixed)
     if effect == "acquisition":
         return list(ACQUISITION_SEARCHED)
     return [p.name for p in EFFECTS_BY_NAME[effect].params if not p.integer]
@@ -141,9 +183,14 @@ def fitted_params_of(effect: str, fixed: dict) -> list:
 
 def candidate_available(effect: str, effects_so_far: list, fixed: dict) -> bool:
     """An effect is added once, except the transfer path, which adds one more mode per step up to
-    :data:`MAX_MODES`."""
+    :data:`MAX_MODES`, and the background, whose broadband part (``background``) and lines (``machine_lines``)
+    are a step each."""
     if effect == "transfer_path":
         return int(fixed.get("effects.transfer_path.n_modes", 0)) < MAX_MODES
+    if effect == "background":
+        return not _broadband_fitted(fixed)
+    if effect == "machine_lines":
+        return not _lines_fitted(fixed)
     return effect not in effects_so_far
 
 
@@ -197,6 +244,46 @@ def from_unit(effect: str, pname: str, u: float, fs: float, cutoff: float = 0.4)
     return int(round(v)) if p.integer else v
 
 
+def mains_line_frequencies(
+    x: np.ndarray,
+    fs: float,
+    ff: Any,
+    mains_hz: float = 60.0,
+    n_harmonics: int = 3,
+    fmax: float = 1000.0,
+    min_prominence_db: float = MAINS_MIN_PROMINENCE_DB,
+    min_bins: float = MAINS_MIN_BINS,
+) -> tuple:
+    """The harmonics ``k mains_hz`` (Hz; ``k = 1..n_harmonics``, below ``fmax`` Hz) at which the record ``x``
+    (sampled at ``fs`` Hz; ``ff`` its :class:`~bearing_sim_ros.model.geometry.FaultFrequencies`) shows a line
+    at least ``min_prominence_db`` over the local median of its whole-record amplitude spectrum (within one bin),
+    leaving out those closer than ``min_bins`` bins to a shaft harmonic, BPFO (with its shaft-rate sidebands)
+    or BPFI harmonic: a line there is not the mains' alone (the bearing physics makes it too)."""
+    n = x.size
+    w = np.hanning(n)
+    amp = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / w.sum()
+    df = fs / n
+    tol = min_bins * df
+    half = 2 * max(3, int(20.0 / df)) + 1
+    out = []
+    for k in range(1, int(n_harmonics) + 1):
+        f0 = k * float(mains_hz)
+        if f0 > fmax or f0 >= 0.5 * fs:
+            continue
+        near = [ff.shaft_hz * max(round(f0 / ff.shaft_hz), 1)]
+        near += [ff.bpfi * max(round(f0 / ff.bpfi), 1)]
+        near += [j * ff.shaft_hz + ff.bpfo * max(round((f0 - j * ff.shaft_hz) / ff.bpfo), 1) for j in (-1, 0, 1)]
+        if any(abs(f0 - g) <= tol for g in near):
+            continue
+        j0 = int(round(f0 / df))
+        lo, hi = max(j0 - half // 2, 1), min(j0 + half // 2 + 1, amp.size)
+        floor = float(np.median(amp[lo:hi]))
+        peak = float(np.max(amp[max(j0 - 1, 1) : j0 + 2]))
+        if 20.0 * math.log10(max(peak, 1e-30) / max(floor, 1e-30)) >= min_prominence_db:
+            out.append(f0)
+    return tuple(out)
+
+
 def run_simulation(config: SimConfig, n_samples: int) -> np.ndarray:
     """Simulate ``n_samples``; when the configuration needs a smaller stable step (e.g. a large damping
     factor) reduces the active scheme's step parameter (:class:`StepTooLarge` names it and the limit)."""
@@ -245,6 +332,8 @@ class Problem:
     n_raw_reused: int = 0
     #: the radial load's range when it is a nuisance (N): the conditions' load +- tolerance, or LOAD_RANGE_N
     load_range: tuple = (30.0, 4900.0)
+    #: the mains harmonics the measured record shows as lines (Hz; features ``line@F``, :func:`mains_line_frequencies`)
+    mains_lines_hz: tuple = ()
 
     @classmethod
     def build(
@@ -260,6 +349,9 @@ class Problem:
         ff = fault_frequencies(get_bearing(base["bearing"]), base["speed_rpm"] / 60.0)
         cutoff = float(base["solver.antialias_cutoff"])
         lines = line_frequencies(x, fs, ff, n_lines=3, fmax=cutoff * fs, exclude_harmonics=True)
+        mains = mains_line_frequencies(x, fs, ff, float(base["effects.background.mains_hz"]), fmax=cutoff * fs)
+        tol = MAINS_MIN_BINS * fs / x.size
+        lines = tuple(sorted(lines + tuple(f for f in mains if all(abs(f - g) > tol for g in lines))))
         spec = FeatureSpec(
             fs=fs,
             ff=ff,
@@ -284,6 +376,7 @@ class Problem:
             _noise=noise,
             noise_observable=min(cutoff + 0.05, 0.485) >= cutoff + 0.03,
             executor=executor,
+            mains_lines_hz=mains,
         )
 
     def set_noise_fraction(self, nf: float) -> None:
@@ -530,6 +623,8 @@ def grid_for(effect: str) -> list:
         return [(a, b) for a in (0.15, 0.5, 0.85) for b in (0.2, 0.6, 0.95)]
     if effect == "background":  # broadband RMS x (lower, upper corner)
         return [(a, b, c) for a in (0.2, 0.4, 0.6, 0.8) for b, c in ((0.15, 0.9), (0.6, 0.9), (0.15, 0.45))]
+    if effect == "machine_lines":  # 2x line-frequency amplitude (-80 to 0 dB) x the other harmonics re it
+        return [(a, b) for a in np.linspace(0.04, 0.96, 7) for b in (0.25, 0.5, 0.75, 1.0)]
     return [(a,) for a in np.linspace(0.04, 0.96, 7)]
 
 
@@ -622,12 +717,13 @@ def fit_candidate(
     best_key = min(cache, key=lambda k: cache[k].chi2)
     ev = cache[best_key]
     disp = max(1.0, ev.chi2 / max(problem.n_features - nd, 1))
-    unc = _uncertainty([(effect, name) for name in names] + prior, cache, ev, fs, cutoff, delta=disp)
+    cat = catalogue_of(effect)
+    unc = _uncertainty([(cat, name) for name in names] + prior, cache, ev, fs, cutoff, delta=disp)
     nuis = {"load_n": ev.params["load_n"]} if free_load else {}
     prior_values = {f"effects.{e}.{q}": ev.params[f"effects.{e}.{q}"] for e, q in prior}
-    own = {f"effects.{effect}.{q}" for q in names} | set(held_params(effect, fixed))
+    own = {f"effects.{cat}.{q}" for q in names} | set(held_params(effect, fixed))
     return Fit(
-        effect,
+        cat,
         {k: v for k, v in ev.params.items() if k in own},
         ev,
         len(names),
@@ -655,7 +751,7 @@ def _candidate_space(
     lr = problem.load_range
 
     def params(u):
-        out = _params_of(effect, u[:nd], names, fs, {**fixed, **held}, cutoff)
+        out = _params_of(catalogue_of(effect), u[:nd], names, fs, {**fixed, **held}, cutoff)
         for (e, q), ui in zip(prior, u[nd : nd + npr], strict=False):
             out[f"effects.{e}.{q}"] = from_unit(e, q, ui, fs, cutoff)
         if free_load and len(u) > nd + npr:
@@ -703,7 +799,7 @@ def _fit_task(task: tuple) -> tuple[Fit, dict, int, float]:
 
 def _cache_of(problem: Problem, effect: str) -> dict:
     """The cached evaluations with ``effect``'s parameters set (those a refine of ``effect`` can reuse)."""
-    tag = f"effects.{effect}."
+    tag = f"effects.{catalogue_of(effect)}."
     return {k: v for k, v in (problem._cache or {}).items() if any(str(n).startswith(tag) for n, _ in k)}
 
 
@@ -959,6 +1055,9 @@ def screen_candidates(
         if eff == "acquisition" and not acquisition_plausible(problem, path.current):
             table[eff] = {"skipped": "no roll-off at the band edges in the measurement"}
             continue
+        if eff == "machine_lines" and not problem.mains_lines_hz:
+            table[eff] = {"skipped": "no line at the mains harmonics in the measurement"}
+            continue
         todo.append(eff)
     # every candidate's coarse grid in one batch (parallel with an executor), then the screenings find them
     problem.evaluate_many([p for eff in todo for p in screening_points(problem, eff, path.fixed)])
@@ -1154,7 +1253,7 @@ def select_effects(
     # the same set of effects reached in two orders: keep the better fit
     unique: dict = {}
     for p in paths:
-        key = tuple(sorted(p.effects))
+        key = tuple(sorted(step_name(s.fit) for s in p.steps))
         if key not in unique or p.current.chi2 < unique[key].current.chi2:
             unique[key] = p
     paths = list(unique.values())
@@ -1176,6 +1275,13 @@ def select_effects(
         )
     branches = [{"effects": p.effects, "gap": p.current.gap, "qbic": p.qbic, "chosen": p is winner} for p in paths]
     return base_ev, winner.steps, winner.table, branches
+
+
+def step_name(fit: Fit) -> str:
+    """The search candidate that made ``fit``: its effect, or ``machine_lines`` for the background's lines."""
+    if fit.effect == "background" and "effects.background.mains_amplitude" in fit.uncertainty:
+        return "machine_lines"
+    return fit.effect
 
 
 def fmt_params(params: dict) -> str:
