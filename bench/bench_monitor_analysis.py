@@ -13,6 +13,10 @@ with the monitor as the node uses it: automatic band (kurtogram cached and recom
 The time of the damping part alone (``analyze_window`` with ``damping=True`` minus ``False``) is
 printed too. Between analyses a new 0.1 s chunk is pushed, as the node does.
 
+Wall time is what the node sees; on a shared machine it includes the time the process waits for a core, so the
+CPU time of the process (``time.process_time``) is printed too: the analysis' own cost, the figure to compare
+between runs at different loads (print ``uptime`` with it).
+
 Run: ``python bench/bench_monitor_analysis.py [--repeats 40]``. Target: 95th percentile < 100 ms.
 """
 
@@ -45,7 +49,7 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
     mon.push(xx[:n_win], 0)
     pos = n_win
     mon.analyze()  # warm-up (imports, FFT plans)
-    times, decisions, zetas, fitted = [], [], [], 0
+    times, cpu, decisions, zetas, fitted = [], [], [], [], 0
     for _ in range(repeats):
         if pos + step > xx.size:
             pos = n_win
@@ -56,9 +60,10 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
         first = mon._next_index  # noqa: SLF001 - benchmark only
         mon.push(xx[pos : pos + step], first)
         pos += step
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = mon.analyze()
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         decisions.append(r.decision)
         if r.damping is not None:
             zetas.append(r.damping.zeta)
@@ -68,6 +73,7 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
         "median_ms": float(np.median(t)),
         "p95_ms": float(np.percentile(t, 95)),
         "max_ms": float(t.max()),
+        "cpu_median_ms": float(np.median(cpu) * 1e3),
         "decision": max(set(decisions), key=decisions.count),
         "zeta_median": float(np.median(zetas)) if zetas else float("nan"),
         "fresh_fits": fitted,
@@ -75,7 +81,8 @@ def bench(name: str, x: np.ndarray, fs: float, bearing: str, shaft_hz: float, re
     }
     print(
         f"{name:28s} analyze(): median {out['median_ms']:6.1f} ms  p95 {out['p95_ms']:6.1f} ms  "
-        f"max {out['max_ms']:6.1f} ms  ({repeats} windows; decision {out['decision']}, "
+        f"max {out['max_ms']:6.1f} ms  CPU median {out['cpu_median_ms']:5.1f} ms  ({repeats} windows; "
+        f"decision {out['decision']}, "
         f"zeta {out['zeta_median']:.4f}, {fitted} windows with a damping estimate)"
     )
     return out

@@ -471,6 +471,34 @@ def log_decrement_damping(
     return _log_decrement(_band_signal(x, fs, band_hz), fs, impacts, upsample, max_cycles, min_cycles, noise_factor)
 
 
+#: the log-decrement examines at most this many ringing periods (at the band's PSD peak) after each impact: its
+#: at most ``max_cycles + 1`` (13) peaks, one per cycle, lie well inside; the rest of the span to the next impact
+#: can only matter through the ``find_peaks`` distance rule, which acts within 0.7 periods
+LOGDEC_SPAN_PERIODS = 40.0
+
+
+def _upsample_spans(y: np.ndarray, up: int, starts: np.ndarray, ends: np.ndarray) -> list[np.ndarray]:
+    """``scipy.signal.resample_poly(y, up, 1)[a * up : b * up]`` for each span ``(a, b)`` of ``starts``, ``ends``
+    (input sample indices), computed in one call on the spans alone (each with a margin longer than the
+    interpolation filter's half length, 10 input samples, and the zeros ``resample_poly`` pads beyond the ends of
+    ``y``): the same values without interpolating the samples no span uses."""
+    if up <= 1:
+        return [y[a:b] for a, b in zip(starts, ends, strict=True)]
+    m = 12
+    n = y.size
+    parts, offs, pos = [], [], 0
+    for a, b in zip(starts, ends, strict=True):
+        lo, hi = a - m, b + m
+        piece = y[max(lo, 0) : min(hi, n)]
+        if lo < 0 or hi > n:
+            piece = np.concatenate([np.zeros(max(-lo, 0)), piece, np.zeros(max(hi - n, 0))])
+        parts.append(piece)
+        offs.append(pos + m)
+        pos += piece.size
+    yu = ss.resample_poly(np.concatenate(parts), up, 1)
+    return [yu[o * up : (o + b - a) * up] for o, a, b in zip(offs, starts, ends, strict=True)]
+
+
 def _log_decrement(
     bs: _BandSignal,
     fs: float,
@@ -484,7 +512,6 @@ def _log_decrement(
     idx = np.unique(np.asarray(impacts, dtype=int))
     y = bs.y
     up = int(max(1, upsample))
-    yu = ss.resample_poly(y, up, 1) if up > 1 else y
     fsu = fs * up
     # noise level from the lower tail of the envelope (Rayleigh: 10th percentile = 0.459 sigma),
     # which stays low even when lightly damped ring-downs overlap
@@ -492,13 +519,14 @@ def _log_decrement(
     fr, pxx = _welch_psd(y, fs, min(y.size, 1024))
     f_ring = float(fr[1:][np.argmax(pxx[1:])])
     dist = max(1, int(0.7 * fsu / f_ring))
+    # each ring-down: from its impact to the next one, at most LOGDEC_SPAN_PERIODS ringing periods (no more than
+    # max_cycles + 1 peaks are used); only these spans are interpolated
+    ends = np.minimum(np.append(idx[1:], y.size), idx + int(np.ceil(LOGDEC_SPAN_PERIODS * fs / f_ring)))
+    keep = (ends - idx) * up >= 4 * up
+    idx, ends = idx[keep], ends[keep]
+    spans = _upsample_spans(y, up, idx, ends)
     zetas, periods = [], []
-    for k, p in enumerate(idx):
-        end = idx[k + 1] if k + 1 < idx.size else y.size
-        a, b = p * up, min(end * up, yu.size)
-        if b - a < 4 * up:
-            continue
-        seg = yu[a:b]
+    for seg in spans:
         # one peak per cycle: maxima at least 0.7 ringing periods apart (ringing = PSD peak)
         pk, _ = ss.find_peaks(seg, distance=dist)
         if pk.size < min_cycles + 1:
