@@ -17,7 +17,14 @@ import pytest
 from bearing_sim_ros.discrepancy.conditions import InputError, baseline_config, load_range_of, read_conditions
 from bearing_sim_ros.discrepancy.generator import cwru_like_base
 from bearing_sim_ros.discrepancy.report import implausible_nuisances, run_discrepancy, write_outputs
-from bearing_sim_ros.discrepancy.search import CANDIDATES, Path, Problem, screen_candidates, select_effects
+from bearing_sim_ros.discrepancy.search import (
+    CANDIDATES,
+    Path,
+    Problem,
+    run_simulation,
+    screen_candidates,
+    select_effects,
+)
 from bearing_sim_ros.model.config import SimConfig, load_config
 from bearing_sim_ros.model.simulator import BearingSimulator
 
@@ -29,7 +36,8 @@ def _measured(hidden: dict, seed: int = 77, duration_s: float = 1.0, gain: float
     """A "measured" record: the model with ``hidden`` parameters, white noise (``noise`` of the RMS) and a gain;
     returns ``(signal, baseline configuration)`` (the baseline knows nothing of ``hidden``)."""
     base = SimConfig(cwru_like_base())
-    x = BearingSimulator(base.replace({**hidden, "seed": seed})).advance(int(duration_s * FS))
+    # a step the stiff case (1500 N) needs is found as the workflow finds it (the active scheme's step reduced)
+    x = run_simulation(base.replace({**hidden, "seed": seed}), int(duration_s * FS))
     rng = np.random.default_rng(seed + 1)
     return gain * (x + noise * float(np.std(x)) * rng.standard_normal(x.size)), base
 
@@ -256,15 +264,15 @@ def test_bad_load_tolerance_via_the_cli_is_one_line_exit_2(tmp_path, capsys):
 
 # ------------------------------------------------------------------------------ the machine's discrete lines
 #: The hidden mains lines: a 50 Hz supply (set in the conditions) so that at the CWRU-like 1796 rpm the lines at
-#: 50 and 100 Hz are resolved in a 1 s record (60 Hz mains: 60 / 120 / 180 Hz lie 0.1-0.4 Hz from the 2x / 4x / 6x
-#: shaft harmonics, unresolvable in 1 s); the 150 Hz line lies 0.3 Hz from 5x shaft and is no feature.
+#: 50, 100, 200 and 250 Hz are resolved in a 1 s record (60 Hz mains: 60-360 Hz lie 0.1-0.8 Hz from the even
+#: shaft harmonics, unresolvable in 1 s); 150 and 300 Hz lie 0.3 / 0.7 Hz from 5x / 10x shaft and are no features.
 MAINS = {"effects.background.mains_hz": 50.0}
 LINES_TRUTH = {"effects.background.mains_amplitude": 0.3, "effects.background.mains_rolloff": 0.3}
 LINES_HIDDEN = {
     "effects.background.enabled": True,
     "effects.background.broadband_rms": 0.0,
     "effects.background.shaft_amplitude": 0.0,
-    "effects.background.mains_harmonics": 3,
+    "effects.background.mains_harmonics": 6,
     **LINES_TRUTH,
 }
 
@@ -284,15 +292,20 @@ def test_mains_line_features_only_where_the_record_shows_them():
     t = np.arange(int(FS)) / FS
     rng = np.random.default_rng(3)
     noise = rng.standard_normal(t.size)
-    tones = sum(0.2 * np.cos(2 * np.pi * f * t + 1.0) for f in (50.0, 100.0, 150.0))
-    assert mains_line_frequencies(noise + tones, FS, ff, 50.0) == (50.0, 100.0)  # 150 Hz: 0.33 Hz from 5x shaft
+    tones = sum(0.2 * np.cos(2 * np.pi * f * t + 1.0) for f in (50.0, 100.0, 150.0, 250.0))
+    # 150 Hz: 0.33 Hz from 5x shaft; 200 Hz: no line there
+    assert mains_line_frequencies(noise + tones, FS, ff, 50.0) == (50.0, 100.0, 250.0)
     assert mains_line_frequencies(noise, FS, ff, 50.0) == ()
-    tones60 = sum(0.2 * np.cos(2 * np.pi * f * t) for f in (60.0, 120.0, 180.0))
-    assert mains_line_frequencies(noise + tones60, FS, ff, 60.0) == ()  # each within 0.4 Hz of a shaft harmonic
+    tones60 = sum(0.2 * np.cos(2 * np.pi * f * t) for f in (60.0, 120.0, 180.0, 240.0, 300.0, 360.0))
+    assert mains_line_frequencies(noise + tones60, FS, ff, 60.0) == ()  # each within 0.8 Hz of a shaft harmonic
+    long = np.arange(int(10 * FS)) / FS  # 0.1 Hz bins: 120 / 180 / 360 Hz resolved from 4x / 6x / 12x shaft
+    tones60 = sum(0.2 * np.cos(2 * np.pi * f * long) for f in (60.0, 120.0, 180.0, 240.0, 300.0, 360.0))
+    found = mains_line_frequencies(rng.standard_normal(long.size) + tones60, FS, ff, 60.0)
+    assert found == (120.0, 180.0, 240.0, 300.0, 360.0)  # 60 Hz: 0.13 Hz (1.3 bins) from 2x shaft
     x, base = _measured_at_50_hz(LINES_HIDDEN)
     p = Problem.build(x, base)
-    assert p.mains_lines_hz == (50.0, 100.0)
-    assert {"line@50", "line@100"} <= set(p.meas.names)
+    assert p.mains_lines_hz == (50.0, 100.0, 200.0, 250.0)
+    assert {"line@50", "line@100", "line@200", "line@250"} <= set(p.meas.names)
 
 
 @pytest.mark.slow
@@ -300,13 +313,16 @@ def test_hidden_mains_lines_named():
     """Hidden mains lines (the simulator's background lines, no broadband part) -> the search names the
     background's lines (``machine_lines``), not its broadband part, with the 2x line-frequency amplitude and the
     other harmonics' ratio within 20 % (or inside the reported range); the lines step leaves the 1x shaft line
-    (the unbalance's evidence) where the baseline has it. About 20 s (the workflow's full refine budget: the
-    harmonic ratio needs it)."""
+    (the unbalance's evidence) where the baseline has it. About 7 s (the workflow's full refine budget for the
+    best candidate: the harmonic ratio needs it)."""
     from bearing_sim_ros.discrepancy.search import step_name
 
     x, base = _measured_at_50_hz(LINES_HIDDEN)
     p = Problem.build(x, base)
-    before, steps, table, _ = select_effects(p, {}, max_effects=1, candidates=("machine_lines", "background"))
+    # both screened, the better one refined with the workflow's budget
+    before, steps, table, _ = select_effects(
+        p, {}, max_effects=1, candidates=("machine_lines", "background"), refine_top=1
+    )
     assert [step_name(s.fit) for s in steps] == ["machine_lines"]
     assert [s.fit.effect for s in steps] == ["background"]  # reported as the catalogue's background
     fit = steps[0].fit
@@ -321,7 +337,7 @@ def test_hidden_mains_lines_named():
 @pytest.mark.slow
 def test_no_mains_lines_not_named_and_a_hidden_unbalance_stays_unbalance():
     """Nothing hidden, or a hidden unbalance: the record shows no line at the mains harmonics, the lines step is
-    not screened and the unbalance passes the evidence rule (a screening of both at the coarse grid, about 10 s)."""
+    not screened and the unbalance passes the evidence rule (a screening of both at the coarse grid, a few seconds)."""
     x, base = _measured({}, seed=81)
     p = Problem.build(x, base.replace(MAINS))
     assert p.mains_lines_hz == ()

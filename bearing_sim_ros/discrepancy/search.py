@@ -71,8 +71,8 @@ CRN_SEED = 12345
 #: Most structural modes of the transfer path (the catalogue's ``n_modes`` bound); one mode per step.
 MAX_MODES = 4
 #: The background's parameters the search fits (the coloured broadband part) and the ones it holds: a
-#: Butterworth order 2 on each edge and no discrete lines (a shaft line is the unbalance's signature, the
-#: mains lines are not fitted by the search: the twin fit reads them off the record).
+#: Butterworth order 2 on each edge and no discrete lines (a shaft line is the unbalance's signature; the mains
+#: lines are the step ``machine_lines``).
 BACKGROUND_SEARCHED = ("broadband_rms", "low_hz", "high_hz")
 BACKGROUND_HELD = {
     "effects.background.order": 2,
@@ -82,16 +82,20 @@ BACKGROUND_HELD = {
 #: The machine's discrete lines, the candidate ``machine_lines``: a second step of the catalogue's
 #: ``background`` (its line parameters; the step is reported as ``background``, like a transfer path's second
 #: mode), screened on its own so that the lines need no broadband part and the broadband part no lines. It fits
-#: the mains family only: the induction motor's line at 2x line frequency (``mains_amplitude``) and the 1x and
-#: 3x line harmonics re that line (``mains_rolloff``), at the conditions' ``effects.background.mains_hz`` (60 Hz
-#: default), judged on the ``line@F`` features at those frequencies (:func:`mains_line_frequencies`). It holds
-#: the shaft lines at 0 and may explain no line the bearing physics makes: the 1x line (and its modulation) is
-#: the unbalance's signature, the other shaft harmonics and the fault family are not mains features.
+#: the mains family only: the induction motor's line at 2x line frequency (``mains_amplitude``) and the other
+#: harmonics up to :data:`MAINS_HARMONICS` x line frequency re that line (``mains_rolloff``), at the conditions'
+#: ``effects.background.mains_hz`` (60 Hz default), judged on the ``line@F`` features at those frequencies
+#: (:func:`mains_line_frequencies`); screened only where the measured record shows such a line. It holds the
+#: shaft lines at 0 and may explain no line the bearing physics makes: the 1x line (and its modulation) is the
+#: unbalance's signature, the other shaft harmonics and the fault family are never mains features.
 LINES_SEARCHED = ("mains_amplitude", "mains_rolloff")
+#: The mains harmonics modelled and looked for (the catalogue's most: 1x-6x line frequency; CWRU 130 shows
+#: 120, 240 and 360 Hz lines, the 360 Hz one the strongest).
+MAINS_HARMONICS = 6
 LINES_HELD = {
     "effects.background.broadband_rms": 0.0,
     "effects.background.shaft_amplitude": 0.0,
-    "effects.background.mains_harmonics": 3,
+    "effects.background.mains_harmonics": MAINS_HARMONICS,
 }
 #: Search candidates that are a step of another catalogue effect (their parameters are that effect's).
 CATALOGUE_OF = {"machine_lines": "background"}
@@ -249,7 +253,7 @@ def mains_line_frequencies(
     fs: float,
     ff: Any,
     mains_hz: float = 60.0,
-    n_harmonics: int = 3,
+    n_harmonics: int = MAINS_HARMONICS,
     fmax: float = 1000.0,
     min_prominence_db: float = MAINS_MIN_PROMINENCE_DB,
     min_bins: float = MAINS_MIN_BINS,
