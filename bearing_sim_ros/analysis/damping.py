@@ -322,20 +322,20 @@ def _windows(
     rel: float = 0.15,
 ):
     """Fit windows after each impact: from peak + skip to the first of next impact - guard,
-    peak + skip + max_len, and (with ``env``) the envelope falling below max(floor, rel*peak)."""
-    starts, ends = [], []
-    for k, p in enumerate(idx):
-        a = p + skip
-        b = min(a + max_len, n, (idx[k + 1] - guard) if k + 1 < idx.size else n)
-        if env is not None and b > a:
-            lim = min(max(floor, rel * env[p]), 0.3 * env[p])  # overlap keeps the 'floor' high
-            below = np.flatnonzero(env[a:b] < lim)
-            if below.size:
-                b = a + int(below[0])
-        if b - a >= min_len:
-            starts.append(a)
-            ends.append(b)
-    return np.array(starts, dtype=int), np.array(ends, dtype=int)
+    peak + skip + max_len, and (with ``env``) the envelope falling below max(floor, rel*peak) (at most 0.3*peak).
+    Returns ``(starts, ends)`` (int arrays) of the windows at least ``min_len`` long. All impacts at once."""
+    idx = np.asarray(idx, dtype=int)
+    a = idx + skip
+    b = np.minimum(np.minimum(a + max_len, n), np.append(idx[1:] - guard, n))
+    if env is not None and np.any(b > a):
+        lim = np.minimum(np.maximum(floor, rel * env[idx]), 0.3 * env[idx])  # overlap keeps the 'floor' high
+        span = b - a
+        j = np.arange(int(span.max()))
+        inside = j[None, :] < span[:, None]
+        below = inside & (env[np.minimum(a[:, None] + j[None, :], n - 1)] < lim[:, None])
+        b = np.where(below.any(axis=1), a + below.argmax(axis=1), b)
+    keep = b - a >= min_len
+    return a[keep], b[keep]
 
 
 def fit_damped_sinusoid(

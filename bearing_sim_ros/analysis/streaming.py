@@ -67,11 +67,13 @@ def window_statistics(x: np.ndarray) -> tuple[float, float, float]:
     if x.size == 0:
         return float("nan"), float("nan"), float("nan")
     d = x - x.mean()
-    m2 = float(np.mean(d * d))
+    d2 = d * d
+    m2 = float(np.mean(d2))
     if not m2 > 0:
         return 0.0, float("nan"), float("nan")
     rms = float(np.sqrt(m2))
-    return rms, float(np.mean(d**4) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
+    # d2 * d2, not d**4: the same to 1e-16, without numpy's general power (~2 ms on a 1 s window at 20 kHz)
+    return rms, float(np.mean(d2 * d2) / (m2 * m2)), float(np.max(np.abs(d)) / rms)
 
 
 def auto_band_limits(
