@@ -16,7 +16,8 @@ Two estimators, both fed with the impacts found by :func:`find_impacts`:
   The jackknife refits minimise the same cost with a small 2-parameter Levenberg-Marquardt
   (:func:`_refit`) started at the full-data optimum instead of ``least_squares``: the same
   estimator and the same groups, only without the per-call overhead (a 25-event window on CWRU
-  130 takes ~30 ms instead of ~70 ms; the jackknife values agree to < 1e-6 relative).
+  130 takes ~30 ms instead of ~70 ms; the jackknife values agree to < 1e-6 relative); the G
+  delete-group refits run side by side as one batched minimisation (the same iterates).
 
 ``zeta = sigma / sqrt(sigma^2 + w^2)`` where ``w`` is the damped angular frequency; the
 returned ``ringing_hz = w / (2 pi)``.
@@ -27,6 +28,12 @@ single-mode fit lock onto their mixture. :func:`damping_of_mode` / :func:`dampin
 structural mode (:func:`find_modes`) the values of both estimators over a few bands around the mode
 (:func:`mode_bands`) and a total uncertainty that covers them (:class:`ModeDamping`); docs/damping.md has the
 measurements behind this.
+
+Cost (docs/damping.md, "Cost"): :func:`damping_of_mode` band-passes ``x`` and takes its envelopes once per band
+and shares them between the impact search and both estimators (:class:`_BandSignal`); the band-pass filters are
+designed once per band (:func:`~bearing_sim_ros.analysis.envelope.bandpass`); the log decrement interpolates only
+the spans it reads (:data:`LOGDEC_SPAN_PERIODS`). Every reported value is the same as computing each estimator
+on its own (test/test_damping_shared.py).
 """
 
 from __future__ import annotations
@@ -464,7 +471,8 @@ def log_decrement_damping(
     kept while they stay above ``noise_factor`` x the noise level (from the 10th percentile of
     the envelope; at least down to 30 % of the first peak, since with overlapping lightly
     damped ring-downs the envelope never shows the noise) and before
-    the next impact (at most ``max_cycles``), and ``L`` is the least-squares slope of
+    the next impact (at most ``max_cycles``; peaks are looked for within :data:`LOGDEC_SPAN_PERIODS` ringing
+    periods of the impact, and only there is the signal interpolated), and ``L`` is the least-squares slope of
     ``-ln(peak)`` versus cycle number. ``zeta = L / sqrt(4 pi^2 + L^2)`` per event; the
     estimate is the median over events with ``zeta_std = 1.2533 * 1.4826 * MAD / sqrt(n)``.
     """

@@ -312,11 +312,12 @@ class StreamingMonitor:
     def analyze(self) -> MonitorResult:
         """Analyse the current window (raises ``RuntimeError`` unless :attr:`ready`).
 
-        Every call computes its own damping estimate (nothing is reused from earlier windows):
-        the joint damped-sinusoid fit over the 25 tallest impacts of the window, with its
-        delete-group jackknife standard error. Cost on this project's 2-core machine
-        (``bench/bench_monitor_analysis.py``): 1 s at 20 kHz (simulator) or 12 kHz (CWRU 130)
-        median ~15-45 ms, 95th percentile < 100 ms including the kurtogram every
+        Every call computes its own damping estimate (nothing is reused from earlier windows): the dominant mode's
+        per-mode damping (:func:`dominant_mode_damping`: both estimators in 2-3 bands, the 25 tallest impacts of
+        the window per band, the fit with its delete-group jackknife standard error). Cost on this project's
+        shared 2-core machine (``bench/bench_monitor_analysis.py``, docs/damping.md "Cost"): 1 s at 20 kHz
+        (simulator) or 12 kHz (CWRU 130) CPU median 20-35 ms, wall median 20-55 ms and 95th percentile 26-80 ms
+        at load averages 3-4.6, including the kurtogram (~17 ms at 20 kHz, 9 ms at 12 kHz) every
         :attr:`kurtogram_every` calls.
         """
         if not self.ready or self._shaft_hz is None:
