@@ -316,9 +316,9 @@ class StreamingMonitor:
         per-mode damping (:func:`dominant_mode_damping`: both estimators in 2-3 bands, the 25 tallest impacts of
         the window per band, the fit with its delete-group jackknife standard error). Cost on this project's
         shared 2-core machine (``bench/bench_monitor_analysis.py``, docs/damping.md "Cost"): 1 s at 20 kHz
-        (simulator) or 12 kHz (CWRU 130) CPU median 20-35 ms, wall median 20-55 ms and 95th percentile 26-80 ms
-        at load averages 3-4.6, including the kurtogram (~17 ms at 20 kHz, 9 ms at 12 kHz) every
-        :attr:`kurtogram_every` calls.
+        (simulator) or 12 kHz (CWRU 130) CPU median 20-35 ms; wall median 20-32 ms and 95th percentile 26-49 ms at
+        load average 4.6, median 41-68 ms and 95th percentile 51-105 ms at load 5-7 (the waits for a core),
+        including the kurtogram (~17 ms CPU at 20 kHz, 9 ms at 12 kHz) every :attr:`kurtogram_every` calls.
         """
         if not self.ready or self._shaft_hz is None:
             raise RuntimeError("StreamingMonitor.analyze: window not full or shaft speed unknown")
