@@ -101,9 +101,10 @@ LINES_HELD = {
 CATALOGUE_OF = {"machine_lines": "background"}
 #: A mains harmonic is a feature when the measured record shows a line there at least this prominent (dB over
 #: the local median, the rule of :func:`~.features.line_frequencies`) and it is at least ``MAINS_MIN_BINS``
-#: whole-record bins away from every shaft harmonic and the fault lines (with their shaft-rate sidebands).
+#: whole-record bins away from every shaft harmonic and the fault lines (with their shaft-rate sidebands): outside
+#: the Hann window's main lobe (+-2 bins), where such a line leaks 31 dB down or less.
 MAINS_MIN_PROMINENCE_DB = 10.0
-MAINS_MIN_BINS = 1.5
+MAINS_MIN_BINS = 2.5
 #: The acquisition's fitted corners (sensor high-pass, anti-alias low-pass) and held orders (a 2nd-order
 #: high-pass, an 8th-order Butterworth anti-alias, the twin fit's); screened only where the measured roll-off
 #: shows them (:func:`acquisition_plausible`).
@@ -260,7 +261,7 @@ def mains_line_frequencies(
 ) -> tuple:
     """The harmonics ``k mains_hz`` (Hz; ``k = 1..n_harmonics``, below ``fmax`` Hz) at which the record ``x``
     (sampled at ``fs`` Hz; ``ff`` its :class:`~bearing_sim_ros.model.geometry.FaultFrequencies`) shows a line
-    at least ``min_prominence_db`` over the local median of its whole-record amplitude spectrum (within one bin),
+    at least ``min_prominence_db`` over the local median of its whole-record amplitude spectrum (at its bin),
     leaving out those closer than ``min_bins`` bins to a shaft harmonic, BPFO (with its shaft-rate sidebands)
     or BPFI harmonic: a line there is not the mains' alone (the bearing physics makes it too)."""
     n = x.size
@@ -282,7 +283,7 @@ def mains_line_frequencies(
         j0 = int(round(f0 / df))
         lo, hi = max(j0 - half // 2, 1), min(j0 + half // 2 + 1, amp.size)
         floor = float(np.median(amp[lo:hi]))
-        peak = float(np.max(amp[max(j0 - 1, 1) : j0 + 2]))
+        peak = float(amp[j0])  # the line's own bin: a neighbour's main lobe stays out
         if 20.0 * math.log10(max(peak, 1e-30) / max(floor, 1e-30)) >= min_prominence_db:
             out.append(f0)
     return tuple(out)
