@@ -35,7 +35,7 @@ from scipy.signal import welch
 
 from bearing_sim_ros.analysis.streaming import analyze_window
 from bearing_sim_ros.discrepancy.search import Problem, fit_load
-from bearing_sim_ros.discrepancy.twin import fit_twin, psd_within_db
+from bearing_sim_ros.discrepancy.twin import evaluate_twin, fit_twin, psd_within_db, refine_on_features
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.geometry import get_bearing
 from bearing_sim_ros.model.simulator import BearingSimulator
@@ -118,13 +118,14 @@ def twin_params(base: SimConfig, twin: SimConfig) -> dict[str, Any]:
 
 def evaluations(x: np.ndarray, base: SimConfig, twin: SimConfig, keep_signal: bool = False) -> tuple[Any, Any, Any]:
     """The discrepancy workflow on the record ``x``: (problem, baseline evaluation with the load and broadband
-    nuisances fitted as ``bearing-sim discrepancy`` does, twin evaluation without added noise: the twin has its
-    own). ``keep_signal``: the evaluations keep their simulated signals (gain 1: scale by ``.gain``)."""
+    nuisances fitted as ``bearing-sim discrepancy`` does, twin evaluation with the twin's own sensor noise after
+    its chain: :func:`~bearing_sim_ros.discrepancy.twin.evaluate_twin`). ``keep_signal``: the evaluations keep
+    their simulated signals (the baseline's at gain 1: scale it by its ``.gain``; the twin's at its own level)."""
     problem = Problem.build(x, base)
     load, before = fit_load(problem)
     if keep_signal:
         before = problem.evaluate(before.params, keep_signal=True)
-    after = problem.evaluate({**twin_params(base, twin), "_noise_fraction": 0.0}, keep_signal=keep_signal)
+    after = evaluate_twin(problem, twin_params(base, twin), keep_signal=keep_signal)
     return problem, before, after
 
 
@@ -140,9 +141,24 @@ def contributions(problem: Any, ev: Any) -> dict[str, float]:
     return {name: float(r * r / n) for name, r in zip(problem.meas.names, ev.residuals, strict=True)}
 
 
-def write_profile(path: str, params: dict[str, Any], base: SimConfig, fit: Any) -> None:
+def write_profile(path: str, params: dict[str, Any], base: SimConfig, fit: Any, notes: tuple[str, ...] = ()) -> None:
+    """Write the twin ``params`` fitted at the conditions ``base`` as a ROS parameter file (a profile); ``fit`` is
+    the :class:`~bearing_sim_ros.discrepancy.twin.TwinFit` (None: the parameters were refined from a profile)
+    and ``notes`` further header lines."""
     flat = {**{k: base[k] for k in ("bearing", "sample_rate_hz", "speed_rpm")}, **CONDITIONS, **params}
     flat = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in flat.items()}
+    if fit is None:
+        head = (
+            "# A virtual CWRU rig (issue 14): the bearing model with the measurement chain and machine background\n"
+            "# fitted to CWRU 12 kHz drive-end record 130 (0.007 in outer-race fault at 6 o'clock, 0 hp, 1796 r/min)\n"
+            "# by bench/bench_twin.py (discrepancy/twin.py). Output in m/s^2 (the record read as g).\n"
+            + "".join(f"# {n}\n" for n in notes)
+            + "# Use: bearing-sim simulate --config config/profiles/cwru_12k_de.yaml ...\n"
+            "#      ros2 run bearing_sim_ros bearing_sensor --ros-args --params-file config/profiles/cwru_12k_de.yaml\n"
+        )
+        body = yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=False, default_flow_style=False)
+        Path(path).write_text(head + body)
+        return
     head = (
         "# A virtual CWRU rig (issue 14): the bearing model with the measurement chain and machine background fitted\n"
         "# to CWRU 12 kHz drive-end record 130 (0.007 in outer-race fault at 6 o'clock, 0 hp, 1796 r/min) by\n"
@@ -191,6 +207,11 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N",
         help="also print each record's N largest per-feature shares of gap^2, before and after (0: none)",
     )
+    ap.add_argument(
+        "--refine-from",
+        metavar="PROFILE",
+        help="instead of the PSD fit: start from this profile's chain and run only stage 2 (--refine-evals) on 130",
+    )
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     if args.preload:
@@ -199,6 +220,19 @@ def main(argv: list[str] | None = None) -> int:
     x130, base130 = load_record("130", args.duration)
     if args.profile:
         profile = read_profile(args.profile)
+    elif args.refine_from:
+        start = read_profile(args.refine_from)
+        params = {k: v for k, v in start.items() if k not in CONDITIONS and k not in ("bearing", "speed_rpm")}
+        params = {k: v for k, v in params.items() if k != "sample_rate_hz"}
+        params, (chi_a, chi_b) = refine_on_features(x130, base130, params, args.refine_evals)
+        profile = {**CONDITIONS, "speed_rpm": base130["speed_rpm"], **params}
+        note = (
+            f"stage 2 only, from {Path(args.refine_from).name}: {args.refine_evals} evaluations on 130's features, "
+            f"chi2 {chi_a:.0f} -> {chi_b:.0f}"
+        )
+        print(note)
+        if args.write_profile:
+            write_profile(args.write_profile, params, base130, None, (note,))
     else:
         fit = fit_twin(
             x130,

@@ -157,3 +157,29 @@ def test_cwru_profile_runs_in_simulate(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     data = np.load(out)
     assert float(data["sample_rate_hz"]) == 12000.0 and data["accel"].size == 3000
+
+
+def test_evaluate_twin_adds_the_twin_sensor_noise_after_the_chain() -> None:
+    """The discrepancy workflow's evaluation of a twin: its white sensor noise (``noise_stddev``) is added after
+    the transfer path, as the simulator adds it, not to the raw bearing output the chain then filters."""
+    from bearing_sim_ros.discrepancy.search import Problem
+    from bearing_sim_ros.discrepancy.twin import evaluate_twin
+    from bearing_sim_ros.model.config import SimConfig
+    from bearing_sim_ros.model.simulator import BearingSimulator
+
+    base = SimConfig({"bearing": "6205", "sample_rate_hz": 12000.0, "speed_rpm": 1796.0, "load_n": 200.0})
+    x = BearingSimulator(base.replace({"noise_stddev": 0.5})).advance(6000)
+    problem = Problem.build(x, base, n_segments=4)
+    twin = {
+        "effects.transfer_path.n_modes": 1,
+        "effects.transfer_path.mode1_hz": 3300.0,
+        "effects.transfer_path.mode1_zeta": 0.03,
+        "effects.transfer_path.mode1_gain": 40.0,
+    }
+    noise = 0.8
+    clean = evaluate_twin(problem, twin, keep_signal=True)
+    noisy = evaluate_twin(problem, {**twin, "noise_stddev": noise}, keep_signal=True)
+    added = noisy.signal - clean.signal
+    # exactly the problem's fixed white draw at the twin's RMS: not coloured by the 40x mode
+    assert np.allclose(added / noise, problem._noise[: added.size], rtol=1e-9, atol=1e-9)
+    assert noisy.chi2 != clean.chi2

@@ -29,7 +29,7 @@ from scipy.signal import butter, find_peaks, sosfilt, sosfreqz, welch
 
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.effects import EFFECTS_BY_NAME
-from bearing_sim_ros.model.measurement_chain import mode_sos
+from bearing_sim_ros.model.measurement_chain import MeasurementChain, mode_sos
 from bearing_sim_ros.model.simulator import BearingSimulator
 
 __all__ = [
@@ -263,9 +263,19 @@ _REFINE = (
 )
 
 
-def _refine_on_features(
+#: Stage 2's bounds on the white sensor noise (m/s^2 RMS).
+NOISE_BOUNDS = (1e-3, 10.0)
+
+
+def refine_on_features(
     x: np.ndarray, base: SimConfig, params: dict[str, Any], max_evals: int
 ) -> tuple[dict[str, Any], tuple[float, float]]:
+    """Stage 2 of :func:`fit_twin`: a bounded Nelder-Mead (log scale, ``max_evals`` evaluations) on the
+    discrepancy workflow's chi2 of the record ``x`` (m/s^2) at the conditions ``base`` over the background's
+    level and lower corner, the sensor high-pass corner, the strongest mode (frequency, damping, gain) and the
+    white sensor noise (m/s^2 RMS) of the twin ``params``; every evaluation reuses the one bearing simulation
+    (all of these act on the output) and puts the noise after the chain (:func:`evaluate_twin`). Returns the
+    refined parameters (the start when nothing lowers chi2) and (chi2 at the start, chi2 at the end)."""
     from scipy.optimize import minimize
 
     from .search import Problem
@@ -278,6 +288,10 @@ def _refine_on_features(
     ]
     lo = np.log([max(_bounds(k.split(".")[1], k.split(".")[2])[0], 1e-3) for k in names])
     hi = np.log([_bounds(k.split(".")[1], k.split(".")[2])[1] for k in names])
+    # and the white sensor noise (m/s^2 RMS, added after the chain): the floor the PSD fit sees only above the
+    # line-free bins (~110 Hz at CWRU's 30 Hz shaft lines), while the features' lowest band starts at 10 Hz
+    names.append("noise_stddev")
+    lo, hi = np.append(lo, math.log(NOISE_BOUNDS[0])), np.append(hi, math.log(NOISE_BOUNDS[1]))
     hi[names.index(f"effects.transfer_path.mode{strongest}_hz")] = math.log(0.48 * float(base["sample_rate_hz"]))
     u0 = np.clip(np.log([max(float(params[k]), 1e-3) for k in names]), lo, hi)
 
@@ -287,7 +301,7 @@ def _refine_on_features(
         return out
 
     def chi2(u: np.ndarray) -> float:
-        return problem.evaluate({**with_u(u), "_noise_fraction": 0.0}).chi2
+        return float(evaluate_twin(problem, with_u(u)).chi2)
 
     c0 = chi2(u0)
     step = 0.15 * np.ones(len(names))
@@ -297,6 +311,32 @@ def _refine_on_features(
     )
     best = sol.x if sol.fun < c0 else u0
     return with_u(best), (c0, float(min(sol.fun, c0)))
+
+
+def evaluate_twin(problem: Any, params: dict[str, Any], keep_signal: bool = False) -> Any:
+    """The discrepancy workflow's evaluation (:class:`~.search.Evaluation`) of a twin's ``params`` on
+    ``problem`` (a :class:`~.search.Problem`), with the twin's own white sensor noise where the simulator puts it:
+    after the measurement chain.
+
+    ``Problem`` simulates the bearing once and applies the output-side effects (transfer path, background,
+    acquisition) to that raw output; a ``noise_stddev`` among the parameters would be added by that raw
+    simulation, i.e. *before* the chain, and pass through the transfer path's modes (with CWRU's fitted modal
+    gains of 10-60 the impacts drown: kurtosis 3.2 instead of the twin's 5.3). So the noise is taken out of the
+    parameters and given to the problem as its relative added-noise level ``_noise_fraction``, chosen so that
+    the added white noise has the twin's RMS ``noise_stddev`` (m/s^2) exactly: ``nf / sqrt(1 - nf^2) = sigma_n /
+    rs`` with ``rs`` the RMS of the noise-free twin output."""
+    from .search import is_chain_param
+
+    params = dict(params)
+    noise = float(params.pop("noise_stddev", 0.0))
+    raw = problem.raw_signal({k: v for k, v in params.items() if not is_chain_param(k)}) if noise > 0.0 else None
+    if raw is None:  # no noise, or the bearing simulation diverged (the evaluation says so)
+        return problem.evaluate({**params, "_noise_fraction": 0.0}, keep_signal=keep_signal)
+    cfg = problem.config_for(params)
+    clean = MeasurementChain(cfg).process(raw, float(cfg["speed_rpm"]) / 60.0)  # what the problem adds noise to
+    ratio = noise / max(float(np.std(clean)), 1e-30)
+    nf = ratio / math.sqrt(1.0 + ratio * ratio)
+    return problem.evaluate({**params, "_noise_fraction": nf}, keep_signal=keep_signal)
 
 
 def psd_within_db(x_model: np.ndarray, x_meas: np.ndarray, fs: float, tol_db: float = 6.0) -> float:
@@ -401,7 +441,7 @@ def fit_twin(
     params["effects.background.shaft_harmonics"] = 3
     params["effects.background.shaft_rolloff"] = float(np.clip(s2 / max(s1, 1e-12), 0.05, 1.0))
     if refine_evals > 0:
-        params, chi2_path = _refine_on_features(x, base, params, refine_evals)
+        params, chi2_path = refine_on_features(x, base, params, refine_evals)
         notes.append(f"refined on the discrepancy features: chi2 {chi2_path[0]:.0f} -> {chi2_path[1]:.0f}")
     resid = 10.0 * (np.log10(model.psd(th)) - np.log10(m[sel]))
     return TwinFit(
