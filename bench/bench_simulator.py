@@ -157,7 +157,7 @@ def agreement_table(scheme: str, seconds: float, ref_steps: int, convergence: li
         "energy-weighted):"
     )
     for name, over in POINTS.items():
-        base = SimConfig(over)
+        base = SimConfig({**over, "solver.scheme": "rk4"})
         fs = float(base["sample_rate_hz"])
         ref = BearingSimulator(base.replace({"solver.step_s": 1.0 / (fs * ref_steps)}))
         n = int(round(seconds * fs))
@@ -203,7 +203,7 @@ def main() -> None:
         "simulated s per wall s / per CPU s of this process (one core; wall is inflated on a shared machine)"
     )
 
-    config = SimConfig()
+    config = SimConfig({"solver.scheme": "rk4"})
     rtf, rtf_cpu, sim = real_time_factor(config, args.seconds)
     fs = sim.sample_rate_hz
     print(

@@ -79,7 +79,7 @@
     solver.antialias_cutoff: 0.4
     # Simulated time discarded after start to let the start transient die out [s]; allowed [0, 10] s; fixed while running (restart the node to change)
     solver.settle_s: 0.05
-    # Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates each ball's stiff radial damping exactly, krogstad_rk4 (recommended), etd_rk4 or lawson_rk4 (step solver.exp_step_s; docs/kernel.md); allowed one of rk4, etd_rk4, krogstad_rk4, lawson_rk4; fixed while running (restart the node to change)
+    # Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates each ball's stiff radial damping exactly, krogstad_rk4 (2.5x faster at light loads; its 10 us step is unstable above about 500 N), etd_rk4 or lawson_rk4 (step solver.exp_step_s; docs/kernel.md); allowed one of rk4, etd_rk4, krogstad_rk4, lawson_rk4; fixed while running (restart the node to change)
     solver.scheme: "rk4"
     # Largest step of the exponential schemes (solver.scheme other than rk4); the step used is 1 / (sample_rate_hz * ceil(1 / (sample_rate_hz * exp_step_s))) [s]; allowed [1e-08, 0.001] s; fixed while running (restart the node to change)
     solver.exp_step_s: 1.0e-05

@@ -24,8 +24,14 @@ REFERENCE = Path(__file__).parent / "data" / "outer_defect_reference.npz"
 
 #: Configurations of the stored outer-race-only reference (:func:`reference_runs`).
 REFERENCE_CONFIGS: dict[str, dict[str, object]] = {
-    "rk4": {"solver.settle_s": 0.02},
-    "rk4_slow": {"solver.settle_s": 0.02, "speed_rpm": 900.0, "load_n": 200.0, "defect.angle_deg": 80.0},
+    "rk4": {"solver.settle_s": 0.02, "solver.scheme": "rk4"},
+    "rk4_slow": {
+        "solver.settle_s": 0.02,
+        "solver.scheme": "rk4",
+        "speed_rpm": 900.0,
+        "load_n": 200.0,
+        "defect.angle_deg": 80.0,
+    },
     "krogstad": {"solver.settle_s": 0.02, "solver.scheme": "krogstad_rk4"},
 }
 

@@ -141,7 +141,7 @@ def test_recommended_scheme_agrees_with_fine_rk4(point: dict) -> None:
     acceleration at one instant per step; the step's mean removes the alias, docs/kernel.md) -- and the
     mean-fed filter keeps the output's timing."""
     n = int(0.5 * FS)
-    ref = BearingSimulator(SimConfig({**point, "solver.step_s": 1.0 / (FS * 40)}))
+    ref = BearingSimulator(SimConfig({**point, "solver.scheme": "rk4", "solver.step_s": 1.0 / (FS * 40)}))
     x_ref = ref.advance(n)
     sim = BearingSimulator(SimConfig({**point, "solver.scheme": "krogstad_rk4"}))
     assert sim.step_s == pytest.approx(1.0e-5)
@@ -164,12 +164,12 @@ def test_lawson_is_worse_than_krogstad_at_the_stiff_corner() -> None:
     """Why Lawson is not the recommended scheme: at the stiff corner and the same step its BPFO line is
     several times further from the fine reference (it is not exact for a constant forcing)."""
     n = int(0.3 * FS)
-    ref = BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0 / (FS * 40)}))
+    ref = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "rk4", "solver.step_s": 1.0 / (FS * 40)}))
     x_ref = ref.advance(n)
     bpfo = ref.fault_frequencies().bpfo
     errs = {}
     for scheme in ("krogstad_rk4", "lawson_rk4"):
-        sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": scheme, "solver.exp_step_s": 1.0e-5}))
+        sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": scheme, "solver.exp_step_s": 1.0 / (FS * 6)}))
         errs[scheme] = agreement(sim.advance(n), x_ref, FS, bpfo).bpfo_line
     assert errs["lawson_rk4"] > 3.0 * errs["krogstad_rk4"], errs
 
@@ -178,7 +178,7 @@ def test_exponential_scheme_lifts_the_rk4_damping_bound() -> None:
     """At the stiff corner RK4 at 10 us is refused (the ball's damping rate 2 c_b / m_b); the exponential
     scheme at the same step runs, and the run-time damping change recomputes its coefficient table."""
     with pytest.raises(ConfigError, match="solver.step_s"):
-        BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0e-5}))
+        BearingSimulator(SimConfig({**CORNER, "solver.scheme": "rk4", "solver.step_s": 1.0e-5}))
     sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "krogstad_rk4"}))
     assert np.all(np.isfinite(sim.advance(200)))
     before = sim.step_coefficients()
@@ -212,13 +212,13 @@ def test_scheme_parameters_validated() -> None:
         SimConfig({"solver.exp_step_s": -1.0})
     with pytest.raises(ConfigError, match=r"^solver.exp_step_s: .* longer than one output sample"):
         SimConfig({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 1.0e-4})
-    assert SimConfig()["solver.scheme"] == "rk4"  # the default stays the reference
+    assert SimConfig()["solver.scheme"] == "rk4"  # the default stays the reference (docs/kernel.md: why)
     assert SimConfig({"solver.scheme": "KROGSTAD_RK4"})["solver.scheme"] == "krogstad_rk4"
 
 
 def test_step_parameter_follows_the_scheme() -> None:
     """solver.step_s sets the RK4 step only; solver.exp_step_s the exponential schemes' one."""
-    cfg = SimConfig({"solver.step_s": 1.0 / (FS * 7), "solver.exp_step_s": 1.0 / (FS * 3)})
+    cfg = SimConfig({"solver.scheme": "rk4", "solver.step_s": 1.0 / (FS * 7), "solver.exp_step_s": 1.0 / (FS * 3)})
     assert steps_per_sample(cfg) == 7
     assert steps_per_sample(cfg.replace({"solver.scheme": "etd_rk4"})) == 3
 
@@ -289,7 +289,7 @@ def test_state_and_coefficient_accessors() -> None:
     assert coef is not None and coef.shape == (3, K.N_COEF, 4)
     coef[:] = 0.0
     assert np.any(sim.step_coefficients() != 0.0)
-    assert BearingSimulator(SimConfig({"solver.settle_s": 0.0})).step_coefficients() is None
+    assert BearingSimulator(SimConfig({"solver.scheme": "rk4", "solver.settle_s": 0.0})).step_coefficients() is None
 
 
 @pytest.mark.parametrize("scheme", ["rk4", "krogstad_rk4"])
@@ -357,7 +357,7 @@ def test_rk4_keeps_the_point_fed_filter_and_its_output() -> None:
 
     np.testing.assert_array_equal(antialias_fir(FS, 10, 0.4), firwin(481, 0.4 * FS, window=("kaiser", 8.0), fs=FS * 10))
     stored = np.load(Path(__file__).parent / "data" / "outer_defect_reference.npz")
-    x = BearingSimulator(SimConfig({"solver.settle_s": 0.02})).advance(1000)
+    x = BearingSimulator(SimConfig({"solver.scheme": "rk4", "solver.settle_s": 0.02})).advance(1000)
     if str(stored["host_cpu"]) == llvm.get_host_cpu_name() and str(stored["numba_version"]) == numba.__version__:
         assert np.array_equal(x, stored["rk4_acc"])
     else:  # another CPU type or numba version: fastmath rounding only
@@ -371,7 +371,7 @@ def test_defect_crossings_are_sub_stepped() -> None:
     error that depended on where the crossings fell in the step), and under 0.5 % of the steps are redone; RK4
     redoes none."""
     n = int(0.5 * FS)
-    ref = BearingSimulator(SimConfig({**CORNER, "solver.step_s": 1.0 / (FS * 40)}))
+    ref = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "rk4", "solver.step_s": 1.0 / (FS * 40)}))
     x_ref = ref.advance(n)
     sim = BearingSimulator(SimConfig({**CORNER, "solver.scheme": "krogstad_rk4", "solver.exp_step_s": 1.0 / (FS * 8)}))
     done, steps = sim.refined_steps, sim.steps_taken
@@ -380,3 +380,63 @@ def test_defect_crossings_are_sub_stepped() -> None:
     share = (sim.refined_steps - done) / (sim.steps_taken - steps)
     assert 0.0 < share < 0.005, share
     assert ref.refined_steps == 0
+
+
+#: Points of the stability check: (scheme, damping mode, bearing, c_b N s/m, load N), each run at the step
+#: the simulator allows; the worst points measured by bisection (docs/kernel.md "Stability") are among them.
+STABILITY_POINTS = [
+    (scheme, mode, bearing, cb, load)
+    for scheme in ("krogstad_rk4",)
+    for mode in ("always", "contact")
+    for bearing in ("6204", "6205")
+    for cb in (200.0, 1500.0, 5000.0)
+    for load in (0.0, 5000.0)
+] + [
+    (s, m, "6204", cb, 0.0) for s in ("etd_rk4", "lawson_rk4") for m in ("always", "contact") for cb in (1500.0, 5000.0)
+]
+
+
+def test_the_allowed_exponential_step_is_stable() -> None:
+    """At the largest step the stability check allows, every point of the grid runs without diverging
+    (4000 samples at 5 kHz, where the step can be set finely). With the linearised ball's bound alone,
+    c_b = 5000 N s/m diverged at 10 us where it said 13.9 us; contacts that switch within a step bound the
+    step too (``simulator.EXP_SWITCHING_DECAY_STEP``)."""
+    from bearing_sim_ros.model.simulator import max_stable_step_s, step_in_use
+
+    for scheme, mode, bearing, cb, load in STABILITY_POINTS:
+        cfg = SimConfig(
+            {
+                "solver.scheme": scheme,
+                "solver.damping_mode": mode,
+                "bearing": bearing,
+                "damping_ns_per_m": cb,
+                "load_n": load,
+                "sample_rate_hz": 5000.0,
+            }
+        )
+        allowed = cfg.replace({"solver.exp_step_s": max_stable_step_s(cfg)})
+        assert step_in_use(allowed) <= max_stable_step_s(cfg)
+        x = BearingSimulator(allowed).advance(4000)
+        assert np.all(np.isfinite(x)), (scheme, mode, bearing, cb, load)
+
+
+def test_the_exponential_bound_is_not_far_too_cautious_where_damping_sets_it(monkeypatch) -> None:
+    """Where the damping sets the bound (c_b = 5000 N s/m), twice the allowed step diverges (the check
+    switched off to try it): the bound is within a factor 2 of the true limit, so it does not throw away the
+    scheme's speed."""
+    from bearing_sim_ros.model import simulator
+    from bearing_sim_ros.model.simulator import SimulationDiverged, max_stable_step_s
+
+    monkeypatch.setattr(simulator, "check_step_stability", lambda *args, **kwargs: None)
+    for mode in ("always", "contact"):
+        cfg = SimConfig(
+            {
+                "solver.scheme": "krogstad_rk4",
+                "solver.damping_mode": mode,
+                "damping_ns_per_m": 5000.0,
+                "sample_rate_hz": 5000.0,
+            }
+        )
+        twice = cfg.replace({"solver.exp_step_s": 2.0 * max_stable_step_s(cfg)})
+        with pytest.raises(SimulationDiverged):
+            BearingSimulator(twice).advance(4000)

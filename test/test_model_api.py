@@ -73,8 +73,9 @@ def test_state_layout_helpers() -> None:
 @pytest.mark.parametrize(
     "values, parameter",
     [
-        ({"damping_ns_per_m": 4000.0}, "solver.step_s"),
+        ({"solver.scheme": "rk4", "damping_ns_per_m": 4000.0}, "solver.step_s"),
         ({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 5.0e-5}, "solver.exp_step_s"),
+        ({"solver.scheme": "krogstad_rk4", "damping_ns_per_m": 5000.0}, "solver.exp_step_s"),
     ],
 )
 def test_step_too_large_carries_the_limit_and_the_parameter(values: dict, parameter: str) -> None:
@@ -96,10 +97,12 @@ def test_step_too_large_carries_the_limit_and_the_parameter(values: dict, parame
 
 
 def test_calibration_uses_the_simulators_limit() -> None:
-    cfg = stable_config(SimConfig(), 3000.0)
-    assert cfg["damping_ns_per_m"] == 3000.0
-    assert cfg["solver.step_s"] == 0.9 * max_stable_step_s(SimConfig({"damping_ns_per_m": 3000.0}))
-    check_step_stability(cfg)
+    for scheme in ("rk4", "krogstad_rk4"):
+        cfg = stable_config(SimConfig({"solver.scheme": scheme}), 3000.0)
+        assert cfg["damping_ns_per_m"] == 3000.0
+        limit = max_stable_step_s(SimConfig({"solver.scheme": scheme, "damping_ns_per_m": 3000.0}))
+        assert cfg[step_parameter(cfg)] == 0.9 * limit
+        check_step_stability(cfg)
 
 
 @pytest.mark.parametrize("run", [search.run_simulation, generator._simulate], ids=["search", "generator"])

@@ -9,7 +9,7 @@ import pytest
 from bearing_sim_ros.analysis.envelope import squared_envelope_spectrum
 from bearing_sim_ros.model.config import ConfigError, SimConfig, load_config
 from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
-from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged
+from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, step_parameter
 
 BAND = (1000.0, 8000.0)
 
@@ -46,12 +46,15 @@ def test_fault_line_at_kinematic_bpfo(rpm):
     assert height == pytest.approx(ses[low].max())
 
 
-def test_step_size_convergence():
-    """Halving the default step changes RMS and the BPFO line amplitude by under 2 %."""
-    base = SimConfig()
+@pytest.mark.parametrize("scheme", ["rk4", "krogstad_rk4"])
+def test_step_size_convergence(scheme: str):
+    """Halving the default step of the RK4 reference (the default) and of krogstad_rk4 changes RMS and the
+    BPFO line amplitude by under 2 %."""
+    base = SimConfig({"solver.scheme": scheme})
+    key = step_parameter(base)
     results = []
-    for step in (base["solver.step_s"], base["solver.step_s"] / 2):
-        sim = BearingSimulator(base.replace({"solver.step_s": step}))
+    for step in (base[key], base[key] / 2):
+        sim = BearingSimulator(base.replace({key: step}))
         accel = sim.advance(int(sim.sample_rate_hz))
         ff = sim.fault_frequencies()
         _, line, _ = envelope_peak(accel, sim.sample_rate_hz, ff.bpfo - 2, ff.bpfo + 2)
@@ -136,7 +139,11 @@ def test_invalid_configuration_names_the_field(values, field):
 
 def test_step_too_large_for_stability_is_refused():
     with pytest.raises(ConfigError, match="solver.step_s.*stability"):
-        BearingSimulator(SimConfig({"solver.step_s": 4e-5, "sample_rate_hz": 20000}))
+        BearingSimulator(SimConfig({"solver.scheme": "rk4", "solver.step_s": 4e-5, "sample_rate_hz": 20000}))
+    with pytest.raises(ConfigError, match="solver.exp_step_s.*stability"):
+        BearingSimulator(
+            SimConfig({"solver.scheme": "krogstad_rk4", "solver.exp_step_s": 5e-5, "sample_rate_hz": 20000})
+        )
 
 
 def test_divergence_raises_instead_of_returning_nan():

@@ -422,8 +422,8 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
         str,
         "rk4",
         "Integrator: rk4 (classical, the reference; step solver.step_s) or an exponential RK4 that integrates "
-        "each ball's stiff radial damping exactly, krogstad_rk4 (recommended), etd_rk4 or lawson_rk4 "
-        "(step solver.exp_step_s; docs/kernel.md)",
+        "each ball's stiff radial damping exactly, krogstad_rk4 (2.5x faster at light loads; its 10 us step "
+        "is unstable above about 500 N), etd_rk4 or lawson_rk4 (step solver.exp_step_s; docs/kernel.md)",
         choices=("rk4", "etd_rk4", "krogstad_rk4", "lawson_rk4"),
     ),
     _p(

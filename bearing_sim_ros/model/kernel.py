@@ -1120,12 +1120,18 @@ def exp_step_matrix(w_ball: float, decay: float, h: float, scheme: str) -> np.nd
 
 
 def exp_stability_limit(
-    decay: float, w_ball: float, w_other: float = 0.0, scheme: str = "etd_rk4", h_max: float = 1e-3
+    decay: float,
+    w_ball: float,
+    w_other: float = 0.0,
+    scheme: str = "etd_rk4",
+    h_max: float = 1e-3,
+    margin: float = 0.9,
 ) -> float:
     """Largest step (s) for which ``scheme`` is stable on the linearised loaded ball (see
     :func:`exp_step_matrix`; w_ball in rad/s, decay = 2 c_b / m_b in 1/s) and plain RK4 on any other undamped
-    mode ``w_other`` (rad/s, e.g. the sensor resonance: |w h| <= 2.5), with a margin of 10 %: the first step
-    from below at which the step matrix's spectral radius exceeds 1 (scan, then bisection)."""
+    mode ``w_other`` (rad/s, e.g. the sensor resonance: |w h| <= 2.5), times ``margin``: the first step
+    from below at which the step matrix's spectral radius exceeds 1 (scan, then bisection). The simulator
+    adds the bound of contacts that switch within a step (``simulator.max_stable_step_s``)."""
 
     def unstable(h: float) -> bool:
         return float(np.max(np.abs(np.linalg.eigvals(exp_step_matrix(w_ball, decay, h, scheme))))) > 1.0 + 1e-9
@@ -1142,7 +1148,7 @@ def exp_stability_limit(
                 hi = mid
             else:
                 lo = mid
-    limit = 0.9 * lo
+    limit = margin * lo
     if w_other > 0.0:
         limit = min(limit, 2.5 / w_other)
     return limit

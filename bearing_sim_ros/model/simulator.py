@@ -314,6 +314,28 @@ def _stability_modes(config: SimConfig, d: DerivedModel) -> tuple[float, float, 
     return w_ball, decay, w_other
 
 
+#: Largest ``decay * h`` (decay = 2 c_b / m_b) at which each exponential scheme stays stable where contacts
+#: switch within a step, by ``solver.damping_mode``: about 0.85 of the smallest value measured by bisection on
+#: the simulator (6204 and 6205, c_b 200-5000 N s/m, 0-5000 N, docs/kernel.md "Stability"). The linearised ball
+#: alone (:func:`kernel.exp_stability_limit`) does not see it: the damping in L is that of the contacts loaded
+#: at the step's start, so a contact that opens or closes inside the step leaves a term of size ``decay`` in the
+#: explicit part (c_b = 5000 N s/m diverged at 10 us where the linearised bound said 13.9 us).
+EXP_SWITCHING_DECAY_STEP: dict[tuple[str, str], float] = {
+    ("krogstad_rk4", "always"): 28.0,
+    ("krogstad_rk4", "contact"): 7.0,
+    ("etd_rk4", "always"): 28.0,
+    ("etd_rk4", "contact"): 7.0,
+    ("lawson_rk4", "always"): 9.0,
+    ("lawson_rk4", "contact"): 2.6,
+}
+#: Margin on the linearised ball's spectral bound. Measured (c_b = 200 N s/m, 0-25 N): stable up to 0.87-0.92
+#: of it under load and 0.83 unloaded, so 0.9 was not enough; unloaded with the damping only in contact (the
+#: shaft rattles in the clearance, nothing damps it between contacts) only 0.55
+#: (:data:`EXP_SPECTRAL_MARGIN_RATTLING`). docs/kernel.md "Stability".
+EXP_SPECTRAL_MARGIN = 0.75
+EXP_SPECTRAL_MARGIN_RATTLING = 0.45
+
+
 def max_stable_step_s(config: SimConfig, derived: DerivedModel | None = None) -> float:
     """The largest stable step (s) of the active scheme (``solver.scheme``) for ``config``: the ONE formula
     the simulator's check, the calibration and the discrepancy search use.
@@ -323,12 +345,17 @@ def max_stable_step_s(config: SimConfig, derived: DerivedModel | None = None) ->
     grease film alone (a real eigenvalue near ``-2 c_b / m_b``): ``min(2.5 / w_ball, 2.7 / decay)``.
     Exponential schemes: the ball's damping is integrated exactly, so it sets no bound alone; the contact
     spring still does, less so the more the exact damping damps it, and so does the sensor resonance
-    (:func:`kernel.exp_stability_limit`)."""
+    (:func:`kernel.exp_stability_limit`, with margin :data:`EXP_SPECTRAL_MARGIN`); and contacts that switch
+    within a step bound ``decay * h`` (:data:`EXP_SWITCHING_DECAY_STEP`, measured)."""
     d = derive(config) if derived is None else derived
     w_ball, decay, w_other = _stability_modes(config, d)
-    if config["solver.scheme"] == "rk4":
+    scheme = config["solver.scheme"]
+    if scheme == "rk4":
         return min(2.5 / w_ball, 2.7 / decay)
-    return K.exp_stability_limit(decay, w_ball, w_other, config["solver.scheme"])
+    rattling = config["load_n"] == 0.0 and config["solver.damping_mode"] == "contact"
+    margin = EXP_SPECTRAL_MARGIN_RATTLING if rattling else EXP_SPECTRAL_MARGIN
+    spectral = K.exp_stability_limit(decay, w_ball, w_other, scheme, margin=margin)
+    return min(spectral, EXP_SWITCHING_DECAY_STEP[(scheme, config["solver.damping_mode"])] / decay)
 
 
 def stable_step_config(config: SimConfig, safety: float = 0.9) -> SimConfig:
@@ -338,6 +365,12 @@ def stable_step_config(config: SimConfig, safety: float = 0.9) -> SimConfig:
     if step_in_use(config) > limit:
         return config.replace({step_parameter(config): safety * limit})
     return config
+
+
+def _rounded_down(x: float, digits: int = 4) -> float:
+    """``x`` > 0 rounded DOWN to ``digits`` significant digits: a step named in a message as allowed must be."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return math.floor(x / scale) * scale
 
 
 def check_step_stability(config: SimConfig, derived: DerivedModel | None = None) -> None:
@@ -350,16 +383,7 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
         return
     cfg = config
     w_ball, decay, _ = _stability_modes(cfg, d)
-    if cfg["solver.scheme"] != "rk4":
-        raise StepTooLarge(
-            f"solver.exp_step_s: the {cfg['solver.scheme']} step in use, {step_s:.3g} s (solver.exp_step_s = "
-            f"{cfg['solver.exp_step_s']:g} s at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for "
-            f"stability of the loaded ball mode ({w_ball / 2 / math.pi:.0f} Hz, c_b = {d.ball_damping:.4g} N s/m) "
-            f"or the sensor resonance; give a smaller solver.exp_step_s (allowed up to {limit:.3g} s)",
-            "solver.exp_step_s",
-            limit,
-            step_s,
-        )
+    scheme = cfg["solver.scheme"]
     if cfg["damping_ns_per_m"]:
         source = "set by damping_ns_per_m"
         fix = "lower damping_ns_per_m"
@@ -369,20 +393,28 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
             f"{cfg['speed_rpm']:g} r/min, {cfg['load_n']:g} N"
         )
         fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
-    if 2.7 / decay <= 2.5 / w_ball:
+    if scheme == "rk4":
+        damping_bound = 2.7 / decay
+        spring_bound = 2.5 / w_ball
+    else:
+        damping_bound = EXP_SWITCHING_DECAY_STEP[(scheme, cfg["solver.damping_mode"])] / decay
+        spring_bound = limit if limit < damping_bound else math.inf
+    if damping_bound <= spring_bound:
         cause = (
             f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
-            f"unloaded ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s"
+            f"{'unloaded ' if scheme == 'rk4' else ''}ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s"
         )
     else:
         cause = f"the loaded ball mode is at {w_ball / 2 / math.pi:.0f} Hz (c_b = {d.ball_damping:.4g} N s/m {source})"
         fix = "the step must shrink"
+    parameter = step_parameter(cfg)
+    name = "RK4" if scheme == "rk4" else scheme
+    allowed = f"{_rounded_down(limit):.4g}"
     raise StepTooLarge(
-        f"solver.step_s: the RK4 step in use, {step_s:.3g} s (solver.step_s = {cfg['solver.step_s']:g} s "
+        f"{parameter}: the {name} step in use, {step_s:.3g} s ({parameter} = {cfg[parameter]:g} s "
         f"at sample_rate_hz = {cfg['sample_rate_hz']:g} Hz), is too large for stability: {cause}, "
-        f"stable only up to {limit:.3g} s; {fix}, or give a smaller solver.step_s "
-        f"(allowed up to {limit:.3g} s)",
-        "solver.step_s",
+        f"stable only up to {allowed} s; {fix}, or give a smaller {parameter} (allowed up to {allowed} s)",
+        parameter,
         limit,
         step_s,
     )
