@@ -3,6 +3,9 @@
     python bench/bench_discrepancy.py --draws 3 --none 6 --pairs 10 --duration 1.0 --workers 2 \\
         --json docs/bench_discrepancy.json
 
+``--scheme krogstad_rk4`` makes the records and the search with the exponential kernel (faster at these light
+loads; the stored results are rk4's, so the comparison then reports named effects, not digits).
+
 The cases run on the batch executor (bearing_sim_ros.batch): ``--workers N`` local worker processes (default: all
 cores), ``--scheduler tcp://host:8786`` a Dask cluster; one case per task, each case's search serial inside its
 worker (the cases are the coarsest independent unit: no communication, no idle worker until the last cases).
@@ -28,11 +31,12 @@ def run_case(case):
     from bearing_sim_ros.discrepancy.report import run_discrepancy
     from bearing_sim_ros.model.config import SimConfig
 
-    effects, seed, duration = case
+    effects, seed, duration, scheme = case
+    base = {**cwru_like_base(), "solver.scheme": scheme}  # the same model for the record and the search
     rng = np.random.default_rng(seed)
-    x, truth = generate(list(effects), rng, duration_s=duration)
+    x, truth = generate(list(effects), rng, base=base, duration_s=duration)
     t0 = time.perf_counter()
-    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False)
+    res = run_discrepancy(x, SimConfig(base), progress=False)
     elapsed = time.perf_counter() - t0
     found = {}
     for s in res.steps:
@@ -152,6 +156,12 @@ def main():
     ap.add_argument("--scheduler", help="a Dask scheduler (tcp://host:8786) or 'local' (a LocalCluster)")
     ap.add_argument("--effects", default=",".join(HIDDEN_CANDIDATES))
     ap.add_argument("--seed", type=int, default=100)
+    ap.add_argument(
+        "--scheme",
+        default="rk4",
+        choices=("rk4", "krogstad_rk4", "etd_rk4", "lawson_rk4"),
+        help="solver.scheme of the hidden-effect records and of the search (the stored file: rk4)",
+    )
     ap.add_argument("--json", help="write the results here (never the stored file unless --overwrite-stored)")
     ap.add_argument(
         "--compare",
@@ -194,17 +204,17 @@ def main():
     s = a.seed
     for e in effs:
         for _ in range(a.draws):
-            cases.append(((e,), s, a.duration))
+            cases.append(((e,), s, a.duration, a.scheme))
             s += 1
     for _ in range(a.none):
-        cases.append(((), s, a.duration))
+        cases.append(((), s, a.duration, a.scheme))
         s += 1
     pairs = list(itertools.combinations(effs, 2))
     rng = np.random.default_rng(a.seed)
     # distinct pairs (random order) while there are any left, so that a few pairs cover many combinations
     picks = [j for _ in range(-(-a.pairs // len(pairs))) for j in rng.permutation(len(pairs))][: a.pairs]
     for j in picks:
-        cases.append((tuple(pairs[j]), s, a.duration))
+        cases.append((tuple(pairs[j]), s, a.duration, a.scheme))
         s += 1
     only = {e for e in a.only.split(",") if e}
     if only:
