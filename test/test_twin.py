@@ -125,7 +125,8 @@ def test_cwru_rig_crest_factor_and_spectral_centroid_match_the_record(shared_dat
 @pytest.mark.xfail(
     strict=True,
     reason="issue 14 target not met (measured, 1 s): kurtosis 5.2 vs 7.6 (130) and 5.2 vs 7.8 (132); "
-    "BPFO envelope SNR 29.7 vs 23.5 dB on 130; damping ratio 0.037 vs 0.0074 (130), 0.023 vs 0.0055 (132)",
+    "BPFO envelope SNR 29.7 vs 23.5 dB on 130; damping ratio 0.018 vs 0.034 (130), 0.020 vs 0.028 (132) "
+    "(rig vs record)",
 )
 @pytest.mark.parametrize("label", ["130", "132"])
 def test_cwru_rig_all_monitor_figures_match_the_record(shared_data: Path, label: str) -> None:

@@ -288,8 +288,8 @@ def refine_on_features(
     ]
     lo = np.log([max(_bounds(k.split(".")[1], k.split(".")[2])[0], 1e-3) for k in names])
     hi = np.log([_bounds(k.split(".")[1], k.split(".")[2])[1] for k in names])
-    # and the white sensor noise (m/s^2 RMS, added after the chain): the floor the PSD fit sees only above the
-    # line-free bins (~110 Hz at CWRU's 30 Hz shaft lines), while the features' lowest band starts at 10 Hz
+    # and the white sensor noise (m/s^2 RMS, added after the chain): the PSD fit sees the floor only in line-free
+    # bins (from 140 Hz on CWRU 130, between its shaft and mains lines); the features' lowest band starts at 10 Hz
     names.append("noise_stddev")
     lo, hi = np.append(lo, math.log(NOISE_BOUNDS[0])), np.append(hi, math.log(NOISE_BOUNDS[1]))
     hi[names.index(f"effects.transfer_path.mode{strongest}_hz")] = math.log(0.48 * float(base["sample_rate_hz"]))
