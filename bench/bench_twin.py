@@ -12,7 +12,14 @@ only the record's own conditions changed) prints:
   baseline (load and broadband level fitted as nuisances, as ``bearing-sim discrepancy`` does) and of the twin;
 - the fraction of Welch-PSD bins (1024 points) in 100 Hz - 0.45 fs where the twin is within 6 dB of the record;
 - the monitor's figures (analysis.streaming.analyze_window: BPFO envelope SNR, kurtosis, crest factor, damping
-  ratio; and the spectral centroid) on both.
+  ratio; and the spectral centroid) on both;
+- with ``--contributions N``: each record's N largest per-feature shares of gap^2 (``r_i^2 / n``), before and
+  after, with the features' measured, baseline and twin values (docs/realism.md's table).
+
+The twin's gap is evaluated with its own sensor noise after its chain (``twin.evaluate_twin``).
+``--profile P`` evaluates a stored profile without fitting; ``--refine-from P --refine-evals N`` runs only the
+fit's stage 2 (``twin.refine_on_features``, on 130's features) from a profile; ``--preload 187.5`` adds the
+motor bearing's axial spring preload to every record's conditions (baseline and twin).
 
 Targets (issue 14): gap after <= 40 % of gap before on every held-out record; PSD within 6 dB on >= 80 %.
 Times: CPU (process_time) and wall; the machine may be shared.
