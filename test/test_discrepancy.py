@@ -189,3 +189,25 @@ def test_resonance_search_follows_antialias_cutoff():
 
     assert search_bounds("housing_resonance", "natural_frequency_hz", 12000.0)[1] == pytest.approx(0.39 * 12000)
     assert search_bounds("housing_resonance", "natural_frequency_hz", 12000.0, 0.47)[1] == pytest.approx(0.46 * 12000)
+
+
+def test_line_phasors_zoom_equals_the_direct_periodogram():
+    """The zoomed periodogram of line_phasors (chirp-z, scipy.signal.zoom_fft) picks the frequency the direct
+    sum over complex exponentials picks, and the amplitudes agree to 1e-9 (random lines in noise)."""
+    from scipy import signal as ss
+
+    from bearing_sim_ros.discrepancy.features import line_phasors
+
+    rng = np.random.default_rng(3)
+    fs, n = 12000.0, 12000
+    t = np.arange(n) / fs
+    for _ in range(20):
+        f_line = rng.uniform(20.0, 2000.0)
+        x = rng.normal(size=n) + rng.uniform(0.2, 2.0) * np.sin(2 * np.pi * f_line * (1 + 0.001) * t + 1.0)
+        _, f_used = line_phasors(x, fs, [f_line], nseg=8)
+        xc = x - x.mean()
+        cand = f_line * (1.0 + np.linspace(-0.003, 0.003, 13))
+        direct = np.array([abs(np.dot(xc, np.exp(-2j * np.pi * fc * t))) for fc in cand])
+        zoom = np.abs(ss.zoom_fft(xc, [cand[0], cand[-1]], m=13, fs=fs, endpoint=True))
+        np.testing.assert_allclose(zoom, direct, rtol=1e-9, atol=1e-9 * direct.max())
+        assert f_used[0] == cand[int(np.argmax(direct))]

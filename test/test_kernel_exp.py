@@ -440,3 +440,16 @@ def test_the_exponential_bound_is_not_far_too_cautious_where_damping_sets_it(mon
         twice = cfg.replace({"solver.exp_step_s": 2.0 * max_stable_step_s(cfg)})
         with pytest.raises(SimulationDiverged):
             BearingSimulator(twice).advance(4000)
+
+
+def test_the_cached_spectral_limit_is_the_computed_one() -> None:
+    """exp_stability_limit caches its scan (a search builds hundreds of simulators with the same ball): a
+    cached answer equals a fresh computation, and margin and the other mode are applied after the cache."""
+    K._spectral_step_limit.cache_clear()
+    first = K.exp_stability_limit(4.6e5, 2.0e5, 0.0, "krogstad_rk4", margin=0.75)
+    again = K.exp_stability_limit(4.6e5, 2.0e5, 0.0, "krogstad_rk4", margin=0.75)
+    assert K._spectral_step_limit.cache_info().hits >= 1
+    K._spectral_step_limit.cache_clear()
+    assert first == again == K.exp_stability_limit(4.6e5, 2.0e5, 0.0, "krogstad_rk4", margin=0.75)
+    assert K.exp_stability_limit(4.6e5, 2.0e5, 0.0, "krogstad_rk4", margin=0.5) == pytest.approx(first * 0.5 / 0.75)
+    assert K.exp_stability_limit(4.6e5, 2.0e5, 2.5 / 1e-6, "krogstad_rk4", margin=0.75) == pytest.approx(1e-6)

@@ -303,8 +303,13 @@ def line_phasors(
         if not (0 < f0 < 0.5 * fs):
             continue
         cand = f0 * (1.0 + np.linspace(-rel_search, rel_search, n_search))
-        amps = [abs(np.dot(x, np.exp(-2j * np.pi * fc * t))) for fc in cand]
-        fc = float(cand[int(np.argmax(amps))])
+        # the zoomed periodogram sum_n x[n] exp(-2 pi i fc n / fs) at the n_search candidates, by the chirp-z
+        # transform (scipy.signal.zoom_fft: one FFT convolution instead of a complex exponential per candidate)
+        if n_search > 1:
+            amps = np.abs(ss.zoom_fft(x, [cand[0], cand[-1]], m=n_search, fs=fs, endpoint=True))
+            fc = float(cand[int(np.argmax(amps))])
+        else:
+            fc = float(cand[0])
         ph = 2 * np.pi * fc * t
         c, s_ = np.cos(ph), np.sin(ph)
         for i in range(nseg):

@@ -26,6 +26,7 @@ and cage angles by a floor-based wrap.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Literal
 
@@ -1132,6 +1133,16 @@ def exp_stability_limit(
     mode ``w_other`` (rad/s, e.g. the sensor resonance: |w h| <= 2.5), times ``margin``: the first step
     from below at which the step matrix's spectral radius exceeds 1 (scan, then bisection). The simulator
     adds the bound of contacts that switch within a step (``simulator.max_stable_step_s``)."""
+    limit = margin * _spectral_step_limit(float(decay), float(w_ball), scheme, float(h_max))
+    if w_other > 0.0:
+        limit = min(limit, 2.5 / w_other)
+    return limit
+
+
+@functools.lru_cache(maxsize=4096)
+def _spectral_step_limit(decay: float, w_ball: float, scheme: str, h_max: float) -> float:
+    """The scan and bisection of :func:`exp_stability_limit` (a pure function of its arguments, cached: a
+    search builds hundreds of simulators that differ only in parameters that do not move it)."""
 
     def unstable(h: float) -> bool:
         return float(np.max(np.abs(np.linalg.eigvals(exp_step_matrix(w_ball, decay, h, scheme))))) > 1.0 + 1e-9
@@ -1139,19 +1150,15 @@ def exp_stability_limit(
     grid = np.geomspace(1e-8, h_max, 120)
     bad = next((i for i, h in enumerate(grid) if unstable(h)), None)
     if bad is None:
-        lo = h_max
-    else:
-        lo, hi = (grid[bad - 1] if bad else 0.0), grid[bad]
-        for _ in range(30):
-            mid = 0.5 * (lo + hi)
-            if unstable(mid):
-                hi = mid
-            else:
-                lo = mid
-    limit = margin * lo
-    if w_other > 0.0:
-        limit = min(limit, 2.5 / w_other)
-    return limit
+        return h_max
+    lo, hi = (grid[bad - 1] if bad else 0.0), grid[bad]
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if unstable(mid):
+            hi = mid
+        else:
+            lo = mid
+    return float(lo)
 
 
 _rk4_loop = _make_integrator(False, False, rhs)
