@@ -45,7 +45,9 @@ def test_effects_cli_json(capsys):
 
 def test_hidden_resonance_via_cli(tmp_path, capsys):
     rng = np.random.default_rng(7)
-    x, truth = generate(["housing_resonance"], rng, duration_s=1.0)
+    # the conditions file names the scheme too: the record and the CLI's search on krogstad_rk4 (faster)
+    base = {**cwru_like_base(), "solver.scheme": "krogstad_rk4"}
+    x, truth = generate(["housing_resonance"], rng, base=base, duration_s=1.0)
     fs = truth["base"]["sample_rate_hz"]
     path = tmp_path / "meas.csv"
     np.savetxt(path, np.column_stack([np.arange(x.size) / fs, x]), delimiter=",", header="t,accel", comments="")
@@ -101,8 +103,11 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
 def test_hidden_effect_found(effect, seed, duration_s):
     # The unbalance draw (1.2e-3 kg m, near the catalogue's lower bound) is tested on a 2 s record, the length
     # the issue sets for the workflow: on 1 s its gap ratio was 0.52, just short of the issue's halving.
-    x, truth = generate([effect], np.random.default_rng(seed), duration_s=duration_s)
-    res = run_discrepancy(x, SimConfig(cwru_like_base()), progress=False, candidates=PHYSICS_CANDIDATES)
+    # Record and search on krogstad_rk4, as the benchmark runs (--scheme krogstad_rk4: its 34 cases give the
+    # same conclusions as with rk4) at about 1.6x the speed.
+    base = {**cwru_like_base(), "solver.scheme": "krogstad_rk4"}
+    x, truth = generate([effect], np.random.default_rng(seed), base=base, duration_s=duration_s)
+    res = run_discrepancy(x, SimConfig(base), progress=False, candidates=PHYSICS_CANDIDATES)
     assert res.effects == [effect]
     _ok(truth["parameters"], res.steps[0].fit)
     assert res.final.gap <= 0.5 * res.baseline.gap  # the issue's criterion: the gap shrinks by at least half
