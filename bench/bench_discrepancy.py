@@ -143,6 +143,7 @@ def time_full_workflow(seed: int, duration: float = 2.0, effects=("housing_reson
 
 def main():
     from bearing_sim_ros.discrepancy.generator import HIDDEN_CANDIDATES
+    from bearing_sim_ros.model.config import param_specs
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--draws", type=int, default=3)
@@ -159,7 +160,7 @@ def main():
     ap.add_argument(
         "--scheme",
         default="rk4",
-        choices=("rk4", "krogstad_rk4", "etd_rk4", "lawson_rk4"),
+        choices=param_specs()["solver.scheme"].choices,
         help="solver.scheme of the hidden-effect records and of the search (the stored file: rk4)",
     )
     ap.add_argument("--json", help="write the results here (never the stored file unless --overwrite-stored)")

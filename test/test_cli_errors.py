@@ -188,6 +188,17 @@ def test_valid_config_with_a_small_alias_still_works(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------ 2. the stability check
+def _refused_for_stability(tmp_path, capsys, sets: list[str], *fragments: str) -> tuple[list[str], float]:
+    """``bearing-sim simulate`` with ``--set`` each of ``sets``: one line, exit 2, naming ``fragments``, no output
+    written. Returns the arguments and the allowed step (s) the message names."""
+    args = ["simulate", "--duration", "0.1", "--out", str(tmp_path / "x.npz"), "--quiet"]
+    for s in sets:
+        args += ["--set", s]
+    err = one_line_error(capsys, main(args), "simulate", "too large for stability", "allowed up to", *fragments)
+    assert not (tmp_path / "x.npz").exists()
+    return args, float(err.rsplit("allowed up to ", 1)[1].split()[0])
+
+
 @pytest.mark.parametrize(
     "sets, fragments",
     [
@@ -199,45 +210,26 @@ def test_valid_config_with_a_small_alias_still_works(tmp_path, capsys):
     ],
 )
 def test_in_range_values_that_fail_the_rk4_stability_check(tmp_path, capsys, sets, fragments):
-    args = ["simulate", "--duration", "0.1", "--out", str(tmp_path / "x.npz"), "--quiet", "--set", "solver.scheme=rk4"]
-    for s in sets:
-        args += ["--set", s]
-    err = one_line_error(
-        capsys,
-        main(args),
-        "simulate",
-        "RK4 step in use, 5e-06 s",
-        "too large for stability",
-        "allowed up to",
-        "solver.step_s",
-        *fragments,
+    _, limit = _refused_for_stability(
+        tmp_path, capsys, ["solver.scheme=rk4", *sets], "RK4 step in use, 5e-06 s", "solver.step_s", *fragments
     )
-    # the stable step it names is below the step in use
-    limit = float(err.rsplit("allowed up to ", 1)[1].split()[0])
-    assert limit < 5e-6
-    assert not (tmp_path / "x.npz").exists()
+    assert limit < 5e-6  # the stable step it names is below the step in use
 
 
 @pytest.mark.parametrize("mode", ["always", "contact"])
 def test_damping_that_fails_the_exponential_stability_check_is_refused(tmp_path, capsys, mode):
     """krogstad_rk4 at c_b = 5000 N s/m: refused before the run (it diverged at 10 us when only the linearised
     ball bounded the step), naming the cause, and the step it names does run."""
-    args = ["simulate", "--duration", "0.1", "--out", str(tmp_path / "x.npz"), "--quiet"]
-    args += ["--set", "solver.scheme=krogstad_rk4"]
-    args += ["--set", "damping_ns_per_m=5000", "--set", f"solver.damping_mode={mode}"]
-    err = one_line_error(
+    args, limit = _refused_for_stability(
+        tmp_path,
         capsys,
-        main(args),
-        "simulate",
+        ["solver.scheme=krogstad_rk4", "damping_ns_per_m=5000", f"solver.damping_mode={mode}"],
         "krogstad_rk4 step in use, 1e-05 s",
-        "too large for stability",
         "solver.exp_step_s",
         "c_b = 5000 N s/m",
         "lower damping_ns_per_m",
     )
-    limit = float(err.rsplit("allowed up to ", 1)[1].split()[0])
     assert limit < 1e-5
-    assert not (tmp_path / "x.npz").exists()
     ok = ["--set", f"solver.exp_step_s={limit:.6g}", "--force"]
     assert main(args + ok) == 0, capsys.readouterr().err
     assert (tmp_path / "x.npz").exists()

@@ -394,12 +394,10 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
         )
         fix = "raise temperature_c (or choose a thinner grease, or set a smaller damping_ns_per_m)"
     if scheme == "rk4":
-        damping_bound = 2.7 / decay
-        spring_bound = 2.5 / w_ball
-    else:
-        damping_bound = EXP_SWITCHING_DECAY_STEP[(scheme, cfg["solver.damping_mode"])] / decay
-        spring_bound = limit if limit < damping_bound else math.inf
-    if damping_bound <= spring_bound:
+        damping_limited = 2.7 / decay <= 2.5 / w_ball
+    else:  # the limit is the smaller of the spectral bound and the switching (damping) bound
+        damping_limited = EXP_SWITCHING_DECAY_STEP[(scheme, cfg["solver.damping_mode"])] / decay <= limit
+    if damping_limited:
         cause = (
             f"the ball-raceway damping c_b = {d.ball_damping:.4g} N s/m ({source}) gives the "
             f"{'unloaded ' if scheme == 'rk4' else ''}ball a decay rate 2 c_b / m_b = {decay:.3g} 1/s"
