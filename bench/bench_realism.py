@@ -16,8 +16,8 @@ The figures (numpy + scipy only; the package is imported only to *simulate* the 
 - ``kurtosis`` (non-excess) and ``crest`` (peak / RMS) of the mean-removed record.
 
 Records: the first 2 s of each recording (CWRU 12 kHz drive end: 130, 132, 197, 144; MFPT outer race
-vload_1, 25 lbf) and 2 s of the virtual sensor (default configuration, or ``--config`` profiles, or
-``--set``). ``python bench/bench_realism.py [--config config/profiles/realistic.yaml ...] [--json OUT]``
+vload_1, 25 lbf) and 2 s of the virtual sensor: its default (``realism`` realistic), the paper's clean model
+(``realism=clean``) and ``--config`` profiles. ``python bench/bench_realism.py [--config PROFILE ...] [--json OUT]``
 prints the table; ``--range`` prints the span of the real records' figures.
 """
 
@@ -154,12 +154,16 @@ def real_records() -> dict[str, tuple[np.ndarray, float, float]]:
     return out
 
 
-def simulated(config: dict[str, Any] | str | None, duration_s: float = 2.0) -> tuple[np.ndarray, float, float]:
-    """A virtual-sensor record (m/s^2) of a configuration (mapping or YAML file), with fs and BPFO."""
-    from bearing_sim_ros.model.config import SimConfig, load_config
+def simulated(
+    config: str | None = None, duration_s: float = 2.0, overrides: tuple[str, ...] = ()
+) -> tuple[np.ndarray, float, float]:
+    """A virtual-sensor record (m/s^2), with fs and BPFO: the configuration ``bearing-sim simulate --config
+    CONFIG --set OVERRIDE ...`` simulates (the sensor's: ``realism`` realistic unless the file or an override
+    gives it; ``realism=clean`` is the paper's model)."""
+    from bearing_sim_ros.model.config import load_config
     from bearing_sim_ros.model.simulator import BearingSimulator
 
-    cfg = load_config(config) if isinstance(config, str) else SimConfig(config or {})
+    cfg = load_config(config, overrides, realism="realistic")
     sim = BearingSimulator(cfg)
     x = sim.advance(int(duration_s * sim.sample_rate_hz))
     return x, sim.sample_rate_hz, sim.fault_frequencies().bpfo
@@ -180,12 +184,13 @@ def _fmt(row: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--config", action="append", default=[], help="a profile to simulate (repeatable)")
-    ap.add_argument("--no-default", action="store_true", help="skip the default sensor")
+    ap.add_argument("--no-default", action="store_true", help="skip the default sensor and its clean variant")
     ap.add_argument("--json", help="write the figures here")
     args = ap.parse_args(argv)
     rows: dict[str, dict[str, Any]] = {}
     if not args.no_default:
         rows["virtual sensor (default)"] = figures(*simulated(None))
+        rows["virtual sensor (realism=clean)"] = figures(*simulated(None, overrides=("realism=clean",)))
     for path in args.config:
         rows[f"virtual sensor ({Path(path).name})"] = figures(*simulated(path))
     real = {label: figures(*rec) for label, rec in real_records().items()}

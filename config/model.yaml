@@ -6,6 +6,7 @@ grease: LGHP2
 temperature_c: 40.0
 damping_ns_per_m: 0.0
 sample_rate_hz: 20000.0
+realism: clean
 noise_stddev: 0.0
 seed: 0
 clearance_um: 5.0

@@ -17,8 +17,10 @@
     damping_ns_per_m: 0.0
     # Output sampling rate of the accelerometer [Hz]; allowed [1000, 200000] Hz; fixed while running (restart the node to change)
     sample_rate_hz: 20000.0
+    # What the other parameters' defaults describe: clean (the paper's model: no machine background, structural path, acquisition filters, noise or slip) or realistic (a real machine's: those added, model/realism.py); explicitly given parameters win. The sensor nodes and bearing-sim simulate start from realistic, the library and the paper's figures from clean; allowed one of clean, realistic; fixed while running (restart the node to change)
+    realism: "realistic"
     # White sensor noise standard deviation [m/s^2]; allowed [0, 1000] m/s^2
-    noise_stddev: 0.0
+    noise_stddev: 0.5
     # Random seed of the sensor noise and stochastic effects; allowed [0, 2.14748e+09]; fixed while running (restart the node to change)
     seed: 0
     # Radial clearance: gap between ball and raceways at each ball with concentric rings (R_o - R_i - d; half the diametral clearance) [um]; allowed [0, 100] um; fixed while running (restart the node to change)
@@ -90,9 +92,9 @@
     # Housing / sensor resonance: Damping ratio; allowed [0.005, 0.2]; fixed while running (restart the node to change)
     effects.housing_resonance.damping_ratio: 0.03
     # Rolling-element slip: switched on; fixed while running (restart the node to change)
-    effects.slip.enabled: false
+    effects.slip.enabled: true
     # Rolling-element slip: Standard deviation of the random ball-position offset, in % of the angular ball spacing 2 pi / Z [% of ball spacing]; allowed [0.5, 5] % of ball spacing; fixed while running (restart the node to change)
-    effects.slip.jitter_percent: 1.0
+    effects.slip.jitter_percent: 0.7
     # Shaft unbalance: switched on; fixed while running (restart the node to change)
     effects.unbalance.enabled: false
     # Shaft unbalance: Unbalance m e [kg m]; allowed [0.001, 0.01] kg m; fixed while running (restart the node to change)
@@ -118,21 +120,21 @@
     # Transmission-path gain and sensor noise: Added white noise [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
     effects.transmission.noise_stddev: 0.0
     # Structural transfer path to the sensor: switched on; fixed while running (restart the node to change)
-    effects.transfer_path.enabled: false
+    effects.transfer_path.enabled: true
     # Structural transfer path to the sensor: Number of structural modes used (1-4) [modes]; allowed [1, 4] modes; fixed while running (restart the node to change)
     effects.transfer_path.n_modes: 2
     # Structural transfer path to the sensor: Mode 1: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
-    effects.transfer_path.mode1_hz: 3000.0
+    effects.transfer_path.mode1_hz: 2400.0
     # Structural transfer path to the sensor: Mode 1: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
-    effects.transfer_path.mode1_zeta: 0.05
+    effects.transfer_path.mode1_zeta: 0.06
     # Structural transfer path to the sensor: Mode 1: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
-    effects.transfer_path.mode1_gain: 10.0
+    effects.transfer_path.mode1_gain: 5.0
     # Structural transfer path to the sensor: Mode 2: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
-    effects.transfer_path.mode2_hz: 5200.0
+    effects.transfer_path.mode2_hz: 6500.0
     # Structural transfer path to the sensor: Mode 2: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
-    effects.transfer_path.mode2_zeta: 0.04
+    effects.transfer_path.mode2_zeta: 0.05
     # Structural transfer path to the sensor: Mode 2: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
-    effects.transfer_path.mode2_gain: 5.0
+    effects.transfer_path.mode2_gain: 2.0
     # Structural transfer path to the sensor: Mode 3: natural frequency [Hz]; allowed [100, 9500] Hz; fixed while running (restart the node to change)
     effects.transfer_path.mode3_hz: 1500.0
     # Structural transfer path to the sensor: Mode 3: damping ratio; allowed [0.005, 0.3]; fixed while running (restart the node to change)
@@ -146,17 +148,17 @@
     # Structural transfer path to the sensor: Mode 4: modal gain re the rigid path; allowed [0.1, 100]; fixed while running (restart the node to change)
     effects.transfer_path.mode4_gain: 3.0
     # Machine background vibration: switched on; fixed while running (restart the node to change)
-    effects.background.enabled: false
+    effects.background.enabled: true
     # Machine background vibration: RMS of the broadband part [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
-    effects.background.broadband_rms: 0.5
+    effects.background.broadband_rms: 6.0
     # Machine background vibration: Broadband part: lower corner [Hz]; allowed [1, 2000] Hz; fixed while running (restart the node to change)
-    effects.background.low_hz: 20.0
+    effects.background.low_hz: 300.0
     # Machine background vibration: Broadband part: upper corner [Hz]; allowed [50, 9500] Hz; fixed while running (restart the node to change)
-    effects.background.high_hz: 2000.0
+    effects.background.high_hz: 3000.0
     # Machine background vibration: Broadband part: Butterworth order of each edge; allowed [1, 4]; fixed while running (restart the node to change)
     effects.background.order: 1
     # Machine background vibration: Amplitude of the 1x shaft-speed line [m/s^2]; allowed [0, 20] m/s^2; fixed while running (restart the node to change)
-    effects.background.shaft_amplitude: 0.05
+    effects.background.shaft_amplitude: 0.3
     # Machine background vibration: Number of shaft-speed harmonics [lines]; allowed [0, 10] lines; fixed while running (restart the node to change)
     effects.background.shaft_harmonics: 3
     # Machine background vibration: Amplitude ratio of each next shaft harmonic; allowed [0.05, 1]; fixed while running (restart the node to change)
@@ -164,15 +166,15 @@
     # Machine background vibration: Mains (line) frequency of the drive motor [Hz]; allowed [45, 65] Hz; fixed while running (restart the node to change)
     effects.background.mains_hz: 60.0
     # Machine background vibration: Amplitude of the 2x line-frequency line [m/s^2]; allowed [0, 20] m/s^2; fixed while running (restart the node to change)
-    effects.background.mains_amplitude: 0.02
+    effects.background.mains_amplitude: 0.3
     # Machine background vibration: Number of line-frequency harmonics [lines]; allowed [0, 6] lines; fixed while running (restart the node to change)
     effects.background.mains_harmonics: 3
     # Machine background vibration: Other line harmonics re the 2x line; allowed [0, 1]; fixed while running (restart the node to change)
     effects.background.mains_rolloff: 0.3
     # Acquisition high-pass and anti-alias filter: switched on; fixed while running (restart the node to change)
-    effects.acquisition.enabled: false
+    effects.acquisition.enabled: true
     # Acquisition high-pass and anti-alias filter: Sensor high-pass corner [Hz]; allowed [0.1, 100] Hz; fixed while running (restart the node to change)
-    effects.acquisition.highpass_hz: 2.0
+    effects.acquisition.highpass_hz: 5.0
     # Acquisition high-pass and anti-alias filter: Sensor high-pass order; allowed [1, 4]; fixed while running (restart the node to change)
     effects.acquisition.highpass_order: 1
     # Acquisition high-pass and anti-alias filter: Anti-alias corner as a fraction of fs [fs]; allowed [0.2, 0.49] fs; fixed while running (restart the node to change)

@@ -18,11 +18,20 @@ def test_ros_parameter_files_match_the_schema(tmp_path):
         )
 
 
-def test_sensor_defaults_are_the_model_defaults():
+def test_sensor_defaults_are_the_realistic_model():
+    """config/sensor.yaml holds the sensor's defaults: the model with realism realistic; the library's default
+    is the clean model, which differs from it exactly in what model/realism.py sets."""
+    from bearing_sim_ros.model.realism import realism_defaults
+
     params = yaml.safe_load((REPO / "config" / "sensor.yaml").read_text())["/**"]["ros__parameters"]
     flat = flatten(params)
-    model = SimConfig().to_dict()
-    assert {k: flat[k] for k in model} == model
+    realistic = SimConfig({"realism": "realistic"}).to_dict()
+    assert {k: flat[k] for k in realistic} == realistic
+    clean = SimConfig().to_dict()
+    differ = {k for k in clean if clean[k] != realistic[k]}
+    layer = realism_defaults("realistic", clean["sample_rate_hz"])
+    assert differ == {"realism"} | {k for k in layer if layer[k] != clean[k]}
+    assert clean["realism"] == "clean" and clean["noise_stddev"] == 0.0
 
 
 def test_reference_tables_match_the_code():

@@ -1,6 +1,7 @@
 """bearing_monitor names the fault kind of the simulated stream (issue 13), over DDS with the real nodes.
 
-A ``bearing_sensor`` with only the inner-race defect (``defect.enabled:=false defect.inner.enabled:=true``), then
+A ``bearing_sensor`` (``realism:=clean``) with only the inner-race defect (``defect.enabled:=false
+defect.inner.enabled:=true``), then
 one with only the ball defect, each started through the real ``ros2`` CLI (``ros2_ws`` fixture) with a
 ``bearing_monitor`` in the same namespace; an in-process probe (test/ros_harness.py) reads /diagnostics and
 ``ros2 topic echo`` the indicators. One pair at a time (2 shared cores), stopped after its test. DDS stays on
@@ -62,7 +63,10 @@ def test_monitor_names_the_simulated_fault_kind(ros2_ws, kind):
     try:
         diag = probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         procs.append(_start(ros2_ws, "bearing_monitor", ns, {"publish_rate_hz": 2.0}))
-        procs.append(_start(ros2_ws, "bearing_sensor", ns, {"wait_for_subscribers": 1, **CASES[kind]}))
+        # the clean model (the kind's own signature): on the realistic default at 42.6 N the inner-race and ball
+        # lines sit 12-14 / 9-13 dB above the floor and the monitor does not name them (docs/realism.md)
+        sensor_params = {"wait_for_subscribers": 1, "realism": "clean", **CASES[kind]}
+        procs.append(_start(ros2_ws, "bearing_sensor", ns, sensor_params))
 
         def logs() -> str:
             return "\n".join(f"--- {' '.join(p.args)}\n{p.log()[-2500:]}" for p in procs)

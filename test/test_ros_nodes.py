@@ -32,6 +32,9 @@ STREAM_S = 10.5
 BPFO_1800 = fault_frequencies(get_bearing("6204"), 30.0).bpfo
 BPFO_1200 = fault_frequencies(get_bearing("6204"), 20.0).bpfo
 SENSOR_PARAMS = {
+    # the paper's clean model: the grease step measures the bearing's own ring-down, which the grease sets; on
+    # the realistic default the monitor's ring-down is a structural mode of the path (damping no grease changes)
+    "realism": "clean",
     "sample_rate_hz": FS,
     "samples_per_message": N_PER,
     "wait_for_subscribers": 3,

@@ -26,14 +26,18 @@ N_PER = 1000
 N_BATCHES = 5
 
 
-@pytest.mark.parametrize("slip", [False, True])
-def test_stream_equals_offline_simulation(ros2_ws, slip):
+@pytest.mark.parametrize("realism", ["clean", None])
+def test_stream_equals_offline_simulation(ros2_ws, realism):
+    """The stream is the library's simulation, sample for sample: with ``realism:=clean`` the paper's model,
+    and on the sensor's default (no ``realism`` given) the realistic one (background, modes, acquisition
+    filters, noise and cage slip, all seeded)."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
 
+    from bearing_sim_ros.model.config import SimConfig
     from bearing_sim_ros.model.simulator import BearingSimulator
 
-    overrides = {"effects.slip.enabled": slip, "seed": 11}
+    overrides = {"seed": 11} if realism is None else {"realism": realism, "seed": 11}
     probe = Probe(DOM, name="stream_probe")
     try:
         reliable = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
@@ -51,7 +55,7 @@ def test_stream_equals_offline_simulation(ros2_ws, slip):
         ]
         for k, v in overrides.items():
             args += ["-p", f"{k}:={str(v).lower()}"]
-        sensor = ros2_ws.start(args, DOM, name=f"stream_sensor_{slip}")
+        sensor = ros2_ws.start(args, DOM, name=f"stream_sensor_{realism}")
         try:
             assert probe.wait_for(lambda: len(batches) >= N_BATCHES, timeout=120), sensor.log()[-3000:]
         finally:
@@ -61,5 +65,7 @@ def test_stream_equals_offline_simulation(ros2_ws, slip):
         probe.close()
     assert [b.first_index for b in decoded] == [i * N_PER for i in range(N_BATCHES)]
     streamed = np.concatenate([b.accel for b in decoded])
-    offline = BearingSimulator(overrides).advance(N_BATCHES * N_PER)
+    # in the stream's batch sizes: the chain's filters carry their state, equal to one long call to ~1e-15 only
+    sim = BearingSimulator(SimConfig({"realism": "realistic", **overrides}))
+    offline = np.concatenate([sim.advance(N_PER) for _ in range(N_BATCHES)])
     np.testing.assert_array_equal(streamed, offline.astype(streamed.dtype))  # the encoding's precision

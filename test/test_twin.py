@@ -1,4 +1,4 @@
-"""A twin of a real machine (issue 14): the realistic profile sounds like the real recordings.
+"""A twin of a real machine (issue 14): the default sensor sounds like the real recordings.
 
 The realism figures are computed by bench/bench_realism.py (numpy + scipy only, independent of the package's
 analysis code) on 2 s of the virtual sensor and of the real recordings in ../shared/data.
@@ -18,7 +18,7 @@ sys.path.insert(0, str(REPO / "bench"))
 
 import bench_realism  # noqa: E402
 
-REALISTIC = str(REPO / "config" / "profiles" / "realistic.yaml")
+BEARING_SIM = str(Path(sys.executable).with_name("bearing-sim"))
 
 
 @pytest.fixture(scope="module")
@@ -27,24 +27,49 @@ def real_figures(shared_data: Path) -> dict[str, dict[str, float]]:
     return {label: bench_realism.figures(*rec) for label, rec in bench_realism.real_records().items()}
 
 
-def test_realistic_profile_figures_lie_inside_the_real_range(real_figures: dict[str, dict[str, float]]) -> None:
+def _simulate_cli(tmp_path: Path, name: str, *extra: str) -> tuple[np.ndarray, float, float]:
+    """2 s of ``bearing-sim simulate`` (the user's command, in its own process), with fs and BPFO."""
+    from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
+
+    out = tmp_path / f"{name}.npz"
+    proc = subprocess.run(
+        [BEARING_SIM, "simulate", "--duration", "2", "--out", str(out), *extra],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    with np.load(out) as z:
+        x, fs = np.asarray(z["accel"], float), float(z["sample_rate_hz"])
+    return x, fs, fault_frequencies(get_bearing("6204"), 1800.0 / 60.0).bpfo
+
+
+def test_the_default_sensor_lies_inside_the_real_range(
+    real_figures: dict[str, dict[str, float]], tmp_path: Path
+) -> None:
+    """``bearing-sim simulate`` on its defaults: every realism figure inside the real recordings' range;
+    ``--set realism=clean`` (one parameter) is the paper's clean model, far outside."""
     span = bench_realism.real_range(real_figures)
-    realistic = bench_realism.figures(*bench_realism.simulated(REALISTIC))
-    outside = {
-        k: (realistic[k], span[k]) for k in bench_realism.FIGURES if not span[k][0] <= realistic[k] <= span[k][1]
-    }
-    assert not outside, f"realistic profile outside the real range: {outside}"
-    # and the clean default (the paper's model) stays where it was: far outside, one profile away
-    clean = bench_realism.figures(*bench_realism.simulated(None))
+    default = bench_realism.figures(*_simulate_cli(tmp_path, "default"))
+    outside = {k: (default[k], span[k]) for k in bench_realism.FIGURES if not span[k][0] <= default[k] <= span[k][1]}
+    assert not outside, f"the default sensor outside the real range: {outside}"
+    clean_record = _simulate_cli(tmp_path, "clean", "--set", "realism=clean")
+    clean = bench_realism.figures(*clean_record)
     assert clean["env_snr_db"] > span["env_snr_db"][1] + 20.0
     assert clean["amp_cv"] < 0.2 * span["amp_cv"][0]
-
-
-def test_realistic_profile_is_reproducible_and_streams() -> None:
-    from bearing_sim_ros.model.config import load_config
+    # the clean sensor is the library's default model (the paper's figures), sample for sample
+    from bearing_sim_ros.model.config import SimConfig
     from bearing_sim_ros.model.simulator import BearingSimulator
 
-    cfg = load_config(REALISTIC)
+    x_clean = clean_record[0]
+    np.testing.assert_array_equal(x_clean, BearingSimulator(SimConfig()).advance(x_clean.size))
+
+
+def test_the_realistic_sensor_is_reproducible_and_streams() -> None:
+    from bearing_sim_ros.model.config import SimConfig
+    from bearing_sim_ros.model.simulator import BearingSimulator
+
+    cfg = SimConfig({"realism": "realistic"})
     whole = BearingSimulator(cfg).advance(4000)
     sim = BearingSimulator(cfg)
     chunked = np.concatenate([sim.advance(1000) for _ in range(4)])

@@ -83,9 +83,11 @@ def add_config_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def config_from_args(args: argparse.Namespace) -> SimConfig:
+def config_from_args(args: argparse.Namespace, realism: str | None = None) -> SimConfig:
+    """The configuration of ``--config`` and ``--set``; ``realism`` where neither gives one (``None``: the
+    schema's, clean)."""
     try:
-        return load_config(args.config, args.overrides)
+        return load_config(args.config, args.overrides, realism=realism)
     except ConfigError as exc:
         raise UserError(str(exc)) from None
 

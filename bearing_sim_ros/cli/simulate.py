@@ -44,7 +44,10 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "simulate",
         help="simulate the bearing and write the housing acceleration (.npz, .csv, .mcap)",
-        description="Simulate the defective bearing and write the housing's vertical acceleration (m/s^2).",
+        description="Simulate the defective bearing and write the housing's vertical acceleration (m/s^2), as "
+        "the sensor sees it: realism realistic (a machine's background, structural modes, acquisition filters, "
+        "noise, cage slip) unless --config or --set gives realism; --set realism=clean is the paper's clean "
+        "model.",
     )
     parser.add_argument(
         "--duration",
@@ -184,7 +187,7 @@ def _scenario_args(args: argparse.Namespace, config: SimConfig, suffix: str) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    config = config_from_args(args)
+    config = config_from_args(args, realism="realistic")  # the sensor's default, as bearing_sensor's
     out, suffix = check_outputs(args)
     scenario = _scenario_args(args, config, suffix)
     if scenario is not None:

@@ -21,6 +21,7 @@ from .effects import effect_param_specs
 from .geometry import PRESETS, get_bearing
 from .grease import GREASES as _GREASE_TABLE
 from .params_schema import MAX_ECHO, ConfigError, ParamSpec, clip, show
+from .realism import REALISM_CHOICES, realism_defaults
 
 __all__ = [
     "ConfigError",
@@ -42,6 +43,7 @@ __all__ = [
     "EXP_STEP_DEFAULT",
     "MAX_YAML_BYTES",
     "MAX_YAML_NODES",
+    "defaults_for",
 ]
 
 #: Largest parameter / conditions / geometry YAML file read (bytes).
@@ -201,6 +203,16 @@ BASE_PARAMS: tuple[ParamSpec, ...] = (
         runtime=True,
     ),
     _p("sample_rate_hz", float, 20000.0, "Output sampling rate of the accelerometer", "Hz", 1000.0, 200000.0),
+    _p(
+        "realism",
+        str,
+        "clean",
+        "What the other parameters' defaults describe: clean (the paper's model: no machine background, "
+        "structural path, acquisition filters, noise or slip) or realistic (a real machine's: those added, "
+        "model/realism.py); explicitly given parameters win. The sensor nodes and bearing-sim simulate start "
+        "from realistic, the library and the paper's figures from clean",
+        choices=REALISM_CHOICES,
+    ),
     _p("noise_stddev", float, 0.0, "White sensor noise standard deviation", "m/s^2", 0.0, 1000.0, runtime=True),
     _p("seed", int, 0, "Random seed of the sensor noise and stochastic effects", "", 0, 2**31 - 1),
     _p(
@@ -485,8 +497,9 @@ class SimConfig(Mapping):
     """A complete, validated set of parameters (immutable mapping of dotted name -> value)."""
 
     def __init__(self, values: Mapping[str, Any] | None = None):
-        merged = {name: spec.default for name, spec in param_specs().items()}
-        merged.update(_checked(values or {}))
+        given = _checked(values or {})
+        merged = defaults_for(given)
+        merged.update(given)
         _check_cross_fields(merged)
         self._values = merged
 
@@ -520,14 +533,27 @@ class SimConfig(Mapping):
             unknown = [k for k in given if k not in self._values]
             if unknown:
                 raise ConfigError(f"{clip(unknown[0], 80)}: unknown parameter{_suggest(unknown[0], param_specs())}")
-            return SimConfig._from_valid({**self._values, **given})
-        # checked in schema order, unknown names last (the first problem reported is the same as for
-        # SimConfig(merged))
-        ordered = {k: given[k] for k in self._values if k in given}
-        ordered.update({k: v for k, v in given.items() if k not in self._values})
-        merged = dict(self._values)
-        merged.update(_checked(ordered))
-        return SimConfig._from_valid(merged)
+        else:
+            # checked in schema order, unknown names last (the first problem reported is the same as for
+            # SimConfig(merged))
+            ordered = {k: given[k] for k in self._values if k in given}
+            ordered.update({k: v for k, v in given.items() if k not in self._values})
+            given = _checked(ordered)
+        return SimConfig._from_valid(self._follow_realism(given))
+
+    def _follow_realism(self, given: dict[str, Any]) -> dict[str, Any]:
+        """``self`` with ``given`` applied; when ``realism`` or ``sample_rate_hz`` changes, each value that
+        was its realism default takes the new one (a value set explicitly stays)."""
+        merged = {**self._values, **given}
+        keys = ("realism", "sample_rate_hz")
+        if all(merged[k] == self._values[k] for k in keys):
+            return merged
+        old = defaults_for({k: self._values[k] for k in keys})
+        new = defaults_for({k: merged[k] for k in keys})
+        for k, v in new.items():
+            if k not in given and self._values[k] == old[k]:
+                merged[k] = v
+        return merged
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self._values)
@@ -544,6 +570,15 @@ class SimConfig(Mapping):
 
     def __repr__(self) -> str:
         return f"SimConfig({self.changed_from_default()!r})"
+
+
+def defaults_for(given: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter's default under the ``realism`` of ``given`` (at its ``sample_rate_hz``): the schema's
+    defaults, with :func:`~.realism.realism_defaults` on top. ``given`` holds checked values."""
+    merged = {name: spec.default for name, spec in param_specs().items()}
+    merged["realism"] = given.get("realism", merged["realism"])
+    merged.update(realism_defaults(merged["realism"], given.get("sample_rate_hz", merged["sample_rate_hz"])))
+    return merged
 
 
 def _checked(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -674,17 +709,25 @@ def describe_yaml(data: Any) -> str:
     return f"{type(data).__name__} {show(data)}"
 
 
-def load_config(path: str | Path | None = None, overrides: Iterable[str] = (), option: str = "--config") -> SimConfig:
+def load_config(
+    path: str | Path | None = None,
+    overrides: Iterable[str] = (),
+    option: str = "--config",
+    realism: str | None = None,
+) -> SimConfig:
     """Read a YAML config (flat or nested names, or a ROS ``node: ros__parameters:`` file) and apply
     ``key=value`` overrides; returns a validated :class:`SimConfig`. ``option`` names the file's
-    command-line option in error messages."""
+    command-line option in error messages. ``realism``: the ``realism`` where neither the file nor an
+    override gives one (``None``: the schema's, clean; the sensor's commands pass realistic)."""
     values: dict[str, Any] = {}
     if path is not None:
         values = read_parameter_file(path, option)
     for text in overrides:
         key, value = parse_assignment(text)
         values.update(check_values({key: value}, "--set", " "))
-    merged = {name: spec.default for name, spec in param_specs().items()}
+    if realism is not None:
+        values.setdefault("realism", param_specs()["realism"].check(realism))
+    merged = defaults_for(values)
     merged.update(values)  # each value checked once, by read_parameter_file or check_values
     return SimConfig._from_valid(merged)
 

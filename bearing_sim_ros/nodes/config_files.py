@@ -13,7 +13,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..model.config import param_specs
 from . import monitor, sensor
 from .params import params_yaml
 
@@ -27,7 +26,7 @@ def write_config_files(directory: str = "config") -> None:
     """Write ``sensor.yaml`` and ``monitor.yaml`` (every parameter at its default, commented) into
     ``directory``."""
     out = Path(directory)
-    sensor_specs = list(param_specs().values()) + list(sensor.NODE_PARAMS)
+    sensor_specs = list(sensor.all_specs().values())
     (out / "sensor.yaml").write_text(HEADER + params_yaml("bearing_sensor", sensor_specs))
     (out / "monitor.yaml").write_text(HEADER + params_yaml("bearing_monitor", monitor.NODE_PARAMS))
 

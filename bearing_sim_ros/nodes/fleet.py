@@ -52,7 +52,7 @@ from ..model.fleet import FleetSimulator
 from ..model.simulator import CheckedUpdate
 from . import messages as M
 from .paced_stream import PacedStream
-from .params import declare, default_hardware_id, node_spec, validator
+from .params import declare, default_hardware_id, node_spec, sensor_defaults, sensor_param_specs, validator
 from .sensor import NODE_PARAMS as SENSOR_PARAMS
 from .sensor import check_message_rate
 
@@ -102,7 +102,7 @@ BEARING_NODE_PARAMS: tuple[ParamSpec, ...] = (
         runtime=False,
     ),
 )
-_SIM_PER_BEARING = tuple(s for n, s in param_specs().items() if n != "sample_rate_hz")
+_SIM_PER_BEARING = tuple(s for n, s in sensor_param_specs().items() if n != "sample_rate_hz")
 _BEARING_LOCAL = {s.name for s in BEARING_NODE_PARAMS}
 
 
@@ -153,7 +153,8 @@ class FleetNode(PacedStream, Node):
         for name in names:
             specs = bearing_specs(name)
             self.specs.update({s.name: s for s in specs})
-            got = declare(self, specs)  # raises ConfigError naming <name>.<parameter> and its range
+            # raises ConfigError naming <name>.<parameter> and its range
+            got = declare(self, specs, sensor_defaults(self, f"{name}.", fs))
             plen = len(name) + 1
             sim_values = {k[plen:]: v for k, v in got.items() if k[plen:] not in _BEARING_LOCAL}
             sim_values["sample_rate_hz"] = fs

@@ -22,11 +22,12 @@ Semantics, as a ROS user expects them (:func:`declare`, :func:`coercer`, :func:`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
+from ..model.config import ConfigError, ParamSpec, SimConfig, defaults_for, param_specs
 
 
 def ros_type(spec: ParamSpec) -> Any:
@@ -191,10 +192,11 @@ def _overrides(node) -> Mapping[str, Any]:
     return getattr(node, "_parameter_overrides", None) or {}
 
 
-def declare(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+def declare(node, specs: Iterable[ParamSpec], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Declare each spec on ``node`` and return the values ROS holds, by name.
 
-    The value is the override (``-p``, parameters file, launch) if there is one, else the spec's default.
+    The value is the override (``-p``, parameters file, launch) if there is one, else ``defaults[name]``, else
+    the spec's default.
     An override is first converted as a ROS user means it (:func:`coerce`: a whole number for a double, a
     number for a string) and checked against its spec (:func:`check_value`); the parameter is then declared
     in its own type with its descriptor (``ros2 param describe`` shows type and range) and
@@ -212,7 +214,7 @@ def declare(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
         if spec.name in overrides:
             value = check_value(spec, overrides[spec.name].value)
         else:
-            value = spec.default
+            value = spec.default if defaults is None else defaults.get(spec.name, spec.default)
         p = node.declare_parameter(spec.name, ros_value(spec, value), descriptor(spec), ignore_override=True)
         values[spec.name] = p.value
     registry = getattr(node, "_coerced_parameter_specs", None)
@@ -224,11 +226,41 @@ def declare(node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     return values
 
 
+#: The sensor nodes' default of ``realism`` (the library's is ``clean``, the paper's model).
+SENSOR_REALISM = "realistic"
+
+
+def sensor_defaults(node, prefix: str = "", sample_rate_hz: float | None = None) -> dict[str, Any]:
+    """The defaults of the simulator parameters ``<prefix><name>`` of a sensor node: those of its
+    ``realism`` (override, else :data:`SENSOR_REALISM`) at its sampling rate (``sample_rate_hz``, else the
+    override or the schema's default), by prefixed name. A bad override of either raises
+    :class:`ConfigError` naming it."""
+    specs = param_specs()
+    overrides = _overrides(node)
+    given: dict[str, Any] = {"realism": SENSOR_REALISM}
+    if sample_rate_hz is not None:
+        given["sample_rate_hz"] = sample_rate_hz
+    for name in ("realism", "sample_rate_hz"):
+        if prefix + name in overrides and not (name == "sample_rate_hz" and sample_rate_hz is not None):
+            spec = dataclasses.replace(specs[name], name=prefix + name)
+            given[name] = check_value(spec, overrides[prefix + name].value)
+    return {prefix + k: v for k, v in defaults_for(given).items()}
+
+
+def sensor_param_specs() -> dict[str, ParamSpec]:
+    """The simulator parameters as a sensor node declares them: each spec with the sensor's default
+    (``realism`` realistic, at the default sampling rate; :func:`sensor_defaults` gives them at another
+    rate). For ``--help`` and the shipped parameter files."""
+    defaults = defaults_for({"realism": SENSOR_REALISM})
+    return {n: dataclasses.replace(s, default=defaults[n]) for n, s in param_specs().items()}
+
+
 def declare_config(node) -> SimConfig:
-    """Declare every simulator parameter and build the validated :class:`SimConfig` from what ROS holds.
+    """Declare every simulator parameter and build the validated :class:`SimConfig` from what ROS holds;
+    the defaults are the sensor's (:func:`sensor_defaults`: ``realism`` realistic unless overridden).
 
     Raises :class:`ConfigError` (with the reason) when the overrides are invalid."""
-    values = declare(node, param_specs().values())
+    values = declare(node, param_specs().values(), sensor_defaults(node))
     return SimConfig(values)
 
 

@@ -57,7 +57,7 @@ from ..model.config import ConfigError, param_specs
 from ..model.simulator import BearingSimulator, CheckedUpdate
 from . import messages as M
 from .paced_stream import PacedStream
-from .params import declare, declare_config, default_hardware_id, node_spec, validator
+from .params import declare, declare_config, default_hardware_id, node_spec, sensor_param_specs, validator
 from .scenario_driver import SCENARIO_PARAM, ScenarioDriver
 
 #: Most accel/batch messages per second the stream may need (``sample_rate_hz / samples_per_message``).
@@ -133,8 +133,8 @@ NODE_PARAMS = (
 
 
 def all_specs() -> dict:
-    """Simulator and node parameters of the sensor, by name."""
-    specs = dict(param_specs())
+    """Simulator and node parameters of the sensor (with the sensor's defaults: realism realistic), by name."""
+    specs = sensor_param_specs()
     specs.update({s.name: s for s in NODE_PARAMS})
     return specs
 

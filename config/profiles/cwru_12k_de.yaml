@@ -11,6 +11,8 @@
 #      ros2 run bearing_sim_ros bearing_sensor --ros-args --params-file config/profiles/cwru_12k_de.yaml
 /**:
   ros__parameters:
+    # the chain below is the whole measurement chain: start from the clean model, not the sensor's realistic one
+    realism: clean
     bearing: '6205'
     sample_rate_hz: 12000.0
     defect.width_mm: 0.178
