@@ -148,11 +148,21 @@ def contributions(problem: Any, ev: Any) -> dict[str, float]:
     return {name: float(r * r / n) for name, r in zip(problem.meas.names, ev.residuals, strict=True)}
 
 
-def write_profile(path: str, params: dict[str, Any], base: SimConfig, fit: Any, notes: tuple[str, ...] = ()) -> None:
+def write_profile(
+    path: str, params: dict[str, Any], base: SimConfig, fit: Any, notes: tuple[str, ...] = (), command: str = ""
+) -> None:
     """Write the twin ``params`` fitted at the conditions ``base`` as a ROS parameter file (a profile); ``fit`` is
-    the :class:`~bearing_sim_ros.discrepancy.twin.TwinFit` (None: the parameters were refined from a profile)
-    and ``notes`` further header lines."""
-    flat = {**{k: base[k] for k in ("bearing", "sample_rate_hz", "speed_rpm")}, **CONDITIONS, **params}
+    the :class:`~bearing_sim_ros.discrepancy.twin.TwinFit` (None: the parameters were refined from a profile),
+    ``notes`` further header lines and ``command`` the command that wrote it. The profile sets ``realism:
+    clean``: its chain is the whole measurement chain, so the sensor's realistic defaults must not add theirs."""
+    flat = {
+        "realism": "clean",
+        **{k: base[k] for k in ("bearing", "sample_rate_hz", "speed_rpm")},
+        **CONDITIONS,
+        **params,
+    }
+    if command:
+        notes = (*notes, f"Written by: {command}")
     flat = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in flat.items()}
     if fit is None:
         head = (
@@ -174,11 +184,17 @@ def write_profile(path: str, params: dict[str, Any], base: SimConfig, fit: Any, 
         f"# Fit: {fit.n_modes} modes (BIC by modes {', '.join(f'{n}: {b:.0f}' for n, b in fit.bic_by_modes.items())}),"
         f" log-PSD residual {fit.rms_db:.1f} dB RMS, {100 * fit.within_6db:.0f} % of the bins within 6 dB.\n"
         + "".join(f"# note: {n}\n" for n in fit.notes)
+        + "".join(f"# {n}\n" for n in notes)
         + "# Use: bearing-sim simulate --config config/profiles/cwru_12k_de.yaml ...\n"
         "#      ros2 run bearing_sim_ros bearing_sensor --ros-args --params-file config/profiles/cwru_12k_de.yaml\n"
     )
     body = yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=False, default_flow_style=False)
     Path(path).write_text(head + body)
+
+
+def _command(argv: list[str] | None) -> str:
+    """This run's command line (relative to the repository), for the profile's header."""
+    return " ".join(["python bench/bench_twin.py", *(sys.argv[1:] if argv is None else argv)])
 
 
 def read_profile(path: str) -> dict[str, Any]:
@@ -239,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(note)
         if args.write_profile:
-            write_profile(args.write_profile, params, base130, None, (note,))
+            write_profile(args.write_profile, params, base130, None, (note,), command=_command(argv))
     else:
         fit = fit_twin(
             x130,
@@ -257,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
         for n in fit.notes:
             print("note:", n)
         if args.write_profile:
-            write_profile(args.write_profile, fit.params, base130, fit)
+            write_profile(args.write_profile, fit.params, base130, fit, command=_command(argv))
     print(f"fit: {time.process_time() - c0:.0f} s CPU, {time.perf_counter() - t0:.0f} s wall")
     rows = {}
     head = f"{'record':6s} {'role':34s} {'gap before':>10s} {'gap after':>9s} {'ratio':>6s} {'PSD<=6dB':>8s}"
