@@ -108,3 +108,6 @@ effects:
   defect_size:
     enabled: false
     width_mm: 0.5
+  defect_edge:
+    enabled: false
+    width_cv_percent: 15.0

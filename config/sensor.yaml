@@ -150,7 +150,7 @@
     # Machine background vibration: switched on; fixed while running (restart the node to change)
     effects.background.enabled: true
     # Machine background vibration: RMS of the broadband part [m/s^2]; allowed [0, 100] m/s^2; fixed while running (restart the node to change)
-    effects.background.broadband_rms: 6.0
+    effects.background.broadband_rms: 4.0
     # Machine background vibration: Broadband part: lower corner [Hz]; allowed [1, 2000] Hz; fixed while running (restart the node to change)
     effects.background.low_hz: 300.0
     # Machine background vibration: Broadband part: upper corner [Hz]; allowed [50, 9500] Hz; fixed while running (restart the node to change)
@@ -185,6 +185,10 @@
     effects.defect_size.enabled: false
     # Defect size different from nominal: Circumferential defect width [mm]; allowed [0.05, 2] mm; fixed while running (restart the node to change)
     effects.defect_size.width_mm: 0.5
+    # Rough outer-race defect edges: switched on; fixed while running (restart the node to change)
+    effects.defect_edge.enabled: true
+    # Rough outer-race defect edges: Coefficient of variation of the width a ball sees from pass to pass [% of the width]; allowed [1, 50] % of the width; fixed while running (restart the node to change)
+    effects.defect_edge.width_cv_percent: 10.0
     # Accelerometer samples per accel/batch message (at most 500 messages/s: at least sample_rate_hz / 500); allowed [2, 100000]
     samples_per_message: 1000
     # Frame of the accelerometer (z = measuring axis, up); fixed while running (restart the node to change)

@@ -1,6 +1,6 @@
 """bearing_monitor names the fault kind of the simulated stream (issue 13), over DDS with the real nodes.
 
-A ``bearing_sensor`` (``realism:=clean``) with only the inner-race defect (``defect.enabled:=false
+A ``bearing_sensor`` on its realistic default with only the inner-race defect (``defect.enabled:=false
 defect.inner.enabled:=true``), then
 one with only the ball defect, each started through the real ``ros2`` CLI (``ros2_ws`` fixture) with a
 ``bearing_monitor`` in the same namespace; an in-process probe (test/ros_harness.py) reads /diagnostics and
@@ -63,9 +63,9 @@ def test_monitor_names_the_simulated_fault_kind(ros2_ws, kind):
     try:
         diag = probe.subscribe(DiagnosticArray, M.TOPIC_DIAGNOSTICS)
         procs.append(_start(ros2_ws, "bearing_monitor", ns, {"publish_rate_hz": 2.0}))
-        # the clean model (the kind's own signature): on the realistic default at 42.6 N the inner-race and ball
-        # lines sit 12-14 / 9-13 dB above the floor and the monitor does not name them (docs/realism.md)
-        sensor_params = {"wait_for_subscribers": 1, "realism": "clean", **CASES[kind]}
+        # on the sensor's realistic default (machine background, structural modes, noise, slip): the monitor
+        # names the kind through what a real machine adds (offline: inner race 17-18 dB, ball 14-17 dB)
+        sensor_params = {"wait_for_subscribers": 1, **CASES[kind]}
         procs.append(_start(ros2_ws, "bearing_sensor", ns, sensor_params))
 
         def logs() -> str:

@@ -204,6 +204,27 @@ EFFECTS: tuple[Effect, ...] = (
         "Impact strength and the entry-to-exit interval of each passage (double impulse); envelope line levels.",
         (EffectParam("width_mm", "mm", 0.5, 0.05, 2.0, "Circumferential defect width", log_scale=True),),
     ),
+    Effect(
+        "defect_edge",
+        "Rough outer-race defect edges",
+        "A real spall's or slot's edges are not straight: where a ball crosses the defect (across the raceway, "
+        "and as the edge wears) the width it sees differs, so each passage drops the ball by another depth. "
+        "The width each ball sees is drawn anew for each of its passes (the defect width times 1 + cv n, n "
+        "standard normal, clipped to [0.2, 3]), from the seed; the mean width is the nominal one.",
+        "Impact amplitudes vary from impact to impact (a spread of the peak amplitudes; the envelope's BPFO "
+        "line holds, the floor between its harmonics rises); the intervals stay periodic (unlike slip).",
+        (
+            EffectParam(
+                "width_cv_percent",
+                "% of the width",
+                15.0,
+                1.0,
+                50.0,
+                "Coefficient of variation of the width a ball sees from pass to pass",
+                log_scale=True,
+            ),
+        ),
+    ),
 )
 
 EFFECTS_BY_NAME: dict[str, Effect] = {e.name: e for e in EFFECTS}

@@ -84,6 +84,9 @@ PARAM_SLOTS: tuple[tuple[str, str], ...] = (
     ("dball_depth", "ball defect: depth limit of the drop (m)"),
     ("dball_reach", "spin angle (rad) beyond which the ball defect is far from a contact"),
     ("spin_ratio", "ball spin angle rate (relative to the cage) per unit of (phi_s - phi_c), signed"),
+    # Rough outer-race defect edges (effects.defect_edge): the width a ball sees varies from pass to pass.
+    ("edge_cv", "defect edge: coefficient of variation of the width a ball sees per pass; 0 = off"),
+    ("edge_seed", "defect edge: seed of the per-pass widths"),
 )
 #: Slot name -> index into the parameter vector.
 SLOT: dict[str, int] = {name: i for i, (name, _) in enumerate(PARAM_SLOTS)}
@@ -133,6 +136,8 @@ P_DBALL_HALF = SLOT["dball_half"]
 P_DBALL_DEPTH = SLOT["dball_depth"]
 P_DBALL_REACH = SLOT["dball_reach"]
 P_SPIN_RATIO = SLOT["spin_ratio"]
+P_EDGE_CV = SLOT["edge_cv"]
+P_EDGE_SEED = SLOT["edge_seed"]
 N_PARAMS = len(PARAM_SLOTS)
 
 # State layout: positions x_i, y_i, x_o, y_o, rho_1..rho_Z, y_s, then their velocities in the same order.
@@ -241,6 +246,33 @@ def _load_share_to_deformation(share):
     return share ** (2.0 / 3.0)
 
 
+_MASK53 = (1 << 53) - 1
+
+
+@njit(cache=True, inline="always")
+def _mix64(z):
+    # splitmix64's finaliser in int64 arithmetic (numba's products wrap as uint64's do); the shifts are the
+    # unsigned (logical) ones: an int64 shifts arithmetically, so the sign bits are masked off after it.
+    z = (z ^ ((z >> 30) & 0x3FFFFFFFF)) * -4658895280553007687  # 0xBF58476D1CE4E5B9 as int64
+    z = (z ^ ((z >> 27) & 0x1FFFFFFFFF)) * -7723592293110705685  # 0x94D049BB133111EB as int64
+    return z ^ ((z >> 31) & 0x1FFFFFFFF)
+
+
+@njit(cache=True, inline="always")
+def edge_width_factor(cv, seed, ball, rev):
+    """The factor on the outer-race defect's width that ball ``ball`` sees on its pass number ``rev`` (a pass
+    runs from one passage of the point opposite the defect to the next): ``1 + cv * n`` for a standard normal
+    ``n`` drawn from a hash of (seed, ball, rev), clipped to [0.2, 3]. Stateless, so it is the same whatever
+    the output is chunked into, in every integrator and in a fleet."""
+    key = (int(seed) * 1000003 + ball) * 2147483647 + (rev + (1 << 40))
+    a = _mix64(key)
+    b = _mix64(key ^ 6364136223846793005)
+    u1 = ((a >> 11) & _MASK53) * (1.0 / 9007199254740992.0) + 0.5 / 9007199254740992.0
+    u2 = ((b >> 11) & _MASK53) * (1.0 / 9007199254740992.0)
+    n = math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    return min(3.0, max(0.2, 1.0 + cv * n))
+
+
 def _make_rhs(local_units: bool, inline: Literal["never", "always"]):
     """:func:`rhs` compiled for its use: ``local_units`` False is the reference (called by the RK4 loop and
     by the library); True, with ``inline='always'``, the copy numba inlines into the exponential loop (same
@@ -332,13 +364,19 @@ def _make_rhs(local_units: bool, inline: Literal["never", "always"]):
 
         # Pass 2: the defect, for the balls near it.
         if p[P_DEF_ON] > 0.5:
-            half = p[P_DEF_HALF]
+            half_nominal = p[P_DEF_HALF]
+            edge_cv = p[P_EDGE_CV]
             for j in range(nb):
                 c = cth[j]
                 s = sth[j]
                 cos_d = c * p[P_DEF_COS] + s * p[P_DEF_SIN]
                 if cos_d <= p[P_DEF_COSLIM]:
                     continue
+                half = half_nominal
+                if edge_cv > 0.0:
+                    # the pass's own width (rough edges), drawn per pass: the pass counter is the slip's
+                    rev = math.floor((phi_c + th_base[j] - p[P_SLIP_ANGLE]) / (2.0 * math.pi))
+                    half = min(0.95 * r_b, half_nominal * edge_width_factor(edge_cv, p[P_EDGE_SEED], j, int(rev)))
                 # Arc position of the ball from the defect centre along the rolling direction (m).
                 sin_d = s * p[P_DEF_COS] - c * p[P_DEF_SIN]
                 arc = r_o * math.atan2(sin_d, cos_d)

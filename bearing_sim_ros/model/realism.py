@@ -1,13 +1,14 @@
 """What the virtual sensor starts from: the paper's clean model or a realistic machine (issue 14).
 
-The parameter ``realism`` chooses the defaults of the measurement-chain effects, the sensor noise and the cage
-slip; every parameter given explicitly wins over them.
+The parameter ``realism`` chooses the defaults of the measurement-chain effects, the sensor noise, the cage
+slip and the defect edges' roughness; every parameter given explicitly wins over them.
 
 * ``clean``: the paper's model as the paper shows it -- no background, no structural path, no acquisition
   filters, no noise, strictly periodic impacts (every effect off, every default of the schema). The library's
   default (:class:`~bearing_sim_ros.model.config.SimConfig`, the paper's figures, the tests of the physics).
 * ``realistic``: what a real machine and its measurement chain add to the same bearing (:data:`REALISTIC`):
-  cage slip 0.7 % (impact intervals jitter), the machine's own vibration (broadband 300-3000 Hz, 6 m/s^2 RMS;
+  cage slip 0.7 % (impact intervals jitter), rough defect edges (the width each ball sees varies by 10 % from
+  pass to pass: impact amplitudes vary), the machine's own vibration (broadband 300-3000 Hz, 4 m/s^2 RMS;
   shaft and 60 Hz mains lines), two housing / mount modes (2.4 and 6.5 kHz), an ICP high-pass and an
   anti-alias filter, 0.5 m/s^2 sensor noise. The default of the sensor (``bearing_sensor``, ``bearing_fleet``,
   ``bearing-sim simulate``): its figures lie inside the range of the real recordings (docs/realism.md,
@@ -40,9 +41,12 @@ REALISTIC: dict[str, Any] = {
     # cage slip: ball-position jitter, 0.7 % of the ball spacing (impact intervals jitter)
     "effects.slip.enabled": True,
     "effects.slip.jitter_percent": 0.7,
-    # the machine's own vibration: broadband 300-3000 Hz, 6 m/s^2 RMS; shaft harmonics; 60 Hz mains lines
+    # rough defect edges: the width each ball sees varies by 10 % from pass to pass (impact amplitudes vary)
+    "effects.defect_edge.enabled": True,
+    "effects.defect_edge.width_cv_percent": 10.0,
+    # the machine's own vibration: broadband 300-3000 Hz, 4 m/s^2 RMS; shaft harmonics; 60 Hz mains lines
     "effects.background.enabled": True,
-    "effects.background.broadband_rms": 6.0,
+    "effects.background.broadband_rms": 4.0,
     "effects.background.low_hz": 300.0,
     "effects.background.high_hz": 3000.0,
     "effects.background.order": 1,

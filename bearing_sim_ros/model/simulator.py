@@ -168,9 +168,14 @@ def _shaft_speed(c: SimConfig) -> float:
     return c["speed_rpm"] * 2.0 * math.pi / 60.0
 
 
-def _defect_coslim(d: DerivedModel) -> float:
-    # Balls further than (half-width + a generous contact half-length) from the defect skip its maths.
-    reach = 0.5 * d.defect.width_m + 5.0 * d.b_coefficient * math.sqrt(20e-6)
+def _defect_coslim(c: SimConfig, d: DerivedModel) -> float:
+    # Balls further than (half-width + a generous contact half-length) from the defect skip its maths; with
+    # rough edges the widest width a pass can draw (kernel.edge_width_factor: 1 + cv n, |n| < 8.7 from
+    # Box-Muller on 53-bit uniforms, clipped at 3).
+    half = 0.5 * d.defect.width_m
+    if c["effects.defect_edge.enabled"]:
+        half *= min(3.0, 1.0 + 8.7e-2 * c["effects.defect_edge.width_cv_percent"])
+    reach = half + 5.0 * d.b_coefficient * math.sqrt(20e-6)
     return math.cos(min(reach / d.outer_race_radius, math.pi))
 
 
@@ -234,7 +239,7 @@ SLOT_VALUES: dict[str, Callable[[SimConfig, DerivedModel], float]] = {
     "res_z": lambda c, d: c["effects.housing_resonance.damping_ratio"],
     "wc": lambda c, d: 0.5 * _shaft_speed(c) * (1.0 - d.geometry.gamma),
     "ws": lambda c, d: _shaft_speed(c),
-    "def_coslim": lambda c, d: _defect_coslim(d),
+    "def_coslim": _defect_coslim,
     "slip_std": lambda c, d: (
         (c["effects.slip.jitter_percent"] if c["effects.slip.enabled"] else 0.0)
         / 100.0
@@ -257,6 +262,10 @@ SLOT_VALUES: dict[str, Callable[[SimConfig, DerivedModel], float]] = {
     "dball_depth": lambda c, d: 1e-3 * c["defect.ball.depth_mm"],
     "dball_reach": _ball_defect_reach,
     "spin_ratio": lambda c, d: ball_spin_ratio(d.geometry),
+    "edge_cv": lambda c, d: (
+        c["effects.defect_edge.width_cv_percent"] / 100.0 if c["effects.defect_edge.enabled"] else 0.0
+    ),
+    "edge_seed": lambda c, d: float(c["seed"]),
 }
 if list(SLOT_VALUES) != list(K.SLOT):
     raise ImportError("simulator.SLOT_VALUES does not cover kernel.PARAM_SLOTS in order")
