@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bearing_sim_ros.analysis.scheme_agreement import agreement
 from bearing_sim_ros.model import kernel as K
 from bearing_sim_ros.model.config import SimConfig
 from bearing_sim_ros.model.simulator import BearingSimulator
@@ -63,10 +64,14 @@ def test_rough_edges_are_reproducible_chunk_invariant_and_seeded() -> None:
     assert not np.allclose(whole, BearingSimulator(_edge(20.0, seed=6)).advance(8000))
 
 
-def test_rough_edges_under_the_exponential_scheme_agree_with_rk4() -> None:
-    """The same per-pass widths in every integrator (the factor is stateless): krogstad_rk4 at its step and
-    rk4 give the same impacts within the schemes' agreement on the clean model."""
-    x_rk4 = BearingSimulator(_edge(20.0)).advance(8000)
-    x_exp = BearingSimulator(_edge(20.0, **{"solver.scheme": "krogstad_rk4"})).advance(8000)
-    rms = np.sqrt(np.mean(x_rk4**2))
-    assert np.sqrt(np.mean((x_exp - x_rk4) ** 2)) < 0.1 * rms
+def test_rough_edges_under_the_exponential_scheme_agree_with_fine_rk4() -> None:
+    """The same per-pass widths in every integrator (the factor is stateless) and the exponential scheme's event
+    refinement at each pass's own edge: krogstad_rk4 at its default step against classical RK4 at 1.25 us on
+    0.5 s, the criterion of test_kernel_exp's clean-model check (RMS, BPFO line, damping, bands within 1 %).
+    Measured: band_max 0.55 % (0.61 % with the refinement at the nominal edge)."""
+    n = int(0.5 * FS)
+    ref = BearingSimulator(_edge(20.0, **{"solver.scheme": "rk4", "solver.step_s": 1.0 / (FS * 40)}))
+    x_ref = ref.advance(n)
+    x = BearingSimulator(_edge(20.0, **{"solver.scheme": "krogstad_rk4"})).advance(n)
+    a = agreement(x, x_ref, FS, ref.fault_frequencies().bpfo)
+    assert max(a.rms, a.bpfo_line, a.zeta, a.band_weighted, a.band_top, a.band_max) < 0.01, a

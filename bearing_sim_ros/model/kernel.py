@@ -707,6 +707,7 @@ def _make_integrator(exp: bool, fastmath, f):
         refine_din = can_refine and p[P_DIN_ON] > 0.5
         refine_dball = can_refine and p[P_DBALL_ON] > 0.5
         cos_in = math.cos(p[P_DEF_HALF] / p[P_RO])
+        edge_cv = p[P_EDGE_CV]
         half_in = p[P_DIN_HALF] / p[P_RI]  # rad
         half_ball = p[P_DBALL_HALF] / p[P_RB]  # rad of spin
         y_start = np.empty(n)
@@ -770,7 +771,13 @@ def _make_integrator(exp: bool, fastmath, f):
                     if ca > lim or ce > lim:
                         sa = s0[j] * dc - c0[j] * ds
                         se = s1[j] * dc - c1[j] * ds
-                        if (ca > cos_in) != (ce > cos_in) or (sa > 0.0) != (se > 0.0):
+                        cos_edge = cos_in
+                        if edge_cv > 0.0:
+                            # rough edges: this pass's own edge, as the rhs draws it
+                            rev = math.floor((phi_c + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
+                            half_j = p[P_DEF_HALF] * edge_width_factor(edge_cv, p[P_EDGE_SEED], j, int(rev))
+                            cos_edge = math.cos(min(0.95 * p[P_RB], half_j) / p[P_RO])
+                        if (ca > cos_edge) != (ce > cos_edge) or (sa > 0.0) != (se > 0.0):
                             event = True
             if refine_din:
                 base = phi_c - phi_s - p[P_DIN_ANGLE]
