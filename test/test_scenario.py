@@ -283,3 +283,25 @@ def test_the_example_scenarios_are_valid():
     assert inner.controlled == ("defect.inner.width_mm",) and inner.values_at(0)[
         "defect.inner.width_mm"
     ] == pytest.approx(0.1)
+
+
+def test_the_sensor_driver_reports_the_scenario_start_before_the_first_batch():
+    """bearing_sensor's scenario hook (nodes/scenario_driver.py, ROS-free): its /diagnostics values before the
+    first batch -- published while the sensor waits for a subscriber -- are the scenario's at t = 0 (0.01 mm),
+    not the base configuration's 0.2 mm, so the reported width never runs backwards; the first batch applies
+    them to the simulator, and the reported values follow the growth."""
+    from bearing_sim_ros.nodes.scenario_driver import ScenarioDriver
+
+    base = SimConfig()
+    assert base["defect.width_mm"] == pytest.approx(0.2)
+    driver = ScenarioDriver(scenario_of(GROWTH, base), FS)
+    before = driver.diagnostics()
+    assert before["scenario.time_s"] == 0.0 and before["scenario.defect.width_mm"] == pytest.approx(0.01)
+    sim = BearingSimulator(base)
+    widths = [before["scenario.defect.width_mm"]]
+    for first in range(0, 4 * FS, FS // 2):  # 0 .. 3.5 s of stream in 0.5 s batches
+        driver.apply(sim, first)
+        assert sim.config["defect.width_mm"] == pytest.approx(driver.diagnostics()["scenario.defect.width_mm"])
+        widths.append(driver.diagnostics()["scenario.defect.width_mm"])
+        sim.advance(10)  # the driver needs no more of the stream than its start index
+    assert widths == sorted(widths) and widths[1] == pytest.approx(0.01) and widths[-1] > 0.2

@@ -54,8 +54,11 @@ class ScenarioDriver:
         self._keys = sorted({int(round(kf.t_s * self.fs)) for kf in scenario.keyframes})
         self._end = int(round(scenario.duration_s * self.fs))
         self._boundary: int | None = None
+        # the simulator's values (the base configuration's) until the first batch applies the scenario's
         self._current: dict[str, Any] = {name: scenario.base[name] for name in scenario.controlled}
-        self._diag: dict[str, Any] = self._diagnostics(0)
+        # before the first batch (e.g. while the sensor waits for a subscriber) /diagnostics already report the
+        # values the stream starts from, not the base configuration's
+        self._diag: dict[str, Any] = self._diagnostics(0, scenario.values_at_sample(0, self.fs))
         self.changes_applied = 0
 
     @classmethod
@@ -100,13 +103,14 @@ class ScenarioDriver:
                     f"scenario.{name}); restart without scenario_file to set it"
                 )
 
-    def _diagnostics(self, index: int) -> dict[str, Any]:
+    def _diagnostics(self, index: int, current: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        current = self._current if current is None else current
         values: dict[str, Any] = {
             "scenario.file": self.path,
             "scenario.time_s": round(index / self.fs, 6),
             "scenario.duration_s": self.scenario.duration_s,
         }
-        values.update({f"scenario.{k}": (round(v, 6) if isinstance(v, float) else v) for k, v in self._current.items()})
+        values.update({f"scenario.{k}": (round(v, 6) if isinstance(v, float) else v) for k, v in current.items()})
         return values
 
     def diagnostics(self) -> dict[str, Any]:
