@@ -25,3 +25,6 @@ elif [ -n "${CI:-}" ]; then
   echo "setup-venv: $ros2cli/install.sh not found; CI needs the ros2 CLI for the ROS command-line tests" >&2
   exit 1
 fi
+# numba's on-disk cache of the simulator's kernels: compiled once here (about 3 min on a fresh checkout, two
+# processes), so that parallel test workers, CLI subprocesses and nodes only load them (a few seconds when warm).
+.venv/bin/python -m bearing_sim_ros.model.compile_cache
