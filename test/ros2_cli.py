@@ -116,6 +116,33 @@ class Ros2Process:
         return code
 
 
+def _seed_numba_cache(prefix: Path) -> int:
+    """Copy the checkout's numba cache (``__pycache__/*.nbi``, ``*.nbc``; scripts/setup-venv.sh compiles it) into
+    the colcon-installed copy of the package under ``prefix``; returns the number of files copied.
+
+    The nodes run from that copy, and numba caches next to a module's file, so each scratch workspace would
+    compile the kernels again in its first node (the fleet's drivers alone 2-3 min on this machine). numba checks
+    an index against its source's size and modification time; the install keeps the time to the second only,
+    so the installed module gets its source's exact time. A module whose installed copy differs in size (or a
+    stale cache) is compiled as before."""
+    site = next(iter(sorted(prefix.glob("lib/python*/site-packages/bearing_sim_ros"))), None)
+    if site is None:
+        return 0
+    copied = 0
+    package = REPO / "bearing_sim_ros"
+    for source in package.rglob("*.py"):
+        cached = sorted(source.parent.glob(f"__pycache__/{source.stem}.*.nb[ic]"))
+        installed = site / source.relative_to(package)
+        if not cached or not installed.is_file() or installed.stat().st_size != source.stat().st_size:
+            continue
+        shutil.copystat(source, installed)
+        (installed.parent / "__pycache__").mkdir(exist_ok=True)
+        for c in cached:
+            shutil.copy2(c, installed.parent / "__pycache__" / c.name)
+            copied += 1
+    return copied
+
+
 class Ros2Workspace:
     """This package ``colcon build``-ed into ``root``; commands run as after ``source install/setup.bash``."""
 
@@ -143,6 +170,7 @@ class Ros2Workspace:
         if build.returncode != 0:
             raise RuntimeError(f"colcon build failed:\n{build.stdout[-3000:]}\n{build.stderr[-3000:]}")
         self.build_output = build.stdout
+        _seed_numba_cache(self.root / "install" / "bearing_sim_ros")
         self._env = _sourced_env(self.root / "install" / "setup.bash", base)
         self._env["PYTHONUNBUFFERED"] = "1"
         self._env["RCUTILS_COLORIZED_OUTPUT"] = "0"
