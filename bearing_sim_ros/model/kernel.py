@@ -273,6 +273,17 @@ def edge_width_factor(cv, seed, ball, rev):
     return min(3.0, max(0.2, 1.0 + cv * n))
 
 
+@njit(cache=True, inline="always")
+def rough_half_width(p, ball, ball_angle):
+    """The outer-race defect's half-width (m) that ball ``ball``, at angle ``ball_angle`` (rad: the cage angle
+    plus its place in the cage), sees on its current pass with rough edges (``P_EDGE_CV`` > 0): the nominal
+    half-width times :func:`edge_width_factor`, at most 0.95 ball radii. The pass counter is the slip's: it
+    steps where the ball passes the point opposite the defect. The rhs and the exponential loop's event
+    refinement both take the edge from here."""
+    rev = math.floor((ball_angle - p[P_SLIP_ANGLE]) / (2.0 * math.pi))
+    return min(0.95 * p[P_RB], p[P_DEF_HALF] * edge_width_factor(p[P_EDGE_CV], p[P_EDGE_SEED], ball, int(rev)))
+
+
 def _make_rhs(local_units: bool, inline: Literal["never", "always"]):
     """:func:`rhs` compiled for its use: ``local_units`` False is the reference (called by the RK4 loop and
     by the library); True, with ``inline='always'``, the copy numba inlines into the exponential loop (same
@@ -372,11 +383,7 @@ def _make_rhs(local_units: bool, inline: Literal["never", "always"]):
                 cos_d = c * p[P_DEF_COS] + s * p[P_DEF_SIN]
                 if cos_d <= p[P_DEF_COSLIM]:
                     continue
-                half = half_nominal
-                if edge_cv > 0.0:
-                    # the pass's own width (rough edges), drawn per pass: the pass counter is the slip's
-                    rev = math.floor((phi_c + th_base[j] - p[P_SLIP_ANGLE]) / (2.0 * math.pi))
-                    half = min(0.95 * r_b, half_nominal * edge_width_factor(edge_cv, p[P_EDGE_SEED], j, int(rev)))
+                half = half_nominal if edge_cv <= 0.0 else rough_half_width(p, j, phi_c + th_base[j])
                 # Arc position of the ball from the defect centre along the rolling direction (m).
                 sin_d = s * p[P_DEF_COS] - c * p[P_DEF_SIN]
                 arc = r_o * math.atan2(sin_d, cos_d)
@@ -771,12 +778,10 @@ def _make_integrator(exp: bool, fastmath, f):
                     if ca > lim or ce > lim:
                         sa = s0[j] * dc - c0[j] * ds
                         se = s1[j] * dc - c1[j] * ds
-                        cos_edge = cos_in
-                        if edge_cv > 0.0:
-                            # rough edges: this pass's own edge, as the rhs draws it
-                            rev = math.floor((phi_c + th_base[j] - p[P_SLIP_ANGLE]) / two_pi)
-                            half_j = p[P_DEF_HALF] * edge_width_factor(edge_cv, p[P_EDGE_SEED], j, int(rev))
-                            cos_edge = math.cos(min(0.95 * p[P_RB], half_j) / p[P_RO])
+                        # rough edges: this pass's own edge, as the rhs draws it
+                        cos_edge = (
+                            cos_in if edge_cv <= 0.0 else math.cos(rough_half_width(p, j, phi_c + th_base[j]) / p[P_RO])
+                        )
                         if (ca > cos_edge) != (ce > cos_edge) or (sa > 0.0) != (se > 0.0):
                             event = True
             if refine_din:
