@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -25,6 +26,22 @@ from ros_harness import stop_process_group  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
+
+
+class CommandTimeout(subprocess.TimeoutExpired):
+    """A command of :meth:`Ros2Workspace.run` ran past its timeout; the message ends with its stderr (the
+    faulthandler's tracebacks of where it hung)."""
+
+    def __str__(self) -> str:
+        err = self.stderr or ""
+        return f"{super().__str__()}; its stderr (last 4000 characters):\n{err[-4000:]}"
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except ProcessLookupError:
+        pass
 
 
 def ros2_available() -> bool:
@@ -186,17 +203,38 @@ class Ros2Workspace:
     def run(
         self, args: list[str], domain_id: int, timeout: float = 60.0, check: bool = False, cwd: Path | None = None
     ) -> subprocess.CompletedProcess:
-        """Run a command to completion (text output captured)."""
-        return subprocess.run(
+        """Run a command to completion (text output captured).
+
+        The command runs in its own process group with Python's faulthandler on: past ``timeout`` the whole
+        group gets SIGABRT, so every Python process in it (``ros2 run`` and the node it started) prints where
+        it hangs into the captured stderr, then SIGKILL; the TimeoutExpired raised carries that output and no
+        process of the command outlives it."""
+        env = dict(self.env(domain_id), PYTHONFAULTHANDLER="1")
+        proc = subprocess.Popen(
             args,
-            env=self.env(domain_id),
-            capture_output=True,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=timeout,
-            check=check,
             stdin=subprocess.DEVNULL,
             cwd=str(cwd) if cwd else None,
+            start_new_session=True,
         )
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _signal_group(proc.pid, signal.SIGABRT)
+            try:
+                out, err = proc.communicate(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                _signal_group(proc.pid, signal.SIGKILL)
+                out, err = proc.communicate()
+            _signal_group(proc.pid, signal.SIGKILL)  # what the abort left of the group
+            raise CommandTimeout(args, timeout, output=out, stderr=err) from None
+        result = subprocess.CompletedProcess(args, proc.returncode, out, err)
+        if check:
+            result.check_returncode()
+        return result
 
     def start(self, args: list[str], domain_id: int, name: str | None = None, cwd: Path | None = None) -> Ros2Process:
         """Start a command in the background; :meth:`close` stops whatever is still running."""

@@ -6,6 +6,7 @@ node class at module level (``sensor``, ``monitor``) imports rclpy when it is im
 
 from __future__ import annotations
 
+import functools
 import re
 import signal
 import sys
@@ -35,6 +36,28 @@ def spin_until_signal(node: Any, rclpy: Any, until: Callable[[], bool] | None = 
         for s in old:
             signal.signal(s, lambda signum, frame: None)
     return old
+
+
+def destroy_on_failed_init(init: Callable[..., None]) -> Callable[..., None]:
+    """Decorate a node class's ``__init__``: if its set-up raises (a bad parameter at start-up), the half-built
+    node is destroyed before the error propagates.
+
+    Without this its DDS entities (parameter services, publishers) would outlive ``rclpy.shutdown()`` and be
+    torn down by the garbage collector during interpreter exit, an order rmw does not promise to handle."""
+
+    @functools.wraps(init)
+    def wrapper(self, *args: Any, **kwargs: Any) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            if getattr(self, "_Node__node", None) is not None:  # rclpy's Node.__init__ got as far as rcl
+                try:
+                    self.destroy_node()
+                except Exception:  # the set-up's own error is the one to report
+                    pass
+            raise
+
+    return wrapper
 
 
 def init_without_signal_handlers(rclpy, args=None) -> None:

@@ -50,6 +50,7 @@ from sensor_msgs.msg import JointState, PointCloud2
 from ..model.config import ConfigError, ParamSpec, SimConfig, param_specs
 from ..model.fleet import FleetSimulator
 from ..model.simulator import CheckedUpdate
+from . import destroy_on_failed_init
 from . import messages as M
 from .paced_stream import PacedStream
 from .params import declare, default_hardware_id, node_spec, sensor_defaults, sensor_param_specs, validator
@@ -140,6 +141,7 @@ class FleetNode(PacedStream, Node):
     SKIP_SCOPE = " of every bearing"
     MODEL_NAME = "fleet"
 
+    @destroy_on_failed_init
     def __init__(self, **kwargs: Any):
         super().__init__("bearing_fleet", **kwargs)
         names = parse_bearings(declare(self, [BEARINGS_SPEC])["bearings"])

@@ -67,6 +67,7 @@ from ..analysis.health import (
 from ..analysis.streaming import RESONANCE, StreamingMonitor
 from ..model.config import ConfigError, param_specs
 from ..model.geometry import get_bearing
+from . import destroy_on_failed_init
 from . import messages as M
 from .params import declare, default_hardware_id, node_spec, validator
 
@@ -160,6 +161,7 @@ def check_cross(p: dict[str, Any], sample_rate_hz: float | None = None) -> None:
 class MonitorNode(Node):
     """The ``bearing_monitor`` node (see the module docstring)."""
 
+    @destroy_on_failed_init
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("bearing_monitor", **kwargs)
         values = declare(self, NODE_PARAMS)

@@ -29,6 +29,7 @@ import sys
 import time
 from pathlib import Path
 
+from . import destroy_on_failed_init
 from . import messages as M
 from .params import declare, node_spec
 
@@ -125,6 +126,7 @@ def make_node_class():
     from ..model.config import ConfigError
 
     class RecorderNode(Node):
+        @destroy_on_failed_init
         def __init__(self, **kwargs):
             super().__init__("bearing_recorder", **kwargs)
             self.values = declare(self, NODE_PARAMS)

@@ -55,6 +55,7 @@ from sensor_msgs.msg import Imu, JointState, PointCloud2
 
 from ..model.config import ConfigError, param_specs
 from ..model.simulator import BearingSimulator, CheckedUpdate
+from . import destroy_on_failed_init
 from . import messages as M
 from .paced_stream import PacedStream
 from .params import declare, declare_config, default_hardware_id, node_spec, sensor_param_specs, validator
@@ -159,6 +160,7 @@ class SensorNode(PacedStream, Node):
     touched by the stream thread alone (after construction), so a parameter request never waits for a batch.
     """
 
+    @destroy_on_failed_init
     def __init__(self, **kwargs: Any):
         super().__init__("bearing_sensor", **kwargs)
         values = declare(self, NODE_PARAMS)  # raises ConfigError naming the parameter and its range
