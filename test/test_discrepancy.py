@@ -1,8 +1,9 @@
 """Reduced but honest hidden-effect tests of the discrepancy workflow (full version: bench/bench_discrepancy.py).
 
-Short (1 s) records: one draw each of three single effects, a waviness order fit, one pair and a nothing-hidden
-case; the same thresholds as the issue: the hidden effects named, their parameters within 20 % (or inside the
-reported range), the gap halved.
+Short (1-2 s) records: a hidden resonance found through the CLI, a hidden damping found by the whole search, a
+hidden unbalance fitted, a waviness order fit and a nothing-hidden case (the full search on the unbalance and
+on a pair are ``long`` tests); the same thresholds as the issue: the hidden effects named, their parameters
+within 20 % (or inside the reported range), the gap halved.
 """
 
 from __future__ import annotations
@@ -43,6 +44,16 @@ def test_effects_cli_json(capsys):
     }
 
 
+def test_candidates_option_takes_names_and_groups_and_refuses_others(tmp_path, capsys):
+    from bearing_sim_ros.cli.discrepancy import candidate_list
+
+    assert candidate_list("physics") == PHYSICS_CANDIDATES
+    assert candidate_list("damping, machine,damping")[:2] == ("damping", "transfer_path")
+    args = ["discrepancy", "--measured", "m.csv", "--out", str(tmp_path / "o"), "--candidates", "physics,grease"]
+    assert cli(args) == 2
+    assert "unknown candidate 'grease'; allowed: physics, machine, all, housing_resonance" in capsys.readouterr().err
+
+
 def test_hidden_resonance_via_cli(tmp_path, capsys):
     rng = np.random.default_rng(7)
     # the conditions file names the scheme too: the record and the CLI's search on krogstad_rk4 (faster)
@@ -56,8 +67,9 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
         "\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}" for k, v in truth["base"].items()) + "\n"
     )
     out = tmp_path / "out"
-    # one selection round: this test is about the CLI and its outputs; whether a second effect is (wrongly)
-    # added after a single hidden one is tested on the full two-round search below (unbalance, damping, none)
+    # one selection round among the bearing's own effects (as the tests below): this test is about the CLI and
+    # its outputs; whether a second effect is (wrongly) added after a single hidden one is tested on the full
+    # two-round search below (damping, none)
     assert (
         cli(
             [
@@ -70,6 +82,8 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
                 "1",
                 "--max-effects",
                 "1",
+                "--candidates",
+                "physics",
                 "--out",
                 str(out),
                 "--quiet",
@@ -79,6 +93,7 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
     )
     rep = json.loads((out / "report.json").read_text())
     assert rep["conclusion"] == ["housing_resonance"]
+    assert set(rep["steps"][0]["candidates"]) <= set(PHYSICS_CANDIDATES)  # screened: only the ones asked for
     assert rep["gap_after"] <= 0.5 * rep["gap_before"]
     step = rep["steps"][0]
     for k, v in truth["parameters"].items():
@@ -99,18 +114,43 @@ def test_hidden_resonance_via_cli(tmp_path, capsys):
 # all ten here would add about 2 minutes to a suite that must stay under 10.
 
 
-@pytest.mark.parametrize("effect,seed,duration_s", [("unbalance", 3, 2.0), ("damping", 108, 1.0)])
-def test_hidden_effect_found(effect, seed, duration_s):
-    # The unbalance draw (1.2e-3 kg m, near the catalogue's lower bound) is tested on a 2 s record, the length
-    # the issue sets for the workflow: on 1 s its gap ratio was 0.52, just short of the issue's halving.
+def _hidden(effect: str, seed: int, duration_s: float):
     # Record and search on krogstad_rk4, as the benchmark runs (--scheme krogstad_rk4: its 34 cases give the
     # same conclusions as with rk4) at about 1.6x the speed.
     base = {**cwru_like_base(), "solver.scheme": "krogstad_rk4"}
     x, truth = generate([effect], np.random.default_rng(seed), base=base, duration_s=duration_s)
-    res = run_discrepancy(x, SimConfig(base), progress=False, candidates=PHYSICS_CANDIDATES)
+    return x, truth, SimConfig(base)
+
+
+@pytest.mark.parametrize(
+    "effect,seed,duration_s",
+    [
+        ("damping", 108, 1.0),
+        # about 3 min: the unbalance is searched for in full by bench/bench_discrepancy.py; the suite fits it
+        # alone (test_hidden_unbalance_fitted)
+        pytest.param("unbalance", 3, 2.0, marks=pytest.mark.long),
+    ],
+)
+def test_hidden_effect_found(effect, seed, duration_s):
+    # The unbalance draw (1.2e-3 kg m, near the catalogue's lower bound) is tested on a 2 s record, the length
+    # the issue sets for the workflow: on 1 s its gap ratio was 0.52, just short of the issue's halving.
+    x, truth, base = _hidden(effect, seed, duration_s)
+    res = run_discrepancy(x, base, progress=False, candidates=PHYSICS_CANDIDATES)
     assert res.effects == [effect]
     _ok(truth["parameters"], res.steps[0].fit)
     assert res.final.gap <= 0.5 * res.baseline.gap  # the issue's criterion: the gap shrinks by at least half
+
+
+def test_hidden_unbalance_fitted():
+    """The suite's reduced unbalance case (the full search, which names it among the six candidates, is the
+    long test above): the same 2 s record, the unbalance's own fit recovers the hidden mass eccentricity and
+    at least halves the gap."""
+    x, truth, base = _hidden("unbalance", 3, 2.0)
+    problem = Problem.build(x, base)
+    baseline = problem.evaluate({})
+    fit = fit_candidate(problem, "unbalance", {})
+    _ok(truth["parameters"], fit)
+    assert fit.evaluation.gap <= 0.5 * baseline.gap
 
 
 @pytest.mark.long  # about 2-3 min: the pairs are judged by bench/bench_discrepancy.py (10 pairs, 9/10 found)

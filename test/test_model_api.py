@@ -203,6 +203,39 @@ def test_one_static_equilibrium_solver() -> None:
     assert res < 1e-6
 
 
+def test_static_equilibrium_cache_answers_only_the_same_question(monkeypatch) -> None:
+    """Simulators that differ only where the resting bearing cannot tell (the grease's damping: the solver puts
+    its own in) start from one solve, the state a fresh solve gives; a new load is solved again; the state
+    handed out is a copy (changing it does not change the next answer)."""
+    from bearing_sim_ros.model import simulator as S
+
+    solves = []
+    solver = S._solve_static_equilibrium
+    monkeypatch.setattr(S, "_solve_static_equilibrium", lambda *a: solves.append(1) or solver(*a))
+    monkeypatch.setattr(S, "_EQUILIBRIA", S.OrderedDict())
+    base = {"solver.settle_s": 0.0}
+    first = BearingSimulator(SimConfig(base))
+    damped = BearingSimulator(SimConfig({**base, "effects.damping.enabled": True, "effects.damping.factor": 2.0}))
+    assert damped.parameter_vector()[K.P_CB] != first.parameter_vector()[K.P_CB]
+    assert len(solves) == 1 and damped.static_residual_n == first.static_residual_n
+    angles = first.ball_angles(0.0)
+    y, residual = S.static_equilibrium(damped.derived, damped.parameter_vector(), angles)
+    fresh, fresh_residual = solver(first.derived, _static_params(first), angles, None)
+    assert len(solves) == 1 and np.array_equal(y, fresh) and residual == fresh_residual
+    y[:] = 0.0
+    again, _ = S.static_equilibrium(first.derived, first.parameter_vector(), angles)
+    assert np.array_equal(again, fresh)
+    loaded = BearingSimulator(SimConfig({**base, "load_n": 800.0}))
+    assert len(solves) == 2 and loaded.static_residual_n != first.static_residual_n
+
+
+def _static_params(sim: BearingSimulator) -> np.ndarray:
+    p = sim.parameter_vector().copy()
+    p[K.P_CB] = 0.0
+    p[K.P_DEF_ON] = p[K.P_DIN_ON] = p[K.P_DBALL_ON] = 0.0
+    return p
+
+
 def test_check_update_with_values_checked_still_checks_names_cross_fields_and_the_step():
     """``values_checked`` (a ROS parameter service checked each value by its spec already) skips only the
     per-value checks: unknown names, cross-field rules and the stable step are still refused; a good change

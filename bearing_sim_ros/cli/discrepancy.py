@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..discrepancy.candidates import CANDIDATES, MACHINE_CANDIDATES, PHYSICS_CANDIDATES
 from ..io.recordings import RecordingError
 from ..model.config import ConfigError
 from ..model.effects import EFFECTS
@@ -84,10 +85,36 @@ def add_parser(subparsers) -> None:
         help="output directory: report.json, report.md, model.yaml, spectra.png, feature_gap.png; "
         "existing ones are kept unless --force",
     )
+    p.add_argument(
+        "--candidates",
+        type=candidate_list,
+        default=None,
+        metavar="NAMES",
+        help="the effects the search may add, comma-separated: names from `bearing-sim effects`, or "
+        "'physics' (the bearing's own: "
+        + ", ".join(PHYSICS_CANDIDATES)
+        + "), 'machine' ("
+        + ", ".join(MACHINE_CANDIDATES)
+        + "); default: all",
+    )
     add_executor_args(p)
     add_force_arg(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
+
+
+def candidate_list(text: str) -> tuple[str, ...]:
+    """``--candidates``: comma-separated effect names or the groups ``physics``, ``machine``, ``all``."""
+    groups = {"physics": PHYSICS_CANDIDATES, "machine": MACHINE_CANDIDATES, "all": CANDIDATES}
+    chosen: list[str] = []
+    for word in (w.strip() for w in text.split(",")):
+        names = groups.get(word, (word,) if word in CANDIDATES else None)
+        if names is None:
+            raise argparse.ArgumentTypeError(
+                f"unknown candidate {word!r}; allowed: physics, machine, all, {', '.join(CANDIDATES)}"
+            )
+        chosen += [n for n in names if n not in chosen]
+    return tuple(chosen)
 
 
 def _conditions(args) -> dict:
@@ -181,6 +208,7 @@ def run(args: argparse.Namespace) -> int:
                 log=log,
                 executor=executor,
                 load_range=load_range,
+                candidates=args.candidates,
             )
             for path, hx, hbase, h_range in holdouts:
                 h = evaluate_holdout(

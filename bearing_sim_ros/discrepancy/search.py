@@ -49,6 +49,7 @@ from bearing_sim_ros.model.geometry import fault_frequencies, get_bearing
 from bearing_sim_ros.model.measurement_chain import CHAIN_EFFECTS, MeasurementChain
 from bearing_sim_ros.model.simulator import BearingSimulator, SimulationDiverged, StepTooLarge
 
+from .candidates import CANDIDATES, MACHINE_CANDIDATES, PHYSICS_CANDIDATES  # noqa: F401 (the search's names)
 from .conditions import fault_of
 from .features import (
     FeatureSet,
@@ -61,11 +62,6 @@ from .features import (
     line_frequencies,
 )
 
-#: The candidates of the bearing's own physics (the paper's catalogue) ...
-PHYSICS_CANDIDATES = ("housing_resonance", "slip", "unbalance", "clearance", "damping", "waviness")
-#: ... and what a real machine adds between the bearing and the record (issue 14).
-MACHINE_CANDIDATES = ("transfer_path", "background", "machine_lines", "defect_size", "acquisition")
-CANDIDATES = PHYSICS_CANDIDATES + MACHINE_CANDIDATES
 SOFT = 10.0
 CRN_SEED = 12345
 #: Most structural modes of the transfer path (the catalogue's ``n_modes`` bound); one mode per step.

@@ -16,6 +16,8 @@ of the non-smooth forces; :func:`antialias_fir`, docs/kernel.md), with the same 
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -427,6 +429,14 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
     )
 
 
+#: Equilibria solved lately, keyed by every input they depend on (exact bytes): a fit's evaluations, a fleet's
+#: bearings and a node's restarts mostly share a load and a geometry and differ in what the equilibrium of the
+#: defect-free, resting bearing does not see (the defect, the grease's damping, the modes of the housing).
+_EQUILIBRIA: OrderedDict[tuple, tuple[np.ndarray, float]] = OrderedDict()
+_EQUILIBRIA_KEPT = 64
+_EQUILIBRIA_LOCK = threading.Lock()
+
+
 def static_equilibrium(
     derived: DerivedModel,
     params: np.ndarray,
@@ -443,8 +453,42 @@ def static_equilibrium(
     load distribution, each ball pressed onto the outer raceway. Each ball's radial balance for fixed rings
     is solved by bisection on all balls at once (a monotonic 1-D problem: no Newton step can throw a ball
     off the flat zero of the Hertz law), the four ring coordinates by Levenberg-Marquardt on their net
-    forces. Returns ``(state, residual)``: positions, zero velocities, and the largest net force left (N)."""
+    forces. Returns ``(state, residual)``: positions, zero velocities, and the largest net force left (N).
+
+    The same inputs give the same answer from a small cache of recent equilibria (a copy of the state)."""
+    p_static = np.array(params, dtype=float)
+    p_static[K.P_CB] = damping_ns_per_m
+    p_static[K.P_DEF_ON] = 0.0
+    p_static[K.P_DIN_ON] = 0.0
+    p_static[K.P_DBALL_ON] = 0.0
     d = derived
+    scalars = (d.radial_load, d.clearance, d.k_series, d.k_outer, d.outer_race_radius, d.ball_radius, d.ball_mass)
+    key = (
+        d.geometry.n_balls,
+        np.asarray(scalars, dtype=float).tobytes(),
+        p_static.tobytes(),
+        np.asarray(angles, dtype=float).tobytes(),
+        None if start is None else np.asarray(start, dtype=float).tobytes(),
+    )
+    with _EQUILIBRIA_LOCK:
+        hit = _EQUILIBRIA.get(key)
+        if hit is not None:
+            _EQUILIBRIA.move_to_end(key)
+    if hit is None:
+        hit = _solve_static_equilibrium(d, p_static, np.asarray(angles, dtype=float), start)
+        with _EQUILIBRIA_LOCK:
+            _EQUILIBRIA[key] = hit
+            while len(_EQUILIBRIA) > _EQUILIBRIA_KEPT:
+                _EQUILIBRIA.popitem(last=False)
+    return hit[0].copy(), hit[1]
+
+
+def _solve_static_equilibrium(
+    d: DerivedModel, p_static: np.ndarray, angles: np.ndarray, start: np.ndarray | None
+) -> tuple[np.ndarray, float]:
+    """:func:`static_equilibrium`'s solver; ``p_static``: the kernel parameters with the defects off and the
+    static damping in."""
+    params = p_static
     nb = d.geometry.n_balls
     nq = K.n_positions(nb)
     balls = K.ball_slice(nb)
@@ -470,11 +514,6 @@ def static_equilibrium(
         )
     else:
         q0 = np.array(start[:nq], dtype=float)
-    p_static = params.copy()
-    p_static[K.P_CB] = damping_ns_per_m
-    p_static[K.P_DEF_ON] = 0.0
-    p_static[K.P_DIN_ON] = 0.0
-    p_static[K.P_DBALL_ON] = 0.0
     cth, sth = np.cos(angles), np.sin(angles)
     y = np.zeros(2 * nq)
     dy = np.zeros(2 * nq)
@@ -502,6 +541,8 @@ def static_equilibrium(
             outward = forces_at(q)[balls] > 0.0
             lo = np.where(outward, mid, lo)
             hi = np.where(outward, hi, mid)
+            if np.all(hi - lo <= 2.0 * np.spacing(hi)):  # down to the float resolution (about 45 halvings)
+                break
         q[balls] = 0.5 * (lo + hi)
         return q
 
