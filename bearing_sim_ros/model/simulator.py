@@ -429,9 +429,9 @@ def check_step_stability(config: SimConfig, derived: DerivedModel | None = None)
     )
 
 
-#: Equilibria solved lately, keyed by every input they depend on (exact bytes): a fit's evaluations, a fleet's
-#: bearings and a node's restarts mostly share a load and a geometry and differ in what the equilibrium of the
-#: defect-free, resting bearing does not see (the defect, the grease's damping, the modes of the housing).
+#: Equilibria solved lately, keyed by every input they depend on (exact bytes; the kernel parameters as the solver
+#: uses them: its own damping in, the defects switched off): a fleet's identical bearings, a node's restarts and
+#: a fit's evaluations that change only the grease's damping or a parameter outside the kernel share one solve.
 _EQUILIBRIA: OrderedDict[tuple, tuple[np.ndarray, float]] = OrderedDict()
 _EQUILIBRIA_KEPT = 64
 _EQUILIBRIA_LOCK = threading.Lock()
