@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from ros_harness import stop_process_group  # noqa: E402
+from ros_harness import signal_group, stop_process_group  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -35,13 +35,6 @@ class CommandTimeout(subprocess.TimeoutExpired):
     def __str__(self) -> str:
         err = self.stderr or ""
         return f"{super().__str__()}; its stderr (last 4000 characters):\n{err[-4000:]}"
-
-
-def _signal_group(pgid: int, sig: int) -> None:
-    try:
-        os.killpg(pgid, sig)
-    except ProcessLookupError:
-        pass
 
 
 def ros2_available() -> bool:
@@ -223,13 +216,13 @@ class Ros2Workspace:
         try:
             out, err = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            _signal_group(proc.pid, signal.SIGABRT)
+            signal_group(proc.pid, signal.SIGABRT)
             try:
                 out, err = proc.communicate(timeout=10.0)
             except subprocess.TimeoutExpired:
-                _signal_group(proc.pid, signal.SIGKILL)
+                signal_group(proc.pid, signal.SIGKILL)
                 out, err = proc.communicate()
-            _signal_group(proc.pid, signal.SIGKILL)  # what the abort left of the group
+            signal_group(proc.pid, signal.SIGKILL)  # what the abort left of the group
             raise CommandTimeout(args, timeout, output=out, stderr=err) from None
         result = subprocess.CompletedProcess(args, proc.returncode, out, err)
         if check:

@@ -89,16 +89,21 @@ class NodeProcess:
         return code
 
 
+def signal_group(pgid: int, sig: int) -> None:
+    """Send ``sig`` to the process group ``pgid`` (a process started with ``start_new_session``), if any is left."""
+    try:
+        os.killpg(pgid, sig)
+    except ProcessLookupError:
+        pass
+
+
 def stop_process_group(proc: subprocess.Popen, timeout: float, term_wait: float = 3.0) -> int | None:
     """SIGINT (what Ctrl-C sends), then SIGTERM, then SIGKILL to ``proc``'s process group, each after the
     previous one had its time; then SIGKILL to whatever of the group is left (children that outlived their
     parent). Returns the exit code."""
 
     def send(sig: int) -> None:
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            pass
+        signal_group(proc.pid, sig)
 
     for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, term_wait), (signal.SIGKILL, term_wait)):
         if proc.poll() is not None:

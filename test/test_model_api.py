@@ -220,20 +220,15 @@ def test_static_equilibrium_cache_answers_only_the_same_question(monkeypatch) ->
     assert len(solves) == 1 and damped.static_residual_n == first.static_residual_n
     angles = first.ball_angles(0.0)
     y, residual = S.static_equilibrium(damped.derived, damped.parameter_vector(), angles)
-    fresh, fresh_residual = solver(first.derived, _static_params(first), angles, None)
-    assert len(solves) == 1 and np.array_equal(y, fresh) and residual == fresh_residual
+    assert len(solves) == 1
+    S._EQUILIBRIA.clear()
+    fresh, fresh_residual = S.static_equilibrium(first.derived, first.parameter_vector(), angles)
+    assert len(solves) == 2 and np.array_equal(y, fresh) and residual == fresh_residual
     y[:] = 0.0
     again, _ = S.static_equilibrium(first.derived, first.parameter_vector(), angles)
     assert np.array_equal(again, fresh)
     loaded = BearingSimulator(SimConfig({**base, "load_n": 800.0}))
-    assert len(solves) == 2 and loaded.static_residual_n != first.static_residual_n
-
-
-def _static_params(sim: BearingSimulator) -> np.ndarray:
-    p = sim.parameter_vector().copy()
-    p[K.P_CB] = 0.0
-    p[K.P_DEF_ON] = p[K.P_DIN_ON] = p[K.P_DBALL_ON] = 0.0
-    return p
+    assert len(solves) == 3 and loaded.static_residual_n != first.static_residual_n
 
 
 def test_check_update_with_values_checked_still_checks_names_cross_fields_and_the_step():

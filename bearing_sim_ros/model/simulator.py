@@ -461,13 +461,14 @@ def static_equilibrium(
     p_static[K.P_DEF_ON] = 0.0
     p_static[K.P_DIN_ON] = 0.0
     p_static[K.P_DBALL_ON] = 0.0
+    angles = np.asarray(angles, dtype=float)
     d = derived
     scalars = (d.radial_load, d.clearance, d.k_series, d.k_outer, d.outer_race_radius, d.ball_radius, d.ball_mass)
     key = (
         d.geometry.n_balls,
         np.asarray(scalars, dtype=float).tobytes(),
         p_static.tobytes(),
-        np.asarray(angles, dtype=float).tobytes(),
+        angles.tobytes(),
         None if start is None else np.asarray(start, dtype=float).tobytes(),
     )
     with _EQUILIBRIA_LOCK:
@@ -475,7 +476,7 @@ def static_equilibrium(
         if hit is not None:
             _EQUILIBRIA.move_to_end(key)
     if hit is None:
-        hit = _solve_static_equilibrium(d, p_static, np.asarray(angles, dtype=float), start)
+        hit = _solve_static_equilibrium(d, p_static, angles, start)
         with _EQUILIBRIA_LOCK:
             _EQUILIBRIA[key] = hit
             while len(_EQUILIBRIA) > _EQUILIBRIA_KEPT:
@@ -488,16 +489,15 @@ def _solve_static_equilibrium(
 ) -> tuple[np.ndarray, float]:
     """:func:`static_equilibrium`'s solver; ``p_static``: the kernel parameters with the defects off and the
     static damping in."""
-    params = p_static
     nb = d.geometry.n_balls
     nq = K.n_positions(nb)
     balls = K.ball_slice(nb)
-    w_c = params[K.P_WC]
-    m_in = params[K.P_MIN]
+    w_c = p_static[K.P_WC]
+    m_in = p_static[K.P_MIN]
     if start is None:
         # Starting guess from the rigid-ring load distribution.
         approach = static_approach(d.radial_load, angles, d.clearance, d.k_series)
-        y_i = -(d.radial_load + m_in * GRAVITY) / params[K.P_KS] if params[K.P_KH] == 0 else 0.0
+        y_i = -(d.radial_load + m_in * GRAVITY) / p_static[K.P_KS] if p_static[K.P_KH] == 0 else 0.0
         q0 = np.zeros(nq)
         q0[1] = y_i
         q0[3] = y_i - approach
@@ -518,7 +518,7 @@ def _solve_static_equilibrium(
     y = np.zeros(2 * nq)
     dy = np.zeros(2 * nq)
     forces = np.zeros((2, nb))
-    masses = np.concatenate([[m_in, m_in, params[K.P_MOUT], params[K.P_MOUT]], np.full(nb, d.ball_mass)])
+    masses = np.concatenate([[m_in, m_in, p_static[K.P_MOUT], p_static[K.P_MOUT]], np.full(nb, d.ball_mass)])
 
     work = np.zeros((12, nb))
 
